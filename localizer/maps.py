@@ -1,0 +1,361 @@
+"""Polygonal maps: reading, validating and normalising the YAML of SPEC.md.
+
+A map is reduced to what the solvers need: an array of oriented facets
+``(ax, ay, bx, by)`` that reflect on the left of ``A → B``, and point landmarks.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import shapely
+import yaml
+from shapely.geometry import LinearRing, Polygon
+from shapely.validation import explain_validity
+
+from localizer.errors import InputError
+
+_MAX_COORD = 1e7
+_KNOWN_KEYS = {"name", "units", "free_space", "facets", "walls", "landmarks"}
+
+
+@dataclass(frozen=True)
+class Map:
+    """A 2-D map reduced to oriented facets and landmarks.
+
+    Attributes
+    ----------
+    name
+        Map name (from the file, or its stem).
+    facets
+        ``(m, 4)`` float array of ``ax, ay, bx, by``; each reflects on the left of ``A → B``.
+    facet_labels
+        Where each facet came from, e.g. ``"free_space[0].exterior[2]"``.
+    landmark_ids
+        Landmark identifiers, unique.
+    landmarks
+        ``(k, 2)`` float array of landmark positions.
+    """
+
+    name: str
+    facets: np.ndarray
+    facet_labels: tuple[str, ...] = ()
+    landmark_ids: tuple[str, ...] = ()
+    landmarks: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """``(xmin, xmax, ymin, ymax)`` of all facets and landmarks."""
+        pts = [self.facets[:, :2], self.facets[:, 2:], self.landmarks]
+        allp = np.concatenate([p.reshape(-1, 2) for p in pts])
+        return (
+            float(allp[:, 0].min()),
+            float(allp[:, 0].max()),
+            float(allp[:, 1].min()),
+            float(allp[:, 1].max()),
+        )
+
+    def landmark_index(self) -> dict[str, int]:
+        """Map from landmark id to its row in :attr:`landmarks`."""
+        return {lid: i for i, lid in enumerate(self.landmark_ids)}
+
+
+def facets_from_segments(segments: np.ndarray, labels: Sequence[str] | None = None) -> np.ndarray:
+    """Turn two-sided wall segments into facet pairs (both orientations).
+
+    Examples
+    --------
+    >>> facets_from_segments(np.array([[0.0, 0, 1, 0]])).tolist()
+    [[0.0, 0.0, 1.0, 0.0], [1.0, 0.0, 0.0, 0.0]]
+    """
+    seg = np.asarray(segments, dtype=float).reshape(-1, 4)
+    out = np.empty((2 * len(seg), 4))
+    out[0::2] = seg
+    out[1::2] = seg[:, [2, 3, 0, 1]]
+    return out
+
+
+def _where(source: str, item: str) -> tuple[str, str]:
+    return source, item
+
+
+def _point(value: Any, source: str, item: str) -> tuple[float, float]:
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        raise InputError("a point must be [x, y]", source, item)
+    return (_coord(value[0], source, item), _coord(value[1], source, item))
+
+
+def _coord(value: Any, source: str, item: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(f"{value!r} is not a number", source, item)
+    v = float(value)
+    if not math.isfinite(v):
+        raise InputError(f"{value!r} is not a finite number", source, item)
+    if abs(v) > _MAX_COORD:
+        raise InputError(f"{value!r} is too large for a coordinate in metres", source, item)
+    return v
+
+
+def _ring(value: Any, source: str, item: str) -> list[tuple[float, float]]:
+    if not isinstance(value, (list, tuple)):
+        raise InputError("a ring must be a list of [x, y] points", source, item)
+    pts = [_point(p, source, f"{item}[{k}]") for k, p in enumerate(value)]
+    # Users often repeat the first point at the end, or a vertex twice: drop both.
+    clean: list[tuple[float, float]] = []
+    for p in pts:
+        if not clean or p != clean[-1]:
+            clean.append(p)
+    if len(clean) > 1 and clean[0] == clean[-1]:
+        clean.pop()
+    if len(clean) < 3:
+        raise InputError("a ring needs at least 3 distinct points", source, item)
+    ring = LinearRing(clean)
+    if not ring.is_simple:
+        raise InputError("ring is self-intersecting", source, item)
+    if Polygon(clean).area <= 0:
+        raise InputError("ring encloses no area", source, item)
+    return clean
+
+
+def _oriented(points: list[tuple[float, float]], ccw: bool) -> list[tuple[float, float]]:
+    if LinearRing(points).is_ccw != ccw:
+        return points[::-1]
+    return points
+
+
+def _ring_facets(points: list[tuple[float, float]]) -> list[tuple[float, float, float, float]]:
+    n = len(points)
+    return [(*points[k], *points[(k + 1) % n]) for k in range(n)]
+
+
+def _free_space(value: Any, source: str) -> tuple[list, list[str]]:
+    if not isinstance(value, list):
+        raise InputError("must be a list of polygons", source, "free_space")
+    facets: list[tuple[float, float, float, float]] = []
+    labels: list[str] = []
+    for p, poly in enumerate(value):
+        item = f"free_space[{p}]"
+        if isinstance(poly, list):  # a bare ring is accepted as an exterior
+            poly = {"exterior": poly}
+        if not isinstance(poly, dict) or "exterior" not in poly:
+            raise InputError("a polygon needs an 'exterior' ring", source, item)
+        extra = set(poly) - {"exterior", "holes"}
+        if extra:
+            raise InputError(f"unknown key {sorted(extra)[0]!r}", source, item)
+        exterior = _oriented(_ring(poly["exterior"], source, f"{item}.exterior"), ccw=True)
+        holes_raw = poly.get("holes") or []
+        if not isinstance(holes_raw, list):
+            raise InputError("'holes' must be a list of rings", source, item)
+        holes = [
+            _oriented(_ring(h, source, f"{item}.holes[{k}]"), ccw=False) for k, h in enumerate(holes_raw)
+        ]
+        polygon = Polygon(exterior, holes)
+        if not polygon.is_valid:
+            raise InputError(f"invalid polygon ({explain_validity(polygon)})", source, item)
+        for k, f in enumerate(_ring_facets(exterior)):
+            facets.append(f)
+            labels.append(f"{item}.exterior[{k}]")
+        for h, hole in enumerate(holes):
+            for k, f in enumerate(_ring_facets(hole)):
+                facets.append(f)
+                labels.append(f"{item}.holes[{h}][{k}]")
+    return facets, labels
+
+
+def _explicit_facets(value: Any, source: str) -> tuple[list, list[str]]:
+    if not isinstance(value, list):
+        raise InputError("must be a list of [ax, ay, bx, by]", source, "facets")
+    facets, labels = [], []
+    for k, f in enumerate(value):
+        item = f"facets[{k}]"
+        if not isinstance(f, (list, tuple)) or len(f) != 4:
+            raise InputError("a facet must be [ax, ay, bx, by]", source, item)
+        ax, ay, bx, by = (_coord(c, source, item) for c in f)
+        if ax == bx and ay == by:
+            raise InputError("facet has zero length", source, item)
+        facets.append((ax, ay, bx, by))
+        labels.append(item)
+    return facets, labels
+
+
+def _walls(value: Any, source: str) -> tuple[list, list[str]]:
+    if not isinstance(value, list):
+        raise InputError("must be a list of polylines", source, "walls")
+    facets, labels = [], []
+    for w, line in enumerate(value):
+        item = f"walls[{w}]"
+        if not isinstance(line, list) or len(line) < 2:
+            raise InputError("a wall must be a polyline of at least 2 points", source, item)
+        if len(line) == 4 and all(isinstance(c, (int, float)) for c in line):
+            line = [line[:2], line[2:]]  # [x1, y1, x2, y2] shorthand
+        pts = [_point(p, source, f"{item}[{k}]") for k, p in enumerate(line)]
+        for k in range(len(pts) - 1):
+            a, b = pts[k], pts[k + 1]
+            if a == b:
+                raise InputError("wall segment has zero length", source, f"{item}[{k}]")
+            facets.append((*a, *b))
+            facets.append((*b, *a))
+            labels += [f"{item}[{k}]", f"{item}[{k}]'"]
+    return facets, labels
+
+
+def _landmarks(value: Any, source: str) -> tuple[list[str], list[tuple[float, float]]]:
+    if not isinstance(value, list):
+        raise InputError("must be a list of {id, x, y}", source, "landmarks")
+    ids: list[str] = []
+    pts: list[tuple[float, float]] = []
+    seen: set[str] = set()
+    for k, lm in enumerate(value):
+        item = f"landmarks[{k}]"
+        if not isinstance(lm, dict) or not {"id", "x", "y"} <= set(lm):
+            raise InputError("a landmark needs id, x and y", source, item)
+        extra = set(lm) - {"id", "x", "y"}
+        if extra:
+            raise InputError(f"unknown key {sorted(extra)[0]!r}", source, item)
+        if isinstance(lm["id"], (dict, list)) or lm["id"] is None:
+            raise InputError("id must be a name or a number", source, item)
+        lid = str(lm["id"])
+        if lid in seen:
+            raise InputError(f"duplicate landmark id {lid!r}", source, item)
+        seen.add(lid)
+        ids.append(lid)
+        pts.append((_coord(lm["x"], source, item), _coord(lm["y"], source, item)))
+    return ids, pts
+
+
+def map_from_dict(data: Any, source: str = "<map>", default_name: str = "map") -> Map:
+    """Validate a parsed map document and build a :class:`Map`.
+
+    Parameters
+    ----------
+    data
+        The document, as loaded from YAML.
+    source
+        File name for error messages.
+    default_name
+        Name used when the document has none.
+
+    Raises
+    ------
+    InputError
+        Naming the offending item, for any invalid content.
+
+    Examples
+    --------
+    >>> m = map_from_dict({"free_space": [[[0, 0], [0, 1], [1, 1], [1, 0]]]})
+    >>> m.facets.shape, m.facets[0].tolist()  # listed clockwise, normalised to CCW
+    ((4, 4), [1.0, 0.0, 1.0, 1.0])
+    >>> map_from_dict({"name": "x"})
+    Traceback (most recent call last):
+    ...
+    localizer.errors.InputError: <map>: map has neither facets nor landmarks
+    """
+    if not isinstance(data, dict):
+        raise InputError("a map must be a YAML mapping with free_space/facets/walls", source)
+    extra = set(data) - _KNOWN_KEYS
+    if extra:
+        raise InputError(f"unknown section {sorted(extra)[0]!r}", source)
+    units = data.get("units", "m")
+    if units not in ("m", "meters", "metres"):
+        raise InputError(f"units {units!r} not supported (use m)", source, "units")
+    facets: list = []
+    labels: list[str] = []
+    for key, reader in (("free_space", _free_space), ("facets", _explicit_facets), ("walls", _walls)):
+        if data.get(key) is not None:
+            f, lab = reader(data[key], source)
+            facets += f
+            labels += lab
+    ids, pts = _landmarks(data["landmarks"], source) if data.get("landmarks") is not None else ([], [])
+    if not facets and not ids:
+        raise InputError("map has neither facets nor landmarks", source)
+    name = data.get("name", default_name)
+    return Map(
+        name=str(name),
+        facets=np.array(facets, dtype=float).reshape(-1, 4),
+        facet_labels=tuple(labels),
+        landmark_ids=tuple(ids),
+        landmarks=np.array(pts, dtype=float).reshape(-1, 2),
+    )
+
+
+def read_text(path: str | Path, stdin_text: str | None = None) -> tuple[str, str]:
+    """Read a whole text input; ``-`` is standard input.
+
+    Returns
+    -------
+    (text, source)
+        The content and the name to use in messages.
+    """
+    p = str(path)
+    if p == "-":
+        if stdin_text is None:
+            import sys
+
+            stdin_text = sys.stdin.read()
+        return stdin_text, "<stdin>"
+    try:
+        with open(p, encoding="utf-8") as fh:
+            return fh.read(), p
+    except FileNotFoundError:
+        raise InputError("no such file", p) from None
+    except IsADirectoryError:
+        raise InputError("is a directory, not a file", p) from None
+    except UnicodeDecodeError:
+        raise InputError("not a UTF-8 text file", p) from None
+    except OSError as exc:
+        raise InputError(exc.strerror or "cannot be read", p) from None
+
+
+def load_yaml(text: str, source: str) -> Any:
+    """Parse YAML safely (no object construction), with a located error."""
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark is not None else None
+        problem = getattr(exc, "problem", None) or "not valid YAML"
+        raise InputError(f"invalid YAML: {problem}", source, where) from None
+
+
+def load_map(path: str | Path, stdin_text: str | None = None) -> Map:
+    """Read and validate a map YAML file (``-`` for standard input).
+
+    Raises
+    ------
+    InputError
+        If the file cannot be read or is not a valid map.
+    """
+    text, source = read_text(path, stdin_text)
+    if not text.strip():
+        raise InputError("file is empty", source)
+    stem = Path(source).stem if source != "<stdin>" else "map"
+    return map_from_dict(load_yaml(text, source), source, default_name=stem)
+
+
+def map_to_dict(m: Map) -> dict[str, Any]:
+    """A YAML-ready document of explicit facets and landmarks for ``m``."""
+    doc: dict[str, Any] = {"name": m.name, "units": "m"}
+    if len(m.facets):
+        doc["facets"] = [[round(float(c), 6) for c in f] for f in m.facets]
+    if m.landmark_ids:
+        doc["landmarks"] = [
+            {"id": lid, "x": float(p[0]), "y": float(p[1])}
+            for lid, p in zip(m.landmark_ids, m.landmarks, strict=True)
+        ]
+    return doc
+
+
+def segments_polygon_union(facets: np.ndarray) -> shapely.Geometry:
+    """The facets as one shapely geometry (for plotting and distance checks)."""
+    return shapely.union_all(shapely.linestrings(facets.reshape(-1, 2, 2)))
+
+
+def iter_facets(m: Map) -> Iterable[tuple[int, np.ndarray, str]]:
+    """Yield ``(index, facet, label)`` for each facet of ``m``."""
+    for k, f in enumerate(m.facets):
+        yield k, f, m.facet_labels[k] if k < len(m.facet_labels) else f"facet {k}"

@@ -1,0 +1,404 @@
+"""Range scans: the beam list of SPEC.md from CSV, JSON or a ROS LaserScan.
+
+Every beam carries its own mount, direction, range, error bound and aperture;
+columns a file leaves out take the defaults the caller passes (the CLI's
+``--range-error`` and ``--beam-width``).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from localizer.errors import InputError
+from localizer.units import RangeErrorModel
+
+_CSV_COLUMNS = {
+    "range",
+    "angle_deg",
+    "angle_rad",
+    "x",
+    "y",
+    "beam_width_deg",
+    "beam_width_rad",
+    "range_error",
+    "sensor",
+}
+_MAX_RANGE = 1e6
+
+
+@dataclass(frozen=True)
+class BeamDefaults:
+    """Values for what a scan file does not say, per beam.
+
+    Attributes
+    ----------
+    range_error
+        Bound model ``δ = absolute + relative · d`` used where a beam has no ``range_error``.
+    beam_width
+        Full aperture ``2γ`` in radians, where a beam has no ``beam_width_*``.
+    angle_error
+        Extra uncertainty on each beam's direction (radians), added to ``γ``.
+    """
+
+    range_error: RangeErrorModel = field(default_factory=lambda: RangeErrorModel(0.0, 0.02))
+    beam_width: float = math.radians(20.0)
+    angle_error: float = 0.0
+
+
+@dataclass(frozen=True)
+class Scan:
+    """A set of range readings taken at one pose.
+
+    Attributes
+    ----------
+    ranges
+        ``(n,)`` measured distances; ``inf`` for a beam with no return.
+    angles
+        ``(n,)`` beam directions ``α`` in the robot frame (rad).
+    mounts
+        ``(n, 2)`` sensor positions in the robot frame (m).
+    half_widths
+        ``(n,)`` beam half-apertures ``γ`` (rad), angle uncertainty included.
+    range_errors
+        ``(n,)`` absolute bounds ``δ`` (m); ``nan`` for no-return beams.
+    sensors
+        Names echoed in outputs.
+    range_max
+        Maximum range of the sensor, when known.
+    warnings
+        Readings dropped as invalid, one message each.
+    """
+
+    ranges: np.ndarray
+    angles: np.ndarray
+    mounts: np.ndarray
+    half_widths: np.ndarray
+    range_errors: np.ndarray
+    sensors: tuple[str, ...] = ()
+    range_max: float | None = None
+    warnings: tuple[str, ...] = ()
+
+    def __len__(self) -> int:
+        return len(self.ranges)
+
+    @property
+    def has_return(self) -> np.ndarray:
+        """Boolean mask of the beams that returned an echo."""
+        return np.isfinite(self.ranges)
+
+    def subset(self, mask: np.ndarray) -> Scan:
+        """The scan restricted to the beams selected by ``mask``."""
+        idx = np.flatnonzero(mask)
+        return replace(
+            self,
+            ranges=self.ranges[idx],
+            angles=self.angles[idx],
+            mounts=self.mounts[idx],
+            half_widths=self.half_widths[idx],
+            range_errors=self.range_errors[idx],
+            sensors=tuple(self.sensors[i] for i in idx),
+        )
+
+
+@dataclass
+class _RawBeam:
+    range: float
+    angle: float
+    x: float = 0.0
+    y: float = 0.0
+    beam_width: float | None = None
+    range_error: float | None = None
+    sensor: str | None = None
+
+
+def build_scan(
+    beams: Sequence[_RawBeam],
+    defaults: BeamDefaults,
+    range_max: float | None = None,
+    warnings: Sequence[str] = (),
+) -> Scan:
+    """Assemble a :class:`Scan`, filling in per-beam defaults."""
+    n = len(beams)
+    ranges = np.array([b.range for b in beams], dtype=float).reshape(n)
+    finite = np.isfinite(ranges)
+    if range_max is not None:
+        # REP 117: a reading at or above range_max is "no return", not a distance.
+        finite &= ranges < range_max
+        ranges = np.where(finite, ranges, np.inf)
+    width = np.array(
+        [defaults.beam_width if b.beam_width is None else b.beam_width for b in beams], dtype=float
+    ).reshape(n)
+    err = np.array(
+        [defaults.range_error.bound(b.range) if b.range_error is None else b.range_error for b in beams],
+        dtype=float,
+    ).reshape(n)
+    err = np.where(finite, err, np.nan)
+    return Scan(
+        ranges=ranges,
+        angles=np.array([b.angle for b in beams], dtype=float).reshape(n),
+        mounts=np.array([(b.x, b.y) for b in beams], dtype=float).reshape(n, 2),
+        half_widths=width / 2.0 + defaults.angle_error,
+        range_errors=err,
+        sensors=tuple(b.sensor if b.sensor is not None else f"beam{k}" for k, b in enumerate(beams)),
+        range_max=range_max,
+        warnings=tuple(warnings),
+    )
+
+
+def _field_number(text: Any, source: str, item: str, name: str, allow_missing: bool) -> float | None:
+    if text is None or (isinstance(text, str) and text.strip() == ""):
+        if allow_missing:
+            return None
+        raise InputError(f"{name} is missing", source, item)
+    if isinstance(text, bool):
+        raise InputError(f"{name} {text!r} is not a number", source, item)
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} {text!r} is not a number", source, item) from None
+    return value
+
+
+def _check_beam(raw: dict[str, Any], source: str, item: str) -> _RawBeam:
+    """Validate one beam record (CSV row or JSON object) into a :class:`_RawBeam`."""
+    if "range" not in raw:
+        raise InputError("range is missing", source, item)
+    rng = _field_number(raw.get("range"), source, item, "range", allow_missing=True)
+    rng = math.inf if rng is None or math.isnan(rng) else rng
+    if rng < 0:
+        raise InputError(f"range {raw['range']!r} is negative", source, item)
+    if math.isfinite(rng) and rng > _MAX_RANGE:
+        raise InputError(f"range {raw['range']!r} is too large", source, item)
+    has_deg, has_rad = raw.get("angle_deg") is not None, raw.get("angle_rad") is not None
+    if has_deg == has_rad:
+        raise InputError("give exactly one of angle_deg and angle_rad", source, item)
+    key = "angle_deg" if has_deg else "angle_rad"
+    angle = _field_number(raw[key], source, item, key, allow_missing=False)
+    assert angle is not None
+    if not math.isfinite(angle) or abs(angle) > 1e4:
+        raise InputError(f"{key} {raw[key]!r} is not a finite angle", source, item)
+    angle = math.radians(angle) if has_deg else angle
+    values: dict[str, float | None] = {}
+    for name in ("x", "y", "range_error", "beam_width_deg", "beam_width_rad"):
+        v = _field_number(raw.get(name), source, item, name, allow_missing=True)
+        if v is not None and (not math.isfinite(v) or abs(v) > _MAX_RANGE):
+            raise InputError(f"{name} {raw[name]!r} is not a finite number", source, item)
+        values[name] = v
+    if values["beam_width_deg"] is not None and values["beam_width_rad"] is not None:
+        raise InputError("give at most one of beam_width_deg and beam_width_rad", source, item)
+    width = values["beam_width_rad"]
+    if values["beam_width_deg"] is not None:
+        width = math.radians(values["beam_width_deg"])
+    if width is not None and not 0 <= width < math.pi:
+        raise InputError("beam width must be in [0, 180) degrees", source, item)
+    if values["range_error"] is not None and values["range_error"] < 0:
+        raise InputError(f"range_error {raw['range_error']!r} is negative", source, item)
+    sensor = raw.get("sensor")
+    if isinstance(sensor, (dict, list)):
+        raise InputError("sensor must be a name", source, item)
+    return _RawBeam(
+        range=rng,
+        angle=angle,
+        x=values["x"] or 0.0,
+        y=values["y"] or 0.0,
+        beam_width=width,
+        range_error=values["range_error"],
+        sensor=None if sensor is None or sensor == "" else str(sensor),
+    )
+
+
+def read_csv_rows(text: str, source: str) -> list[tuple[int, list[str]]]:
+    """Non-blank CSV records with their physical line numbers; ``#`` lines are comments.
+
+    Examples
+    --------
+    >>> read_csv_rows("a,b\n\n# note\n1,2\n", "f.csv")
+    [(1, ['a', 'b']), (4, ['1', '2'])]
+    """
+    reader = csv.reader(io.StringIO(text))
+    rows: list[tuple[int, list[str]]] = []
+    start = 1
+    try:
+        for row in reader:
+            if row and any(c.strip() for c in row) and not row[0].lstrip().startswith("#"):
+                rows.append((start, row))
+            start = reader.line_num + 1
+    except csv.Error as exc:
+        raise InputError(f"not valid CSV ({exc})", source, f"line {reader.line_num}") from None
+    return rows
+
+
+def parse_scan_csv(text: str, source: str, defaults: BeamDefaults) -> Scan:
+    """Parse the CSV beam list of SPEC.md.
+
+    Examples
+    --------
+    >>> s = parse_scan_csv("range,angle_deg\\n1.5,90\\n,0\\n", "s.csv", BeamDefaults())
+    >>> s.ranges.tolist(), round(float(s.angles[0]), 4), round(float(s.range_errors[0]), 4)
+    ([1.5, inf], 1.5708, 0.03)
+    >>> parse_scan_csv("range,angle\\n1,2\\n", "s.csv", BeamDefaults())
+    Traceback (most recent call last):
+    ...
+    localizer.errors.InputError: s.csv: line 1: unknown column 'angle' (known: angle_deg, ...)
+    """
+    rows = read_csv_rows(text, source)
+    if not rows:
+        raise InputError("file is empty", source)
+    header_line, header = rows[0][0], [h.strip() for h in rows[0][1]]
+    head = f"line {header_line}"
+    for h in header:
+        if h not in _CSV_COLUMNS:
+            raise InputError(f"unknown column {h!r} (known: {', '.join(sorted(_CSV_COLUMNS))})", source, head)
+    if len(set(header)) != len(header):
+        raise InputError("a column name is repeated", source, head)
+    if "range" not in header:
+        raise InputError("column 'range' is required", source, head)
+    if "angle_deg" not in header and "angle_rad" not in header:
+        raise InputError("column angle_deg or angle_rad is required", source, head)
+    beams = []
+    for lineno, row in rows[1:]:
+        item = f"line {lineno}"
+        if len(row) != len(header):
+            raise InputError(f"{len(row)} fields, header has {len(header)}", source, item)
+        beams.append(_check_beam(dict(zip(header, (c.strip() for c in row), strict=True)), source, item))
+    if not beams:
+        raise InputError("no beams (only a header)", source)
+    return build_scan(beams, defaults)
+
+
+def _laserscan(doc: dict[str, Any], source: str, defaults: BeamDefaults) -> Scan:
+    for key in ("angle_min", "angle_increment", "ranges"):
+        if key not in doc:
+            raise InputError(f"LaserScan field {key!r} is missing", source)
+    angle_min = _json_number(doc, "angle_min", source)
+    inc = _json_number(doc, "angle_increment", source)
+    ranges = doc["ranges"]
+    if not isinstance(ranges, list) or not ranges:
+        raise InputError("'ranges' must be a non-empty list", source, "ranges")
+    range_min = _json_number(doc, "range_min", source) if "range_min" in doc else 0.0
+    range_max = _json_number(doc, "range_max", source) if "range_max" in doc else None
+    if range_max is not None and range_max <= range_min:
+        raise InputError("range_max must exceed range_min", source, "range_max")
+    if inc == 0:
+        raise InputError("angle_increment is zero", source, "angle_increment")
+    if "angle_max" in doc:
+        angle_max = _json_number(doc, "angle_max", source)
+        expected = round((angle_max - angle_min) / inc) + 1
+        if abs(expected - len(ranges)) > 1:
+            raise InputError(
+                f"{len(ranges)} ranges, but angle_min/angle_max/angle_increment give {expected}",
+                source,
+                "ranges",
+            )
+    beams, warnings = [], []
+    for k, r in enumerate(ranges):
+        item = f"ranges[{k}]"
+        if r is None:
+            r = math.nan
+        if isinstance(r, str) and r.strip().lower() in ("inf", "+inf", "infinity", "-inf", "nan"):
+            r = float(r)
+        if isinstance(r, bool) or not isinstance(r, (int, float)):
+            raise InputError(f"{r!r} is not a number", source, item)
+        r = float(r)
+        if math.isnan(r):
+            warnings.append(f"{source}: {item}: NaN reading dropped (REP 117: erroneous)")
+            continue
+        if r == -math.inf or (math.isfinite(r) and r < range_min):
+            warnings.append(f"{source}: {item}: reading below range_min dropped")
+            continue
+        beam = _RawBeam(range=r, angle=angle_min + k * inc)
+        beams.append(beam)
+    if not beams:
+        raise InputError("no valid readings", source, "ranges")
+    return build_scan(beams, defaults, range_max=range_max, warnings=warnings)
+
+
+def _json_number(doc: dict[str, Any], key: str, source: str) -> float:
+    v = doc[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
+        raise InputError(f"{v!r} is not a finite number", source, key)
+    return float(v)
+
+
+def parse_scan_json(text: str, source: str, defaults: BeamDefaults) -> Scan:
+    """Parse ``{"beams": [...]}`` or a ROS ``sensor_msgs/LaserScan``-shaped object.
+
+    Examples
+    --------
+    >>> s = parse_scan_json('{"angle_min": 0, "angle_increment": 0.5, "ranges": [1, 9, null],'
+    ...                     ' "range_max": 8}', "l.json", BeamDefaults())
+    >>> s.ranges.tolist(), len(s.warnings)
+    ([1.0, inf], 1)
+    """
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"invalid JSON: {exc.msg}", source, f"line {exc.lineno}") from None
+    if isinstance(doc, dict) and "ranges" in doc:
+        return _laserscan(doc, source, defaults)
+    if not isinstance(doc, dict) or "beams" not in doc:
+        raise InputError("expected {\"beams\": [...]} or a LaserScan with 'ranges'", source)
+    beams_raw = doc["beams"]
+    if not isinstance(beams_raw, list) or not beams_raw:
+        raise InputError("'beams' must be a non-empty list", source, "beams")
+    beams = []
+    for k, b in enumerate(beams_raw):
+        item = f"beams[{k}]"
+        if not isinstance(b, dict):
+            raise InputError("a beam must be an object", source, item)
+        extra = set(b) - _CSV_COLUMNS
+        if extra:
+            raise InputError(f"unknown field {sorted(extra)[0]!r}", source, item)
+        beams.append(_check_beam(b, source, item))
+    return build_scan(beams, defaults)
+
+
+def parse_scan(text: str, source: str, defaults: BeamDefaults) -> Scan:
+    """Parse a scan, JSON if it starts with ``{``, CSV otherwise."""
+    if not text.strip():
+        raise InputError("file is empty", source)
+    if text.lstrip().startswith("{"):
+        return parse_scan_json(text, source, defaults)
+    return parse_scan_csv(text, source, defaults)
+
+
+def load_scan(path: str, defaults: BeamDefaults, stdin_text: str | None = None) -> Scan:
+    """Read a scan file (``-`` for standard input)."""
+    from localizer.maps import read_text
+
+    text, source = read_text(path, stdin_text)
+    return parse_scan(text, source, defaults)
+
+
+def scan_to_csv(scan: Scan) -> str:
+    """Write a scan as the CSV of SPEC.md, every per-beam value explicit."""
+    out = io.StringIO()
+    w = csv.writer(out, lineterminator="\n")
+    w.writerow(["sensor", "x", "y", "angle_deg", "beam_width_deg", "range", "range_error"])
+    for k in range(len(scan)):
+        r = scan.ranges[k]
+        w.writerow(
+            [
+                scan.sensors[k],
+                _fmt(scan.mounts[k, 0]),
+                _fmt(scan.mounts[k, 1]),
+                _fmt(round(math.degrees(scan.angles[k]), 10)),
+                _fmt(round(math.degrees(2 * scan.half_widths[k]), 10)),
+                _fmt(r) if math.isfinite(r) else "inf",
+                _fmt(scan.range_errors[k]) if math.isfinite(r) else "",
+            ]
+        )
+    return out.getvalue()
+
+
+def _fmt(v: float) -> str:
+    """Shortest text that reads back to the same float."""
+    return repr(float(v))
