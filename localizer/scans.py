@@ -220,7 +220,7 @@ def read_csv_rows(text: str, source: str) -> list[tuple[int, list[str]]]:
 
     Examples
     --------
-    >>> read_csv_rows("a,b\n\n# note\n1,2\n", "f.csv")
+    >>> read_csv_rows("a,b\\n\\n# note\\n1,2\\n", "f.csv")
     [(1, ['a', 'b']), (4, ['1', '2'])]
     """
     reader = csv.reader(io.StringIO(text))
