@@ -34,8 +34,9 @@ def _global(
 
 def _register() -> None:
     # One module per subcommand; each is wrapped by the shared error boundary.
-    from localize_cli import simulate
+    from localize_cli import simulate, sivia
 
+    app.command("sivia")(handles_errors(sivia.sivia_command))
     app.command("simulate")(handles_errors(simulate.simulate_command))
 
 

@@ -86,6 +86,10 @@ class Scan:
     range_max: float | None = None
     warnings: tuple[str, ...] = ()
 
+    def __post_init__(self) -> None:
+        if not self.sensors:
+            object.__setattr__(self, "sensors", tuple(f"beam{k}" for k in range(len(self.ranges))))
+
     def __len__(self) -> int:
         return len(self.ranges)
 

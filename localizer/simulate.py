@@ -143,7 +143,8 @@ def simulate_scan(
     span_hi = (ab + rel * true) / (1 - rel)
     span_lo = (ab + rel * true) / (1 + rel)
     u = rng.uniform(-1.0, 1.0, n) * noise
-    meas = np.where(u >= 0, true + u * span_hi, true + u * span_lo)
+    with np.errstate(invalid="ignore"):
+        meas = np.where(u >= 0, true + u * span_hi, true + u * span_lo)
     meas = np.where(has_return, np.maximum(meas, 0.0), np.inf)
     corrupted = np.zeros(n, dtype=bool)
     if outliers:

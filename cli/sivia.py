@@ -1,0 +1,126 @@
+"""``localize sivia``: every pose consistent with range readings, guaranteed."""
+
+from __future__ import annotations
+
+import logging
+import math
+import sys
+
+import typer
+
+from localize_cli import options
+from localize_cli.errors import state
+from localizer.errors import InconsistentDataError, InputError
+from localizer.maps import load_map
+from localizer.outputs import write_text_atomic
+from localizer.rangeloc import localize_ranges
+from localizer.report import boxes_csv, boxes_json, summary, summary_json, summary_text
+from localizer.scans import load_scan
+from localizer.sivia import Progress, SiviaOptions
+from localizer.units import parse_angle, parse_count, parse_domain, parse_pose, parse_positive
+
+log = logging.getLogger("localizer")
+
+
+class _ProgressPrinter:
+    """Progress lines on stderr, every couple of seconds once a run is long."""
+
+    def __init__(self, enabled: bool, every_s: float = 2.0):
+        self.enabled = enabled
+        self.every_s = every_s
+        self.next_s = every_s
+
+    def __call__(self, p: Progress) -> None:
+        if self.enabled and p.elapsed_s >= self.next_s:
+            self.next_s = p.elapsed_s + self.every_s
+            sys.stderr.write(
+                f"localize: {p.elapsed_s:6.1f} s  {p.boxes_processed} boxes processed, "
+                f"{p.frontier} to go, {p.inside} inside, {p.boundary} boundary\n"
+            )
+
+
+def sivia_command(
+    map_file: str = typer.Argument(..., metavar="MAP", help="Map YAML."),
+    scan_file: str = typer.Argument(..., metavar="SCAN", help="Scan CSV or JSON (- for stdin)."),
+    range_error: str = options.RangeError,
+    beam_width: str = options.BeamWidth,
+    angle_error: str = options.AngleError,
+    outliers: str = typer.Option("0", "--outliers", help="Number of readings allowed to be wrong."),
+    domain: str = typer.Option(
+        None, "--domain", help="Search box x0:x1,y0:y1[,t0:t1deg] (default: map bounds, full turn)."
+    ),
+    eps: str = typer.Option("0.02", "--eps", help="Precision in x and y (m)."),
+    eps_theta: str = typer.Option("1deg", "--eps-theta", help="Precision in heading."),
+    model: str = typer.Option("sector", "--model", help="Observation model: sector."),
+    time_limit: str = typer.Option(
+        None, "--time-limit", help="Stop after S seconds (result flagged incomplete)."
+    ),
+    max_boxes: str = typer.Option(
+        "5000000", "--max-boxes", help="Stop after N boxes (result flagged incomplete)."
+    ),
+    output_format: str = options.Format,
+    output: str = options.Output,
+    boxes: str = typer.Option(
+        None, "--boxes", help="Write the paving (CSV, or JSON if the name ends in .json)."
+    ),
+    plot: str = options.Plot,
+    truth: str = options.Truth,
+    timings: bool = typer.Option(True, "--timings/--no-timings", help="Include wall times in the summary."),
+) -> None:
+    """Pave every pose consistent with the scan; one hypothesis per connected part."""
+    if map_file == "-" and scan_file == "-":
+        raise InputError("only one of MAP and SCAN can be read from stdin", "-")
+    fmt = options.check_format(output_format)
+    if model != "sector":
+        raise InputError(f"{model!r} is not an available model (sector)", "--model")
+    defaults = options.beam_defaults(range_error, beam_width, angle_error)
+    opts = SiviaOptions(
+        eps=parse_positive(eps, "--eps"),
+        eps_theta=parse_angle(eps_theta, "--eps-theta"),
+        outliers=parse_count(outliers, "--outliers"),
+        max_boxes=parse_count(max_boxes, "--max-boxes", minimum=1),
+        time_limit=None
+        if time_limit is None
+        else parse_positive(time_limit.removesuffix("s"), "--time-limit"),
+    )
+    if opts.eps_theta <= 0:
+        raise InputError(f"{eps_theta!r} must be positive", "--eps-theta")
+    search = parse_domain(domain) if domain is not None else None
+    true_pose = parse_pose(truth, "--truth") if truth is not None else None
+    m = load_map(map_file)
+    scan = load_scan(scan_file, defaults)
+    for w in scan.warnings:
+        log.warning(w)
+    result = localize_ranges(m, scan, search, opts, _ProgressPrinter(not state.get("quiet", False)))
+    if not result.paving.complete:
+        log.warning(
+            "stopped early (%s): the paving is a valid outer approximation, not refined to --eps",
+            result.paving.stats.stop_reason,
+        )
+    inputs = {
+        "map_file": map_file,
+        "scan_file": scan_file,
+        "model": model,
+        "range_error_default": range_error,
+        "beam_width_default": beam_width,
+        "angle_error": angle_error,
+    }
+    doc = summary(result, m, scan, inputs, timings=timings)
+    if truth is not None and true_pose is not None:
+        import numpy as np
+
+        doc["truth"] = {
+            "pose": {"x": true_pose[0], "y": true_pose[1], "theta": float(np.mod(true_pose[2], 2 * math.pi))},
+            "in_outer_approximation": bool(result.paving.contains(np.array([true_pose]))[0]),
+        }
+    if boxes is not None:
+        write_text_atomic(boxes, boxes_json(result) if boxes.endswith(".json") else boxes_csv(result))
+    if plot is not None:
+        from localizer.plot_paving import plot_localization
+
+        plot_localization(result, m, scan, plot, true_pose)
+    write_text_atomic(output, summary_json(doc) if fmt == "json" else summary_text(doc))
+    if not result.hypotheses:
+        raise InconsistentDataError(
+            "no pose is consistent with the readings: allow more --outliers or widen the error bounds"
+        )

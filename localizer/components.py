@@ -1,0 +1,153 @@
+"""Connected components of a set of boxes (touching boxes are connected).
+
+Heading may be periodic: boxes touching across ``θ = θ_lo ≡ θ_lo + 2π`` connect.
+Candidate pairs come from a coarse grid over ``(y, θ)`` with a sort-and-sweep
+on ``x`` inside each cell; labels by union–find with pointer jumping, all
+vectorised over pairs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+TWO_PI = 2 * np.pi
+
+
+def _overlap(a: np.ndarray, b: np.ndarray, periodic: bool, tol: float) -> np.ndarray:
+    """Whether boxes ``a[k]`` and ``b[k]`` overlap or touch in every dimension."""
+    ok = (a[:, 0] <= b[:, 1] + tol) & (b[:, 0] <= a[:, 1] + tol)
+    ok &= (a[:, 2] <= b[:, 3] + tol) & (b[:, 2] <= a[:, 3] + tol)
+    t_ok = (a[:, 4] <= b[:, 5] + tol) & (b[:, 4] <= a[:, 5] + tol)
+    if periodic:
+        for shift in (TWO_PI, -TWO_PI):
+            t_ok |= (a[:, 4] + shift <= b[:, 5] + tol) & (b[:, 4] <= a[:, 5] + shift + tol)
+    return ok & t_ok
+
+
+def touching_pairs(
+    boxes: np.ndarray, periodic: bool, tol: float = 1e-12, max_cells: int = 4096
+) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs ``(p, q)``, ``p < q``, of boxes that overlap or touch.
+
+    Boxes are registered in the cells of a coarse grid over ``(y, θ)`` that they
+    meet; within a cell, a sort-and-sweep on ``x`` lists candidates. The cost
+    follows the number of neighbours, not the square of the number of boxes.
+
+    Parameters
+    ----------
+    boxes
+        ``(k, 6)`` boxes ``x_lo, x_hi, y_lo, y_hi, theta_lo, theta_hi``.
+    periodic
+        Whether heading wraps with period ``2π``.
+    tol
+        Gap still counted as touching (covers rounding of bisection midpoints).
+    max_cells
+        Boxes meeting more cells than this are compared with every box instead.
+
+    Examples
+    --------
+    >>> b = np.array([[0, 1, 0, 1, 0, 1], [1, 2, 0, 1, 0, 1], [5, 6, 0, 1, 0, 1.0]])
+    >>> p, q = touching_pairs(b, periodic=False)
+    >>> list(zip(p.tolist(), q.tolist()))
+    [(0, 1)]
+    """
+    k = len(boxes)
+    empty = np.zeros(0, np.int64)
+    if k < 2:
+        return empty, empty
+    widths = boxes[:, 1::2] - boxes[:, 0::2]
+    gy = max(4 * float(np.median(widths[:, 1])), 1e-9)
+    gt = max(4 * float(np.median(widths[:, 2])), 1e-9)
+    y0, t0 = float(boxes[:, 2].min()), float(boxes[:, 4].min())
+    nt = max(int(np.ceil(TWO_PI / gt)), 1) if periodic else None
+    iy0 = np.floor((boxes[:, 2] - tol - y0) / gy).astype(np.int64)
+    iy1 = np.floor((boxes[:, 3] + tol - y0) / gy).astype(np.int64)
+    it0 = np.floor((boxes[:, 4] - tol - t0) / gt).astype(np.int64)
+    it1 = np.floor((boxes[:, 5] + tol - t0) / gt).astype(np.int64)
+    if periodic:
+        # Heading cells wrap: a box at the seam registers on both sides.
+        it1 = np.minimum(it1, it0 + nt - 1)
+    ny = iy1 - iy0 + 1
+    nth = it1 - it0 + 1
+    ncell = ny * nth
+    big = ncell > max_cells
+    small = np.flatnonzero(~big)
+    # Registrations (box, cell) for the small boxes.
+    reps = ncell[small]
+    box = np.repeat(small, reps)
+    local = np.arange(int(reps.sum())) - np.repeat(np.cumsum(reps) - reps, reps)
+    cy = iy0[box] + local // nth[box]
+    ct = it0[box] + local % nth[box]
+    if periodic:
+        ct = np.mod(ct, nt)
+    ty_span = int(cy.max() - cy.min() + 1) if len(cy) else 1
+    key = (ct - (ct.min() if len(ct) else 0)) * ty_span + (cy - (cy.min() if len(cy) else 0))
+    xs_unique = np.unique(boxes[:, 0])
+    rank_lo = np.searchsorted(xs_unique, boxes[box, 0])
+    rank_hi = np.searchsorted(xs_unique, boxes[box, 1] + tol, side="right") - 1
+    span = len(xs_unique) + 1
+    code = key * span + rank_lo
+    order = np.argsort(code, kind="stable")
+    code_sorted = code[order]
+    box_sorted = box[order]
+    ends = np.searchsorted(code_sorted, (key * span + rank_hi)[order], side="right")
+    starts = np.arange(len(order)) + 1
+    counts = np.maximum(ends - starts, 0)
+    out_p: list[np.ndarray] = []
+    out_q: list[np.ndarray] = []
+    chunk = 2_000_000
+    first = 0
+    cum = np.cumsum(counts)
+    while first < len(order):
+        base = cum[first - 1] if first else 0
+        last = max(int(np.searchsorted(cum, base + chunk, side="right")), first + 1)
+        c = counts[first:last]
+        e = np.repeat(np.arange(first, last), c)
+        offs = np.arange(int(c.sum())) - np.repeat(np.cumsum(c) - c, c)
+        f = starts[e] + offs
+        p, q = box_sorted[e], box_sorted[f]
+        ok = (p != q) & _overlap(boxes[p], boxes[q], periodic, tol)
+        out_p.append(p[ok])
+        out_q.append(q[ok])
+        first = last
+    for g in np.flatnonzero(big):
+        ok = _overlap(np.broadcast_to(boxes[g], boxes.shape), boxes, periodic, tol)
+        ok[g] = False
+        partners = np.flatnonzero(ok)
+        out_p.append(np.full(len(partners), g))
+        out_q.append(partners)
+    if not out_p:
+        return empty, empty
+    p_all, q_all = np.concatenate(out_p), np.concatenate(out_q)
+    lo, hi = np.minimum(p_all, q_all), np.maximum(p_all, q_all)
+    pair = np.unique(lo * k + hi)
+    return pair // k, pair % k
+
+
+def label_components(k: int, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Component label per node ``0..k-1`` for the edges ``(p, q)``, numbered ``0, 1, ...``.
+
+    Labels are ordered by the smallest node index in each component, so the
+    result is deterministic.
+
+    Examples
+    --------
+    >>> label_components(5, np.array([0, 3]), np.array([2, 4])).tolist()
+    [0, 1, 0, 2, 2]
+    """
+    parent = np.arange(k)
+    while True:
+        # Hook each edge's larger root onto the smaller, then compress paths.
+        rp, rq = parent[p], parent[q]
+        lo, hi = np.minimum(rp, rq), np.maximum(rp, rq)
+        changed = lo != hi
+        if not changed.any():
+            break
+        np.minimum.at(parent, hi[changed], lo[changed])
+        while True:
+            grand = parent[parent]
+            if np.array_equal(grand, parent):
+                break
+            parent = grand
+    _, labels = np.unique(parent, return_inverse=True)
+    return labels.reshape(k)

@@ -1,0 +1,121 @@
+"""Exact consistency of readings at single poses (no intervals, no boxes).
+
+Used after the paving, to explain each reading at a hypothesis's pose: which
+facet answers it, and which readings are outliers there.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from localizer.scans import Scan
+
+
+def sector_hits(facets: np.ndarray, scan: Scan, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Which facets meet each reading's crown sector at ``pose`` (sector model).
+
+    The part of facet ``A + s (B − A)``, ``s ∈ [0, 1]``, inside the sector is
+    the intersection of two half-planes (the cone edges, linear in ``s``) with
+    the annulus ``ρ_lo ≤ |P − T| ≤ ρ_hi`` (quadratic in ``s``).
+
+    Parameters
+    ----------
+    facets
+        ``(m, 4)`` oriented facets.
+    scan
+        The readings; beams without a return match nothing.
+    pose
+        ``(3,)`` pose ``x, y, theta``.
+
+    Returns
+    -------
+    hit, gap
+        ``(n, m)`` bool: facet ``j`` meets sector ``i`` from its reflecting side;
+        ``(n, m)`` float: ``|d − ρ(s*)|`` at the facet point nearest the beam axis
+        inside the sector (``inf`` where no hit), to rank candidate facets.
+
+    Examples
+    --------
+    >>> from localizer.scans import Scan
+    >>> s = Scan(np.array([1.0]), np.zeros(1), np.zeros((1, 2)), np.array([0.1]), np.array([0.05]))
+    >>> hit, gap = sector_hits(np.array([[1.0, -1, 1, 1], [1.0, 1, 1, -1]]), s, np.zeros(3))
+    >>> hit.tolist()  # only the facet whose left side faces the sensor
+    [[True, False]]
+    """
+    x, y, th = (float(v) for v in pose)
+    c, s = np.cos(th), np.sin(th)
+    mx, my = scan.mounts[:, 0], scan.mounts[:, 1]
+    T = np.stack([x + c * mx - s * my, y + s * mx + c * my], axis=1)[:, None, :]  # (n, 1, 2)
+    phi = (th + scan.angles)[:, None]
+    gam = scan.half_widths[:, None]
+    d = scan.ranges[:, None]
+    delta = np.nan_to_num(scan.range_errors, nan=0.0)[:, None]
+    lo_r, hi_r = np.maximum(d - delta, 0.0), d + delta
+    A = facets[None, :, :2] - T
+    D = facets[None, :, 2:] - facets[None, :, :2]
+    # Reflecting side: det(A - T, B - T) >= 0.
+    side = A[..., 0] * D[..., 1] - A[..., 1] * D[..., 0] >= 0
+    s_lo = np.zeros(side.shape)
+    s_hi = np.ones(side.shape)
+    for edge, sign in ((phi - gam, 1.0), (phi + gam, -1.0)):
+        e = np.stack([np.cos(edge) + 0 * A[..., 0], np.sin(edge) + 0 * A[..., 0]], axis=-1)
+        # cross(e, P) * sign >= 0 with P = A + s D, linear in s: c0 + c1 s >= 0.
+        c0 = sign * (e[..., 0] * A[..., 1] - e[..., 1] * A[..., 0])
+        c1 = sign * (e[..., 0] * D[..., 1] - e[..., 1] * D[..., 0])
+        s_lo, s_hi = _linear_ge(c0, c1, s_lo, s_hi)
+    # Annulus: |A + s D|^2 = a s^2 + b s + c.
+    qa = (D**2).sum(-1)
+    qb = 2 * (A * D).sum(-1)
+    qc = (A**2).sum(-1)
+    out_lo, out_hi = _quadratic_le(qa, qb, qc - hi_r**2)
+    s_lo, s_hi = np.maximum(s_lo, out_lo), np.minimum(s_hi, out_hi)
+    in_lo, in_hi = _quadratic_le(qa, qb, qc - lo_r**2)  # inside the inner circle: excluded
+    piece1 = (s_lo, np.minimum(s_hi, in_lo))
+    piece2 = (np.maximum(s_lo, in_hi), s_hi)
+    no_inner = in_lo > in_hi  # the facet line misses the inner disc
+    ok1 = no_inner & (s_lo <= s_hi) | (piece1[0] <= piece1[1])
+    ok2 = ~no_inner & (piece2[0] <= piece2[1])
+    hit = side & (ok1 | ok2) & np.isfinite(d)
+    # Rank: the sector point closest to the axis, then its range error.
+    s_mid = np.clip(-(A * D).sum(-1) / np.maximum(qa, 1e-300), 0, 1)
+    lo_all = np.where(no_inner, s_lo, np.where(piece1[0] <= piece1[1], piece1[0], piece2[0]))
+    hi_all = np.where(no_inner, s_hi, np.where(piece2[0] <= piece2[1], piece2[1], piece1[1]))
+    s_star = np.clip(s_mid, lo_all, hi_all)
+    P = A + s_star[..., None] * D
+    gap = np.where(hit, np.abs(np.sqrt((P**2).sum(-1)) - d), np.inf)
+    return hit, gap
+
+
+def _linear_ge(c0: np.ndarray, c1: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Restrict ``[lo, hi]`` to ``c0 + c1 s ≥ 0``."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        root = -c0 / c1
+    lo = np.where(c1 > 0, np.maximum(lo, root), lo)
+    hi = np.where(c1 < 0, np.minimum(hi, root), hi)
+    never = (c1 == 0) & (c0 < 0)
+    return np.where(never, 1.0, lo), np.where(never, 0.0, hi)
+
+
+def _quadratic_le(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Interval of ``s`` with ``a s² + b s + c ≤ 0`` for ``a > 0`` (empty: lo > hi)."""
+    disc = b * b - 4 * a * c
+    with np.errstate(invalid="ignore", divide="ignore"):
+        r = np.sqrt(np.maximum(disc, 0.0))
+        lo = (-b - r) / (2 * a)
+        hi = (-b + r) / (2 * a)
+    empty = disc < 0
+    return np.where(empty, 1.0, lo), np.where(empty, 0.0, hi)
+
+
+def explain(facets: np.ndarray, scan: Scan, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each reading, the facet that best explains it at ``pose`` (``-1``: none).
+
+    Returns
+    -------
+    facet, consistent
+        ``(n,)`` facet index per reading and ``(n,)`` bool.
+    """
+    hit, gap = sector_hits(facets, scan, pose)
+    best = np.argmin(gap, axis=1) if gap.shape[1] else np.zeros(len(scan), dtype=int)
+    consistent = hit.any(axis=1)
+    return np.where(consistent, best, -1), consistent

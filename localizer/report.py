@@ -1,0 +1,176 @@
+"""Summaries and box lists of a range localization, as plain data and text.
+
+The summary is the contract of SPEC.md: hypotheses with pose, bounds,
+volumes, counts and matching; run figures; and an echo of the inputs so that a
+result file explains itself.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from localizer.maps import Map
+from localizer.outputs import to_json
+from localizer.rangeloc import RangeLocalization
+from localizer.scans import Scan
+
+
+def _pose(p: np.ndarray) -> dict[str, float]:
+    return {"x": float(p[0]), "y": float(p[1]), "theta": float(np.mod(p[2], 2 * np.pi))}
+
+
+def summary(
+    result: RangeLocalization, m: Map, scan: Scan, inputs: dict[str, Any], timings: bool = True
+) -> dict[str, Any]:
+    """The JSON-ready summary of a run.
+
+    Parameters
+    ----------
+    result
+        The localization.
+    m, scan
+        The map and scan it used.
+    inputs
+        Echo of the inputs (file names, options), put under ``"inputs"``.
+    timings
+        Include wall times (leave out for byte-identical outputs).
+    """
+    pav = result.paving
+    hyps = []
+    for k, h in enumerate(result.hypotheses):
+        matching = []
+        for i in range(len(scan)):
+            if not np.isfinite(scan.ranges[i]):
+                continue
+            f = int(h.facet[i])
+            matching.append(
+                {
+                    "beam": i,
+                    "sensor": scan.sensors[i],
+                    "range": float(scan.ranges[i]),
+                    "facet": f if f >= 0 else None,
+                    "facet_label": m.facet_labels[f] if 0 <= f < len(m.facet_labels) else None,
+                }
+            )
+        hyps.append(
+            {
+                "id": k,
+                "pose": _pose(h.pose),
+                "pose_feasible": h.pose_feasible,
+                "bounds": {
+                    "x": list(h.x),
+                    "y": list(h.y),
+                    "theta": {"from": h.theta_from, "width": h.theta_width},
+                },
+                "volume": h.volume,
+                "inside_volume": h.inside_volume,
+                "boxes": {"inside": h.inside_boxes, "boundary": h.boundary_boxes},
+                "matching": matching,
+                "outliers": [
+                    i for i in range(len(scan)) if np.isfinite(scan.ranges[i]) and not h.consistent[i]
+                ],
+            }
+        )
+    stats: dict[str, Any] = {
+        "complete": pav.complete,
+        "stop_reason": pav.stats.stop_reason,
+        "boxes_processed": pav.stats.boxes_processed,
+        "max_depth": pav.stats.max_depth,
+        "inside_boxes": int(pav.inside.sum()),
+        "boundary_boxes": int((~pav.inside).sum()),
+        "outer_volume": pav.outer_volume,
+        "inside_volume": pav.inside_volume,
+    }
+    if timings:
+        stats["solver_time_s"] = round(pav.stats.time_s, 6)
+        stats["postprocess_time_s"] = round(result.postprocess_s, 6)
+    d = pav.domain
+    return {
+        "command": "sivia",
+        "status": "feasible" if len(pav.boxes) else "empty",
+        "hypotheses": hyps,
+        "stats": stats,
+        "inputs": {
+            **inputs,
+            "map": m.name,
+            "facets": len(m.facets),
+            "beams": len(scan),
+            "beams_used": int(scan.has_return.sum()),
+            "no_return": int((~scan.has_return).sum()),
+            "warnings": list(scan.warnings),
+            "domain": {"x": [d[0], d[1]], "y": [d[2], d[3]], "theta": [d[4], d[5]]},
+            "eps": result.options.eps,
+            "eps_theta": result.options.eps_theta,
+            "outliers": result.options.outliers,
+            "max_boxes": result.options.max_boxes,
+            "time_limit": result.options.time_limit,
+        },
+    }
+
+
+def summary_json(doc: dict[str, Any]) -> str:
+    """The summary as JSON text."""
+    return to_json(doc)
+
+
+def summary_text(doc: dict[str, Any]) -> str:
+    """The summary as a table for people."""
+    st, inp = doc["stats"], doc["inputs"]
+    lines = [
+        f"map {inp['map']} ({inp['facets']} facets), {inp['beams_used']} of {inp['beams']} readings used, "
+        f"outliers allowed {inp['outliers']}",
+        f"paving: {'complete' if st['complete'] else 'INCOMPLETE (' + st['stop_reason'] + ')'}, "
+        f"{st['boxes_processed']} boxes processed, {st['inside_boxes']} inside, "
+        f"{st['boundary_boxes']} boundary"
+        + (f", {st['solver_time_s']:.3f} s" if "solver_time_s" in st else ""),
+        f"volume: outer {st['outer_volume']:.6g} m²·rad, inside {st['inside_volume']:.6g} m²·rad",
+        "",
+    ]
+    if not doc["hypotheses"]:
+        lines.append(
+            "no feasible pose: the readings cannot be explained (allow more outliers or wider bounds)"
+        )
+    else:
+        lines.append(
+            f"{'hyp':>3}  {'x':>8} {'y':>8} {'theta°':>8}   {'x range':>17} {'y range':>17} "
+            f"{'theta arc°':>15} {'volume':>10} {'inside':>6} {'bound.':>6} {'outl.':>5}"
+        )
+        for h in doc["hypotheses"]:
+            p, b = h["pose"], h["bounds"]
+            t0 = math.degrees(b["theta"]["from"])
+            t1 = t0 + math.degrees(b["theta"]["width"])
+            lines.append(
+                f"{h['id']:>3}  {p['x']:8.3f} {p['y']:8.3f} {math.degrees(p['theta']):8.2f}   "
+                f"{b['x'][0]:8.3f}:{b['x'][1]:<8.3f} {b['y'][0]:8.3f}:{b['y'][1]:<8.3f} "
+                f"{t0:7.1f}:{t1:<7.1f} {h['volume']:10.3g} {h['boxes']['inside']:6d} "
+                f"{h['boxes']['boundary']:6d} {len(h['outliers']):5d}"
+            )
+    return "\n".join(lines) + "\n"
+
+
+BOX_COLUMNS = ("x_lo", "x_hi", "y_lo", "y_hi", "theta_lo", "theta_hi", "status", "component")
+
+
+def boxes_rows(result: RangeLocalization) -> list[list[Any]]:
+    """One row per box: the six bounds, ``inside``/``boundary``, hypothesis id."""
+    pav = result.paving
+    status = np.where(pav.inside, "inside", "boundary").tolist()
+    return [
+        [*bounds, st, comp]
+        for bounds, st, comp in zip(pav.boxes.tolist(), status, result.labels.tolist(), strict=True)
+    ]
+
+
+def boxes_csv(result: RangeLocalization) -> str:
+    """The paving as CSV (floats in their shortest round-trip form)."""
+    lines = [",".join(BOX_COLUMNS)]
+    lines += [",".join(map(repr, row[:6])) + f",{row[6]},{row[7]}" for row in boxes_rows(result)]
+    return "\n".join(lines) + "\n"
+
+
+def boxes_json(result: RangeLocalization) -> str:
+    """The paving as JSON: ``{"columns": [...], "boxes": [[...], ...]}``."""
+    return to_json({"columns": list(BOX_COLUMNS), "boxes": boxes_rows(result)}, indent=None)

@@ -1,0 +1,332 @@
+"""Guaranteed tests of the sector model over boxes of poses (METHOD.md §1.4).
+
+For a box of poses ``[x] × [y] × [θ]``, a beam ``i`` and a facet ``j``:
+
+- :func:`never` proves that for **no** pose of the box does the crown sector of
+  radii ``[ρ]`` touch the facet from its reflecting side;
+- :func:`always` proves that for **every** pose of the box it does, with a
+  witness point of the facet that lies in every pose's sector.
+
+Both work on flat arrays of (box, beam, facet) triples, so that the solver
+evaluates only what is still open. Everything is computed in the facet's frame
+(abscissa ``u`` along ``A → B``, ordinate ``v`` along the left normal), in
+interval arithmetic rounded outwards. A facet is represented by the line
+through ``A`` at the float angle ``at`` with length ``L``; the slack ``η`` covers
+the difference from the exact segment ``A B`` (far below a micrometre).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from localizer import interval as iv
+from localizer.interval import Interval
+
+# Geometric slack (m) covering float representation of facets and witnesses.
+ETA = 1e-9
+
+
+@dataclass(frozen=True)
+class FacetTable:
+    """Per-facet constants, precomputed once per map.
+
+    Attributes
+    ----------
+    a, b
+        ``(m, 2)`` end points.
+    length
+        ``(m,)`` lengths ``L``.
+    angle
+        ``(m,)`` direction angles ``at`` of ``A → B`` (float).
+    cos, sin
+        Enclosures of ``cos(at)`` and ``sin(at)``.
+    """
+
+    a: np.ndarray
+    b: np.ndarray
+    length: np.ndarray
+    angle: np.ndarray
+    cos: Interval
+    sin: Interval
+
+    @staticmethod
+    def from_facets(facets: np.ndarray) -> FacetTable:
+        """Build the table from ``(m, 4)`` facets ``ax, ay, bx, by``."""
+        f = np.asarray(facets, dtype=float).reshape(-1, 4)
+        a, b = f[:, :2], f[:, 2:]
+        d = b - a
+        angle = np.arctan2(d[:, 1], d[:, 0])
+        return FacetTable(
+            a=a,
+            b=b,
+            length=np.hypot(d[:, 0], d[:, 1]),
+            angle=angle,
+            cos=iv.cos(Interval.point(angle)),
+            sin=iv.sin(Interval.point(angle)),
+        )
+
+
+@dataclass(frozen=True)
+class BeamTable:
+    """Per-beam constants for the beams the solver uses.
+
+    Attributes
+    ----------
+    mount_r, mount_phi
+        Sensor mount in polar form in the robot frame.
+    alpha
+        Beam direction in the robot frame.
+    gamma
+        Half-aperture.
+    rho_lo, rho_hi
+        Radius interval of the crown sector, ``[d - δ, d + δ]`` (``rho_lo ≥ 0``).
+    """
+
+    mount_r: np.ndarray
+    mount_phi: np.ndarray
+    alpha: np.ndarray
+    gamma: np.ndarray
+    rho_lo: np.ndarray
+    rho_hi: np.ndarray
+
+    @staticmethod
+    def from_arrays(
+        mounts: np.ndarray, alpha: np.ndarray, gamma: np.ndarray, rho_lo: np.ndarray, rho_hi: np.ndarray
+    ) -> BeamTable:
+        """Build the table; the mount radius is rounded up so that ``[r·cos, r·sin]`` encloses the mount."""
+        mounts = np.asarray(mounts, dtype=float).reshape(-1, 2)
+        r = np.nextafter(np.hypot(mounts[:, 0], mounts[:, 1]), np.inf)
+        r = np.where(np.any(mounts != 0, axis=1), r, 0.0)
+        return BeamTable(
+            mount_r=r,
+            mount_phi=np.arctan2(mounts[:, 1], mounts[:, 0]),
+            alpha=np.asarray(alpha, dtype=float),
+            gamma=np.asarray(gamma, dtype=float),
+            rho_lo=np.maximum(np.asarray(rho_lo, dtype=float), 0.0),
+            rho_hi=np.asarray(rho_hi, dtype=float),
+        )
+
+
+@dataclass(frozen=True)
+class TripleFrame:
+    """Sensor position and beam directions of triples, in each facet's frame.
+
+    Attributes
+    ----------
+    u, v
+        Sensor abscissa and ordinate (``v ≥ 0`` on the reflecting side).
+    psi
+        Beam directions relative to the facet direction, ``θ + α − at + [−γ, γ]``.
+    sin_psi, cos_psi
+        Their sine and cosine.
+    theta
+        Heading interval of the box.
+    tx, ty
+        World position of the sensor.
+    """
+
+    u: Interval
+    v: Interval
+    psi: Interval
+    sin_psi: Interval
+    cos_psi: Interval
+    theta: Interval
+    tx: Interval
+    ty: Interval
+
+
+def triple_frame(
+    boxes: np.ndarray, beams: BeamTable, facets: FacetTable, b: np.ndarray, i: np.ndarray, j: np.ndarray
+) -> TripleFrame:
+    """Evaluate sensor and beam geometry for triples ``(b, i, j)``.
+
+    ``boxes`` is ``(N, 6)``: ``x_lo, x_hi, y_lo, y_hi, theta_lo, theta_hi``.
+    """
+    bx = boxes[b]
+    x = Interval(bx[:, 0], bx[:, 1])
+    y = Interval(bx[:, 2], bx[:, 3])
+    theta = Interval(bx[:, 4], bx[:, 5])
+    ax, ay = facets.a[j, 0], facets.a[j, 1]
+    ct, st = facets.cos[j], facets.sin[j]
+    at = Interval.point(facets.angle[j])
+    r = beams.mount_r[i]
+    # Mount offset as r·(cos, sin)(θ + φm): one trig call, no dependency between terms.
+    w = theta + Interval.point(beams.mount_phi[i])
+    wx, wy = iv.cos(w).scale(r), iv.sin(w).scale(r)
+    tx, ty = x + wx, y + wy
+    dx, dy = tx - ax, ty - ay
+    u = dx * ct + dy * st
+    v = dy * ct - dx * st
+    gamma = beams.gamma[i]
+    psi = theta + Interval.point(beams.alpha[i]) - at + Interval(-gamma, gamma)
+    return TripleFrame(u, v, psi, iv.sin(psi), iv.cos(psi), theta, tx, ty)
+
+
+def never(frame: TripleFrame, rho: Interval, length: np.ndarray, check_side: bool = True) -> np.ndarray:
+    """Mask of triples for which no pose's sector of radii ``rho`` meets the facet.
+
+    Parameters
+    ----------
+    frame
+        Geometry of the triples (:func:`triple_frame`).
+    rho
+        Radius interval per triple (``lo ≥ 0``).
+    length
+        Facet length per triple.
+    check_side
+        Require the sensor on the reflecting side (the sector model); ``False``
+        for a facet that blocks from both sides (the cone model's free sector).
+    """
+    v, s = frame.v, frame.sin_psi
+    out = np.zeros(v.lo.shape, dtype=bool)
+    if check_side:
+        out |= v.hi < -ETA
+    else:
+        # Seen from the back, mirror the frame: v → −v and sin ψ → −sin ψ.
+        flip = v.hi < 0
+        v = Interval(np.where(flip, -v.hi, v.lo), np.where(flip, -v.lo, v.hi))
+        s = Interval(np.where(flip, -s.hi, s.lo), np.where(flip, -s.lo, s.hi))
+    # The beam meets the facet's line where v + ρ sin ψ = 0.
+    on_line = v + rho * s
+    out |= (on_line.lo > ETA) | (on_line.hi < -ETA)
+    # Radius at which the line is met, for v ≥ 0 and sin ψ < 0: ρ* = v / (−sin ψ).
+    s1 = np.maximum(-s.hi, 0.0)
+    s2 = -s.lo
+    v_lo = np.maximum(v.lo, 0.0) - ETA
+    v_hi = v.hi + ETA
+    with np.errstate(divide="ignore", invalid="ignore"):
+        hit_lo = np.where(
+            s2 > 0, np.nextafter(np.maximum(v_lo, 0.0) / np.where(s2 > 0, s2, 1.0), -np.inf), 0.0
+        )
+        hit_hi = np.where(s1 > 0, np.nextafter(v_hi / np.where(s1 > 0, s1, 1.0), np.inf), np.inf)
+    hit_lo = np.where(np.isfinite(hit_lo), np.maximum(hit_lo, 0.0), 0.0)
+    # The bracket holds for the v ≥ 0 part; with the side condition the rest is
+    # infeasible anyway, without it (two-sided) only a box wholly on one side qualifies.
+    usable = v.hi >= -ETA if check_side else v.lo >= -ETA
+    rho_c = Interval(
+        np.where(usable, np.maximum(rho.lo, hit_lo), rho.lo),
+        np.where(usable, np.minimum(rho.hi, hit_hi), rho.hi),
+    )
+    out |= usable & (rho_c.lo > rho_c.hi)
+    rho_c = Interval(np.minimum(rho_c.lo, rho_c.hi), rho_c.hi)
+    abscissa = frame.u + rho_c * frame.cos_psi
+    out |= (abscissa.hi < -ETA) | (abscissa.lo > length + ETA)
+    return out
+
+
+def witness_points(
+    boxes: np.ndarray,
+    beams: BeamTable,
+    facets: FacetTable,
+    b: np.ndarray,
+    i: np.ndarray,
+    j: np.ndarray,
+) -> np.ndarray:
+    """Candidate witness abscissae ``s ∈ [0, 1]`` on each facet, shape ``(K, 3)``.
+
+    Taken where the central beam and the two half-way beams of the box's mid
+    pose meet the facet's line (a choice, not a proof: :func:`always` proves).
+    """
+    bx = boxes[b]
+    xm, ym, tm = 0.5 * (bx[:, 0] + bx[:, 1]), 0.5 * (bx[:, 2] + bx[:, 3]), 0.5 * (bx[:, 4] + bx[:, 5])
+    r, phm = beams.mount_r[i], beams.mount_phi[i]
+    tx = xm + r * np.cos(tm + phm)
+    ty = ym + r * np.sin(tm + phm)
+    at = facets.angle[j]
+    ca, sa = np.cos(at), np.sin(at)
+    dx, dy = tx - facets.a[j, 0], ty - facets.a[j, 1]
+    u0, v0 = dx * ca + dy * sa, dy * ca - dx * sa
+    length = facets.length[j]
+    out = np.empty((len(b), 3))
+    gamma = beams.gamma[i]
+    for k, frac in enumerate((0.0, -0.5, 0.5)):
+        psi = tm + beams.alpha[i] - at + frac * gamma
+        sp, cp = np.sin(psi), np.cos(psi)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rho = np.where(sp < -1e-12, -v0 / sp, np.nan)
+            s = (u0 + rho * cp) / length
+        out[:, k] = np.where(np.isfinite(s), np.clip(s, 0.0, 1.0), 0.5)
+    return out
+
+
+def always(
+    frame: TripleFrame,
+    beams: BeamTable,
+    facets: FacetTable,
+    i: np.ndarray,
+    j: np.ndarray,
+    rho: Interval,
+    witnesses: np.ndarray,
+) -> np.ndarray:
+    """Mask of triples for which every pose's sector of radii ``rho`` holds a witness of the facet.
+
+    For one witness ``P`` the proof is: the sensor is on the reflecting side,
+    ``|P − T|`` lies in ``rho`` shrunk by ``η``, and the bearing of ``P`` from
+    ``T`` minus ``θ + α`` lies in ``[−γ, γ]`` shrunk by ``η/ρ``, all over the box.
+    """
+    ok_side = frame.v.lo >= ETA
+    result = np.zeros(len(i), dtype=bool)
+    alpha = Interval.point(beams.alpha[i])
+    gamma = beams.gamma[i]
+    rho_in = Interval(rho.lo + 2 * ETA, rho.hi - 2 * ETA)
+    ang_slack = 2 * ETA / np.maximum(rho.lo, ETA)
+    a, d = facets.a[j], facets.b[j] - facets.a[j]
+    tmx, tmy = frame.tx.mid, frame.ty.mid
+    for k in range(witnesses.shape[1]):
+        todo = ok_side & ~result
+        if not todo.any():
+            break
+        s = witnesses[:, k]
+        px, py = a[:, 0] + s * d[:, 0], a[:, 1] + s * d[:, 1]
+        dx, dy = Interval.point(px) - frame.tx, Interval.point(py) - frame.ty
+        dist = iv.sqrt(iv.sqr(dx) + iv.sqr(dy))
+        ok = dist.within(rho_in)
+        phi0 = np.arctan2(py - tmy, px - tmx)
+        c0, s0 = iv.cos(Interval.point(phi0)), iv.sin(Interval.point(phi0))
+        along = dx * c0 + dy * s0
+        across = dy * c0 - dx * s0
+        ok &= along.lo > 0
+        offset = iv.atan(iv.divide_positive(across, along))
+        rel = iv.reduce_angle(Interval.point(phi0) + offset - frame.theta - alpha)
+        ok &= (rel.lo >= -gamma + ang_slack) & (rel.hi <= gamma - ang_slack)
+        result |= todo & ok
+    return result
+
+
+def contract_xy(
+    frame: TripleFrame, beams: BeamTable, facets: FacetTable, i: np.ndarray, j: np.ndarray, rho: Interval
+) -> tuple[Interval, Interval]:
+    """Positions ``(x, y)`` of the box from which beam ``i`` can meet facet ``j``.
+
+    The sensor must lie where the facet, seen back along the beam, puts it: in
+    the facet's frame ``v ∈ −ρ sin ψ`` (``v ≥ 0``) and ``u ∈ [0, L] − ρ cos ψ``.
+    The bounding box of that parallelogram, minus the mount offset, intersected
+    with the box, encloses every feasible robot position for this pair.
+
+    Returns
+    -------
+    x, y
+        Contracted enclosures per triple (possibly empty, ``lo > hi``).
+    """
+    ETA_I = Interval(np.full(len(i), -ETA), np.full(len(i), ETA))
+    v_need = (rho * -frame.sin_psi).intersect(Interval(np.zeros(len(i)), np.full(len(i), np.inf)))
+    v_new = frame.v.intersect(v_need + ETA_I)
+    u_need = Interval(np.zeros(len(i)), facets.length[j]) - rho * frame.cos_psi
+    u_new = frame.u.intersect(u_need + ETA_I)
+    empty = v_new.is_empty() | u_new.is_empty()
+    ct, st = facets.cos[j], facets.sin[j]
+    # Guard the empty cases so that no NaN reaches the arithmetic.
+    v_new = Interval(np.where(empty, 0.0, v_new.lo), np.where(empty, 0.0, v_new.hi))
+    u_new = Interval(np.where(empty, 0.0, u_new.lo), np.where(empty, 0.0, u_new.hi))
+    tx = u_new * ct - v_new * st + facets.a[j, 0]
+    ty = u_new * st + v_new * ct + facets.a[j, 1]
+    tx, ty = tx.intersect(frame.tx), ty.intersect(frame.ty)
+    w = frame.theta + Interval.point(beams.mount_phi[i])
+    r = beams.mount_r[i]
+    x = tx - iv.cos(w).scale(r)
+    y = ty - iv.sin(w).scale(r)
+    x = Interval(np.where(empty, np.inf, x.lo), np.where(empty, -np.inf, x.hi))
+    y = Interval(np.where(empty, np.inf, y.lo), np.where(empty, -np.inf, y.hi))
+    return x, y

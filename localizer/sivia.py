@@ -1,0 +1,340 @@
+"""Set inversion via interval analysis (SIVIA) with q-relaxed intersection.
+
+``sivia(facets, scan, domain, options)`` brackets the set ``Q`` of poses
+consistent with at least ``n − n_o`` readings between the inside boxes and
+inside ∪ boundary (METHOD.md §1.5). The frontier is processed in batches of
+boxes as flat arrays; each box carries, per beam, whether it is already
+proven consistent or inconsistent, and the facets not yet proven out
+("candidates"), so a child only evaluates what its parent left open.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from localizer.errors import InputError
+from localizer.interval import Interval
+from localizer.paving import Paving, SolveStats
+from localizer.scans import Scan
+from localizer.sector import BeamTable, FacetTable, always, contract_xy, never, triple_frame, witness_points
+
+OPEN, CONSISTENT, INCONSISTENT = 0, 1, -1
+FULL_TURN_HI = float(np.nextafter(2 * np.pi, np.inf))
+
+
+@dataclass(frozen=True)
+class SiviaOptions:
+    """Precision, robustness and budgets of a run.
+
+    Attributes
+    ----------
+    eps
+        Precision in x and y (m): boxes narrower than this are not bisected.
+    eps_theta
+        Precision in heading (rad).
+    outliers
+        ``n_o``, the number of readings allowed to be wrong.
+    max_boxes
+        Stop (with a valid, flagged outer approximation) after evaluating this many boxes.
+    time_limit
+        Stop after this many seconds, likewise; ``None`` for no limit.
+    batch_boxes
+        Boxes evaluated together; bounds memory with ``batch_triples``.
+    batch_triples
+        Beam × facet tests held at once.
+    contract
+        Shrink boxes in ``x, y`` to where enough beams can hold before bisecting.
+    """
+
+    eps: float = 0.02
+    eps_theta: float = math.radians(1.0)
+    outliers: int = 0
+    max_boxes: int = 5_000_000
+    time_limit: float | None = None
+    batch_boxes: int = 65536
+    batch_triples: int = 4_000_000
+    contract: bool = True
+
+
+@dataclass(frozen=True)
+class Progress:
+    """What a progress callback receives after each batch."""
+
+    boxes_processed: int
+    frontier: int
+    inside: int
+    boundary: int
+    elapsed_s: float
+
+
+@dataclass
+class _Batch:
+    boxes: np.ndarray  # (N, 6)
+    state: np.ndarray  # (N, n) int8
+    tb: np.ndarray  # triples: box, beam, facet
+    ti: np.ndarray
+    tj: np.ndarray
+    depth: int
+
+
+def full_domain(
+    bounds: tuple[float, float, float, float], theta: tuple[float, float] | None = None
+) -> np.ndarray:
+    """The search box ``(6,)`` from x/y bounds and a heading range (full turn by default)."""
+    t0, t1 = (0.0, FULL_TURN_HI) if theta is None else theta
+    return np.array([bounds[0], bounds[1], bounds[2], bounds[3], t0, t1], dtype=float)
+
+
+def is_full_turn(domain: np.ndarray) -> bool:
+    """Whether the domain's heading range covers a whole turn."""
+    return bool(domain[5] - domain[4] >= 2 * np.pi)
+
+
+def _beam_table(scan: Scan) -> tuple[BeamTable, np.ndarray]:
+    used = np.flatnonzero(scan.has_return)
+    d, delta = scan.ranges[used], scan.range_errors[used]
+    beams = BeamTable.from_arrays(
+        scan.mounts[used],
+        scan.angles[used],
+        scan.half_widths[used],
+        np.nextafter(d - delta, -np.inf),
+        np.nextafter(d + delta, np.inf),
+    )
+    return beams, used
+
+
+def sivia(
+    facets: np.ndarray,
+    scan: Scan,
+    domain: np.ndarray,
+    options: SiviaOptions | None = None,
+    progress: Callable[[Progress], None] | None = None,
+) -> Paving:
+    """Pave the poses consistent with ``scan`` in the map ``facets`` (sector model).
+
+    Parameters
+    ----------
+    facets
+        ``(m, 4)`` oriented facets.
+    scan
+        The readings; beams without a return carry no constraint here.
+    domain
+        ``(6,)`` search box ``x_lo, x_hi, y_lo, y_hi, theta_lo, theta_hi``.
+    options
+        Precision, ``n_o`` and budgets.
+    progress
+        Called after each batch (for progress reports).
+
+    Returns
+    -------
+    Paving
+        ``inside ⊆ Q ⊆ inside ∪ boundary``; ``stats.stop_reason`` says whether it is complete.
+
+    Raises
+    ------
+    InputError
+        If the options are invalid for this scan.
+    """
+    opt = options or SiviaOptions()
+    start = time.perf_counter()
+    beams, used = _beam_table(scan)
+    n = len(used)
+    if n == 0:
+        raise InputError("no reading with a return: nothing to localize with")
+    if opt.outliers >= n:
+        raise InputError(f"--outliers {opt.outliers} leaves no reading to trust ({n} readings)")
+    table = FacetTable.from_facets(facets)
+    m = len(facets)
+    if m == 0:
+        raise InputError("map has no facets")
+    domain = np.asarray(domain, dtype=float)
+    scale = np.array([opt.eps, opt.eps, opt.eps_theta])
+    n_o = opt.outliers
+    root = _Batch(
+        boxes=domain[None, :].copy(),
+        state=np.zeros((1, n), dtype=np.int8),
+        tb=np.zeros(n * m, dtype=np.int64),
+        ti=np.repeat(np.arange(n), m),
+        tj=np.tile(np.arange(m), n),
+        depth=0,
+    )
+    stack = [root]
+    kept_boxes: list[np.ndarray] = []
+    kept_inside: list[np.ndarray] = []
+    processed = pair_tests = max_depth = 0
+    n_inside = n_boundary = 0
+    stop = "complete"
+    while stack:
+        batch = stack.pop()
+        if len(batch.boxes) > opt.batch_boxes or (len(batch.tb) > opt.batch_triples and len(batch.boxes) > 1):
+            stack.extend(_split_batch(batch))
+            continue
+        processed += len(batch.boxes)
+        pair_tests += 2 * len(batch.tb)
+        max_depth = max(max_depth, batch.depth)
+        inside, undecided = _evaluate(batch, beams, table, n, n_o, opt.contract)
+        small = np.all((batch.boxes[:, 1::2] - batch.boxes[:, 0::2]) <= scale, axis=1)
+        final = undecided & small
+        split = undecided & ~small
+        kept_boxes += [batch.boxes[inside], batch.boxes[final]]
+        kept_inside += [np.ones(int(inside.sum()), bool), np.zeros(int(final.sum()), bool)]
+        n_inside += int(inside.sum())
+        n_boundary += int(final.sum())
+        elapsed = time.perf_counter() - start
+        n_split = int(split.sum())
+        over_budget = processed + 2 * n_split > opt.max_boxes
+        over_time = opt.time_limit is not None and elapsed > opt.time_limit
+        if n_split and (over_budget or over_time):
+            stop = "max_boxes" if over_budget else "time_limit"
+            kept_boxes.append(batch.boxes[split])
+            kept_inside.append(np.zeros(n_split, bool))
+            for rest in stack:
+                kept_boxes.append(rest.boxes)
+                kept_inside.append(np.zeros(len(rest.boxes), bool))
+            stack.clear()
+            break
+        if n_split:
+            stack.append(_bisect(batch, split, scale))
+        if progress is not None:
+            frontier = sum(len(b.boxes) for b in stack)
+            progress(Progress(processed, frontier, n_inside, n_boundary, elapsed))
+    boxes = np.concatenate(kept_boxes) if kept_boxes else np.zeros((0, 6))
+    inside_mask = np.concatenate(kept_inside) if kept_inside else np.zeros(0, bool)
+    stats = SolveStats(
+        boxes_processed=processed,
+        max_depth=max_depth,
+        time_s=time.perf_counter() - start,
+        stop_reason=stop,
+        pair_tests=pair_tests,
+    )
+    return Paving(boxes=boxes, inside=inside_mask, domain=domain, periodic=is_full_turn(domain), stats=stats)
+
+
+def _evaluate(
+    batch: _Batch, beams: BeamTable, table: FacetTable, n: int, n_o: int, contract: bool
+) -> tuple[np.ndarray, np.ndarray]:
+    """Update the batch's beam states and candidates; return inside and undecided masks."""
+    boxes, state = batch.boxes, batch.state
+    b, i, j = batch.tb, batch.ti, batch.tj
+    if len(b):
+        frame = triple_frame(boxes, beams, table, b, i, j)
+        rho = Interval(beams.rho_lo[i], beams.rho_hi[i])
+        out = never(frame, rho, table.length[j])
+        keep = ~out
+        b, i, j = b[keep], i[keep], j[keep]
+        frame = _select(frame, keep)
+        rho = rho[keep]
+    # A beam with no candidate facet left is inconsistent for the whole box.
+    has = np.zeros(state.shape, dtype=bool)
+    has[b, i] = True
+    state[(state == OPEN) & ~has] = INCONSISTENT
+    outside = (state == INCONSISTENT).sum(axis=1) > n_o
+    if len(b):
+        live = ~outside[b]
+        b, i, j, rho = b[live], i[live], j[live], rho[live]
+        frame = _select(frame, live)
+        wit = witness_points(boxes, beams, table, b, i, j)
+        proven = always(frame, beams, table, i, j, rho, wit)
+        state[b[proven], i[proven]] = CONSISTENT
+        still = state[b, i] == OPEN
+        if contract:
+            cx, cy = contract_xy(frame, beams, table, i, j, rho)
+            outside |= _q_relaxed_contract(boxes, state, b[still], i[still], cx[still], cy[still], n - n_o)
+        b, i, j = b[still], i[still], j[still]
+    batch.tb, batch.ti, batch.tj = b, i, j
+    inside = ~outside & ((state == CONSISTENT).sum(axis=1) >= n - n_o)
+    return inside, ~outside & ~inside
+
+
+def _q_relaxed_contract(
+    boxes: np.ndarray, state: np.ndarray, b: np.ndarray, i: np.ndarray, cx: Interval, cy: Interval, q: int
+) -> np.ndarray:
+    """Shrink x and y of each box to where at least ``q`` beams can hold; in place.
+
+    Per beam the enclosure is the hull over its candidate facets (the box itself
+    for a beam already proven consistent, nothing for one proven inconsistent).
+    A point can satisfy ``q`` beams only if ``q`` enclosures reach it, so the new
+    lower bound is the ``q``-th smallest lower bound, the upper the ``q``-th largest.
+
+    Returns
+    -------
+    emptied
+        ``(N,)`` bool: boxes contracted to nothing.
+    """
+    N, n = state.shape
+    emptied = np.zeros(N, dtype=bool)
+    for dim, c in ((0, cx), (1, cy)):
+        lo = np.full((N, n), np.inf)
+        hi = np.full((N, n), -np.inf)
+        np.minimum.at(lo, (b, i), c.lo)
+        np.maximum.at(hi, (b, i), c.hi)
+        cons = state == CONSISTENT
+        lo = np.where(cons, boxes[:, [2 * dim]], lo)
+        hi = np.where(cons, boxes[:, [2 * dim + 1]], hi)
+        q_lo = np.partition(lo, q - 1, axis=1)[:, q - 1]
+        q_hi = -np.partition(-hi, q - 1, axis=1)[:, q - 1]
+        new_lo = np.maximum(boxes[:, 2 * dim], q_lo)
+        new_hi = np.minimum(boxes[:, 2 * dim + 1], q_hi)
+        emptied |= new_lo > new_hi
+        ok = ~emptied
+        boxes[ok, 2 * dim] = new_lo[ok]
+        boxes[ok, 2 * dim + 1] = new_hi[ok]
+    return emptied
+
+
+def _select(frame: object, mask: np.ndarray) -> object:
+    from dataclasses import fields, replace
+
+    return replace(frame, **{f.name: getattr(frame, f.name)[mask] for f in fields(frame)})  # type: ignore[arg-type]
+
+
+def _split_batch(batch: _Batch) -> list[_Batch]:
+    """Halve a batch by boxes (to bound memory); triples follow their boxes."""
+    half = len(batch.boxes) // 2
+    parts = []
+    for lo, hi in ((half, len(batch.boxes)), (0, half)):
+        sel = (batch.tb >= lo) & (batch.tb < hi)
+        parts.append(
+            _Batch(
+                boxes=batch.boxes[lo:hi],
+                state=batch.state[lo:hi],
+                tb=batch.tb[sel] - lo,
+                ti=batch.ti[sel],
+                tj=batch.tj[sel],
+                depth=batch.depth,
+            )
+        )
+    return parts
+
+
+def _bisect(batch: _Batch, split: np.ndarray, scale: np.ndarray) -> _Batch:
+    """Children of the boxes selected by ``split``, inheriting states and candidates."""
+    parents = batch.boxes[split]
+    widths = (parents[:, 1::2] - parents[:, 0::2]) / scale
+    dim = np.argmax(widths, axis=1)
+    rows = np.arange(len(parents))
+    lo, hi = parents[rows, 2 * dim], parents[rows, 2 * dim + 1]
+    mid = 0.5 * (lo + hi)
+    left, right = parents.copy(), parents.copy()
+    left[rows, 2 * dim + 1] = mid
+    right[rows, 2 * dim] = mid
+    children = np.empty((2 * len(parents), 6))
+    children[0::2], children[1::2] = left, right
+    new_index = np.full(len(batch.boxes), -1, dtype=np.int64)
+    new_index[split] = np.arange(len(parents))
+    keep = split[batch.tb]
+    nb = new_index[batch.tb[keep]]
+    tb = np.stack([2 * nb, 2 * nb + 1], axis=1).ravel()
+    return _Batch(
+        boxes=children,
+        state=np.repeat(batch.state[split], 2, axis=0),
+        tb=tb,
+        ti=np.repeat(batch.ti[keep], 2),
+        tj=np.repeat(batch.tj[keep], 2),
+        depth=batch.depth + 1,
+    )
