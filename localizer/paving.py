@@ -89,11 +89,9 @@ class Paving:
         return float(self.volumes[self.inside].sum())
 
     def contains(self, poses: np.ndarray) -> np.ndarray:
-        """Which poses ``(p, 3)`` lie in some box (``theta`` taken modulo the turn when periodic)."""
+        """Which poses ``(p, 3)`` lie in some box (headings taken modulo a full turn)."""
         poses = np.atleast_2d(np.asarray(poses, dtype=float))
-        theta = poses[:, 2]
-        if self.periodic:
-            theta = self.domain[4] + np.mod(theta - self.domain[4], 2 * np.pi)
+        theta = self.domain[4] + np.mod(poses[:, 2] - self.domain[4], 2 * np.pi)
         out = np.zeros(len(poses), dtype=bool)
         b = self.boxes
         for start in range(0, len(b), 4096):
