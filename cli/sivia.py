@@ -7,9 +7,9 @@ import math
 import sys
 
 import typer
-
 from localize_cli import options
 from localize_cli.errors import state
+
 from localizer.errors import InconsistentDataError, InputError
 from localizer.maps import load_map
 from localizer.outputs import write_text_atomic

@@ -13,6 +13,12 @@ import numpy as np
 TWO_PI = 2 * np.pi
 
 
+def _sorted_unique(a: np.ndarray) -> np.ndarray:
+    """Sorted distinct values (a sort is much faster than hashing here)."""
+    a = np.sort(a)
+    return a[np.concatenate([[True], a[1:] != a[:-1]])] if len(a) else a
+
+
 def _overlap(a: np.ndarray, b: np.ndarray, periodic: bool, tol: float) -> np.ndarray:
     """Whether boxes ``a[k]`` and ``b[k]`` overlap or touch in every dimension."""
     ok = (a[:, 0] <= b[:, 1] + tol) & (b[:, 0] <= a[:, 1] + tol)
@@ -82,7 +88,7 @@ def touching_pairs(
         ct = np.mod(ct, nt)
     ty_span = int(cy.max() - cy.min() + 1) if len(cy) else 1
     key = (ct - (ct.min() if len(ct) else 0)) * ty_span + (cy - (cy.min() if len(cy) else 0))
-    xs_unique = np.unique(boxes[:, 0])
+    xs_unique = _sorted_unique(boxes[:, 0])
     rank_lo = np.searchsorted(xs_unique, boxes[box, 0])
     rank_hi = np.searchsorted(xs_unique, boxes[box, 1] + tol, side="right") - 1
     span = len(xs_unique) + 1
@@ -120,7 +126,7 @@ def touching_pairs(
         return empty, empty
     p_all, q_all = np.concatenate(out_p), np.concatenate(out_q)
     lo, hi = np.minimum(p_all, q_all), np.maximum(p_all, q_all)
-    pair = np.unique(lo * k + hi)
+    pair = _sorted_unique(lo * k + hi)
     return pair // k, pair % k
 
 

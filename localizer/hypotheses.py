@@ -118,8 +118,10 @@ def find_hypotheses(
     used_scan = scan.subset(used)
     need = int(used.sum()) - outliers
     hyps = []
+    by_label = np.argsort(labels, kind="stable")
+    cuts = np.searchsorted(labels[by_label], np.arange(n_comp + 1))
     for c in range(n_comp):
-        sel = labels == c
+        sel = by_label[cuts[c] : cuts[c + 1]]
         b, w = boxes[sel], vol[sel]
         w_safe = w if w.sum() > 0 else np.ones(len(w))
         centre = 0.5 * (b[:, 0::2] + b[:, 1::2])

@@ -86,7 +86,9 @@ def sector_hits(facets: np.ndarray, scan: Scan, pose: np.ndarray) -> tuple[np.nd
     return hit, gap
 
 
-def _linear_ge(c0: np.ndarray, c1: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _linear_ge(
+    c0: np.ndarray, c1: np.ndarray, lo: np.ndarray, hi: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Restrict ``[lo, hi]`` to ``c0 + c1 s ≥ 0``."""
     with np.errstate(divide="ignore", invalid="ignore"):
         root = -c0 / c1

@@ -224,10 +224,12 @@ def witness_points(
     i: np.ndarray,
     j: np.ndarray,
 ) -> np.ndarray:
-    """Candidate witness abscissae ``s ∈ [0, 1]`` on each facet, shape ``(K, 3)``.
+    """Candidate witness abscissae ``s ∈ [0, 1]`` on each facet, shape ``(K, 5)``.
 
-    Taken where the central beam and the two half-way beams of the box's mid
-    pose meet the facet's line (a choice, not a proof: :func:`always` proves).
+    For the box's mid pose: where the central beam meets the facet's line, the
+    two points of the line at the measured range (the circle of radius
+    ``(ρ_lo + ρ_hi)/2``), and where the half-way beams meet it. A choice, not a
+    proof: :func:`always` proves or rejects each.
     """
     bx = boxes[b]
     xm, ym, tm = 0.5 * (bx[:, 0] + bx[:, 1]), 0.5 * (bx[:, 2] + bx[:, 3]), 0.5 * (bx[:, 4] + bx[:, 5])
@@ -239,16 +241,19 @@ def witness_points(
     dx, dy = tx - facets.a[j, 0], ty - facets.a[j, 1]
     u0, v0 = dx * ca + dy * sa, dy * ca - dx * sa
     length = facets.length[j]
-    out = np.empty((len(b), 3))
+    out = np.empty((len(b), 5))
     gamma = beams.gamma[i]
-    for k, frac in enumerate((0.0, -0.5, 0.5)):
-        psi = tm + beams.alpha[i] - at + frac * gamma
-        sp, cp = np.sin(psi), np.cos(psi)
-        with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for k, frac in enumerate((0.0, -0.5, 0.5)):
+            psi = tm + beams.alpha[i] - at + frac * gamma
+            sp, cp = np.sin(psi), np.cos(psi)
             rho = np.where(sp < -1e-12, -v0 / sp, np.nan)
-            s = (u0 + rho * cp) / length
-        out[:, k] = np.where(np.isfinite(s), np.clip(s, 0.0, 1.0), 0.5)
-    return out
+            out[:, 2 * k if k else 0] = (u0 + rho * cp) / length
+        d = 0.5 * (beams.rho_lo[i] + beams.rho_hi[i])
+        half_chord = np.sqrt(d * d - v0 * v0)
+        out[:, 1] = (u0 - half_chord) / length
+        out[:, 3] = (u0 + half_chord) / length
+    return np.where(np.isfinite(out), np.clip(out, 0.0, 1.0), 0.5)
 
 
 def always(
