@@ -49,6 +49,11 @@ class SiviaOptions:
         Beam × facet tests held at once.
     contract
         Shrink boxes in ``x, y`` to where enough beams can hold before bisecting.
+    inherit
+        Children start from their parent's beam decisions and candidate facets
+        (off: every child re-tests every beam against every facet).
+    inside_test
+        Try to prove boxes inside (off: an outer-only paving, every kept box boundary).
     """
 
     eps: float = 0.02
@@ -59,6 +64,8 @@ class SiviaOptions:
     batch_boxes: int = 65536
     batch_triples: int = 4_000_000
     contract: bool = True
+    inherit: bool = True
+    inside_test: bool = True
 
 
 @dataclass(frozen=True)
@@ -177,7 +184,7 @@ def sivia(
         processed += len(batch.boxes)
         pair_tests += 2 * len(batch.tb)
         max_depth = max(max_depth, batch.depth)
-        inside, undecided = _evaluate(batch, beams, table, n, n_o, opt.contract)
+        inside, undecided = _evaluate(batch, beams, table, n, n_o, opt)
         small = np.all((batch.boxes[:, 1::2] - batch.boxes[:, 0::2]) <= scale, axis=1)
         final = undecided & small
         split = undecided & ~small
@@ -199,7 +206,7 @@ def sivia(
             stack.clear()
             break
         if n_split:
-            stack.append(_bisect(batch, split, scale))
+            stack.append(_bisect(batch, split, scale, m if not opt.inherit else None))
         if progress is not None:
             frontier = sum(len(b.boxes) for b in stack)
             progress(Progress(processed, frontier, n_inside, n_boundary, elapsed))
@@ -216,7 +223,7 @@ def sivia(
 
 
 def _evaluate(
-    batch: _Batch, beams: BeamTable, table: FacetTable, n: int, n_o: int, contract: bool
+    batch: _Batch, beams: BeamTable, table: FacetTable, n: int, n_o: int, opt: SiviaOptions
 ) -> tuple[np.ndarray, np.ndarray]:
     """Update the batch's beam states and candidates; return inside and undecided masks."""
     boxes, state = batch.boxes, batch.state
@@ -238,11 +245,17 @@ def _evaluate(
         live = ~outside[b]
         b, i, j, rho = b[live], i[live], j[live], rho[live]
         frame = _select(frame, live)
-        wit = witness_points(boxes, beams, table, b, i, j)
-        proven = always(frame, beams, table, i, j, rho, wit)
-        state[b[proven], i[proven]] = CONSISTENT
+        if opt.inside_test:
+            # The bearing of any witness varies at least as much as the heading: a box
+            # wider in heading than the beam cannot be proven, so do not try.
+            provable = (boxes[b, 5] - boxes[b, 4]) < 2 * beams.gamma[i]
+            if provable.any():
+                pb, pi, pj = b[provable], i[provable], j[provable]
+                wit = witness_points(boxes, beams, table, pb, pi, pj)
+                proven = always(_select(frame, provable), beams, table, pi, pj, rho[provable], wit)
+                state[pb[proven], pi[proven]] = CONSISTENT
         still = state[b, i] == OPEN
-        if contract:
+        if opt.contract:
             cx, cy = contract_xy(frame, beams, table, i, j, rho)
             outside |= _q_relaxed_contract(boxes, state, b[still], i[still], cx[still], cy[still], n - n_o)
         b, i, j = b[still], i[still], j[still]
@@ -312,8 +325,11 @@ def _split_batch(batch: _Batch) -> list[_Batch]:
     return parts
 
 
-def _bisect(batch: _Batch, split: np.ndarray, scale: np.ndarray) -> _Batch:
-    """Children of the boxes selected by ``split``, inheriting states and candidates."""
+def _bisect(batch: _Batch, split: np.ndarray, scale: np.ndarray, reset_facets: int | None = None) -> _Batch:
+    """Children of the boxes selected by ``split``, inheriting states and candidates.
+
+    With ``reset_facets`` (the number of facets), children inherit nothing.
+    """
     parents = batch.boxes[split]
     widths = (parents[:, 1::2] - parents[:, 0::2]) / scale
     dim = np.argmax(widths, axis=1)
@@ -330,6 +346,17 @@ def _bisect(batch: _Batch, split: np.ndarray, scale: np.ndarray) -> _Batch:
     keep = split[batch.tb]
     nb = new_index[batch.tb[keep]]
     tb = np.stack([2 * nb, 2 * nb + 1], axis=1).ravel()
+    if reset_facets is not None:
+        n = batch.state.shape[1]
+        k = len(children)
+        return _Batch(
+            boxes=children,
+            state=np.zeros((k, n), dtype=np.int8),
+            tb=np.repeat(np.arange(k), n * reset_facets),
+            ti=np.tile(np.repeat(np.arange(n), reset_facets), k),
+            tj=np.tile(np.arange(reset_facets), n * k),
+            depth=batch.depth + 1,
+        )
     return _Batch(
         boxes=children,
         state=np.repeat(batch.state[split], 2, axis=0),
