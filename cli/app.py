@@ -38,6 +38,9 @@ def _register() -> None:
 
     app.command("sivia")(handles_errors(sivia.sivia_command))
     app.command("simulate")(handles_errors(simulate.simulate_command))
+    from localize_cli import mapcmd
+
+    app.add_typer(mapcmd.map_app, name="map")
 
 
 _register()

@@ -323,18 +323,34 @@ def load_yaml(text: str, source: str) -> Any:
 
 
 def load_map(path: str | Path, stdin_text: str | None = None) -> Map:
-    """Read and validate a map YAML file (``-`` for standard input).
+    """Read and validate a map (``-`` for standard input).
+
+    A file named ``*.csv``, or whose first line is a header naming
+    ``x1,y1,x2,y2``, is a list of two-sided wall segments
+    (:mod:`localizer.segments_io`); anything else is the map YAML of SPEC.md.
 
     Raises
     ------
     InputError
         If the file cannot be read or is not a valid map.
     """
+    # Imported here: segments_io builds on this module.
+    from localizer.segments_io import looks_like_segments_csv, map_from_segments_csv
+
     text, source = read_text(path, stdin_text)
     if not text.strip():
         raise InputError("file is empty", source)
     stem = Path(source).stem if source != "<stdin>" else "map"
-    return map_from_dict(load_yaml(text, source), source, default_name=stem)
+    if Path(source).suffix.lower() == ".csv" or looks_like_segments_csv(text):
+        return map_from_segments_csv(text, source, name=stem)
+    data = load_yaml(text, source)
+    if isinstance(data, dict) and "image" in data and not set(data) & {"free_space", "facets", "walls"}:
+        raise InputError(
+            "this is a ROS map_server grid (key 'image'): turn it into facets first "
+            "(localize map import)",
+            source,
+        )
+    return map_from_dict(data, source, default_name=stem)
 
 
 def map_to_dict(m: Map) -> dict[str, Any]:

@@ -35,7 +35,7 @@ def _rects(
         ],
         axis=1,
     )
-    coll = PolyCollection(verts, facecolors=color, edgecolors="none", alpha=0.8, zorder=3)
+    coll = PolyCollection(verts, facecolors=color, edgecolors=color, linewidths=0.3, zorder=7)
     coll.set_rasterized(len(lo_x) > _RASTER_AFTER)
     ax.add_collection(coll)
 

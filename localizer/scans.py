@@ -365,21 +365,73 @@ def parse_scan_json(text: str, source: str, defaults: BeamDefaults) -> Scan:
     return build_scan(beams, defaults)
 
 
-def parse_scan(text: str, source: str, defaults: BeamDefaults) -> Scan:
-    """Parse a scan, JSON if it starts with ``{``, CSV otherwise."""
+def parse_scan(
+    text: str,
+    source: str,
+    defaults: BeamDefaults,
+    *,
+    index: int | None = None,
+    time: float | None = None,
+) -> Scan:
+    """Parse a scan: a CARMEN log, JSON if it starts with ``{``, CSV otherwise.
+
+    A text whose first line (after ``#`` comments and blank lines) begins with
+    an upper-case record type followed by a space (``FLASER``, ``ROBOTLASER1``,
+    ``PARAM``, ``ODOM``, ...) is a CARMEN log: ``index`` (0-based, among its
+    laser records) or ``time`` (the nearest logger timestamp) selects the
+    record, the first by default; see :mod:`localizer.carmen`.
+
+    Examples
+    --------
+    >>> s = parse_scan("PARAM a 1 h 0\\nFLASER 2 1.5 2 0 0 0 0 0 0 1 h 1\\n", "t.log", BeamDefaults())
+    >>> s.ranges.tolist()
+    [1.5, 2.0]
+    >>> parse_scan("range,angle_deg\\n1,0\\n", "s.csv", BeamDefaults(), index=3)
+    Traceback (most recent call last):
+    ...
+    localizer.errors.InputError: s.csv: a record index or time only selects a scan in a CARMEN log
+    """
+    # Imported here: carmen builds on this module.
+    from localizer.carmen import looks_like_carmen, parse_carmen
+
     if not text.strip():
         raise InputError("file is empty", source)
+    if looks_like_carmen(text):
+        return parse_carmen(text, source, defaults, index=index, time=time)[0]
+    if index is not None or time is not None:
+        raise InputError("a record index or time only selects a scan in a CARMEN log", source)
     if text.lstrip().startswith("{"):
         return parse_scan_json(text, source, defaults)
     return parse_scan_csv(text, source, defaults)
 
 
-def load_scan(path: str, defaults: BeamDefaults, stdin_text: str | None = None) -> Scan:
-    """Read a scan file (``-`` for standard input)."""
+def load_scan(
+    path: str,
+    defaults: BeamDefaults,
+    stdin_text: str | None = None,
+    *,
+    index: int | None = None,
+    time: float | None = None,
+) -> Scan:
+    """Read a scan file (``-`` for standard input).
+
+    A name ending in ``.gz`` is gunzipped first; a name ending in ``.log`` or
+    ``.log.gz`` is read as a CARMEN log whatever its first line. ``index`` and
+    ``time`` select a record of a CARMEN log (see :func:`parse_scan`).
+    """
+    from localizer.carmen import parse_carmen, read_gzip_text
     from localizer.maps import read_text
 
-    text, source = read_text(path, stdin_text)
-    return parse_scan(text, source, defaults)
+    name = str(path)
+    if name != "-" and name.endswith(".gz"):
+        text, source = read_gzip_text(name), name
+    else:
+        text, source = read_text(path, stdin_text)
+    if name.endswith((".log", ".log.gz")):
+        if not text.strip():
+            raise InputError("file is empty", source)
+        return parse_carmen(text, source, defaults, index=index, time=time)[0]
+    return parse_scan(text, source, defaults, index=index, time=time)
 
 
 def scan_to_csv(scan: Scan) -> str:
