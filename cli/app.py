@@ -41,6 +41,9 @@ def _register() -> None:
     from localize_cli import mapcmd
 
     app.add_typer(mapcmd.map_app, name="map")
+    from localize_cli import bearings
+
+    app.command("bearings")(handles_errors(bearings.bearings_command))
 
 
 _register()

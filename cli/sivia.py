@@ -17,7 +17,7 @@ from localizer.rangeloc import localize_ranges
 from localizer.report import boxes_csv, boxes_json, summary, summary_json, summary_text
 from localizer.scans import load_scan
 from localizer.sivia import Progress, SiviaOptions
-from localizer.units import parse_angle, parse_count, parse_domain, parse_pose, parse_positive
+from localizer.units import parse_angle, parse_count, parse_domain, parse_number, parse_pose, parse_positive
 
 log = logging.getLogger("localizer")
 
@@ -51,7 +51,18 @@ def sivia_command(
     ),
     eps: str = typer.Option("0.02", "--eps", help="Precision in x and y (m)."),
     eps_theta: str = typer.Option("1deg", "--eps-theta", help="Precision in heading."),
-    model: str = typer.Option("sector", "--model", help="Observation model: sector."),
+    model: str = typer.Option("sector", "--model", help="Observation model: sector or cone (first echo)."),
+    range_max: str = typer.Option(
+        None,
+        "--range-max",
+        help="Maximum range (m): readings with no return then say the beam is free (cone).",
+    ),
+    scan_index: str = typer.Option(
+        None, "--scan-index", help="Which laser record of a CARMEN log (0-based)."
+    ),
+    scan_time: str = typer.Option(
+        None, "--scan-time", help="The CARMEN laser record nearest this logger time."
+    ),
     time_limit: str = typer.Option(
         None, "--time-limit", help="Stop after S seconds (result flagged incomplete)."
     ),
@@ -71,8 +82,8 @@ def sivia_command(
     if map_file == "-" and scan_file == "-":
         raise InputError("only one of MAP and SCAN can be read from stdin", "-")
     fmt = options.check_format(output_format)
-    if model != "sector":
-        raise InputError(f"{model!r} is not an available model (sector)", "--model")
+    if model not in ("sector", "cone"):
+        raise InputError(f"{model!r} is not sector or cone", "--model")
     defaults = options.beam_defaults(range_error, beam_width, angle_error)
     opts = SiviaOptions(
         eps=parse_positive(eps, "--eps"),
@@ -82,13 +93,20 @@ def sivia_command(
         time_limit=None
         if time_limit is None
         else parse_positive(time_limit.removesuffix("s"), "--time-limit"),
+        model=model,
+        range_max=None if range_max is None else parse_positive(range_max, "--range-max"),
     )
     if opts.eps_theta <= 0:
         raise InputError(f"{eps_theta!r} must be positive", "--eps-theta")
     search = parse_domain(domain) if domain is not None else None
     true_pose = parse_pose(truth, "--truth") if truth is not None else None
     m = load_map(map_file)
-    scan = load_scan(scan_file, defaults)
+    scan = load_scan(
+        scan_file,
+        defaults,
+        index=None if scan_index is None else parse_count(scan_index, "--scan-index"),
+        time=None if scan_time is None else parse_number(scan_time, "--scan-time"),
+    )
     for w in scan.warnings:
         log.warning(w)
     result = localize_ranges(m, scan, search, opts, _ProgressPrinter(not state.get("quiet", False)))

@@ -235,5 +235,4 @@ def reduce_angle(a: Interval, center: np.ndarray | float = 0.0) -> Interval:
     valid enclosure of the same angles modulo ``2π``.
     """
     k = np.round((a.mid - center) / TWO_PI)
-    tp = two_pi()
-    return a - Interval(k * tp.lo, k * tp.hi).hull(Interval(k * tp.hi, k * tp.lo))
+    return a - Interval.point(k) * two_pi()

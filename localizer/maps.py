@@ -313,8 +313,10 @@ def read_text(path: str | Path, stdin_text: str | None = None) -> tuple[str, str
 
 def load_yaml(text: str, source: str) -> Any:
     """Parse YAML safely (no object construction), with a located error."""
+    # The C loader is the same safe loader, several times faster; fall back when absent.
+    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
     try:
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=loader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark is not None else None

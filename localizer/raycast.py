@@ -89,7 +89,7 @@ def nearest_in_cone(
         ex, ey = np.cos(edge)[:, None], np.sin(edge)[:, None]
         denom = ex * ab[..., 1] - ey * ab[..., 0]
         with np.errstate(divide="ignore", invalid="ignore"):
-            s = (a[..., 1] * ex - a[..., 0] * ey) / denom
+            s = (a[..., 0] * ey - a[..., 1] * ex) / denom
         candidates.append(np.where(np.isfinite(s), np.clip(s, 0.0, 1.0), 0.0))
     best = np.full((n, m), np.inf)
     cphi, sphi = np.cos(phi)[:, None], np.sin(phi)[:, None]

@@ -164,7 +164,9 @@ def triple_frame(
     return TripleFrame(u, v, psi, iv.sin(psi), iv.cos(psi), theta, tx, ty)
 
 
-def never(frame: TripleFrame, rho: Interval, length: np.ndarray, check_side: bool = True) -> np.ndarray:
+def never(
+    frame: TripleFrame, rho: Interval, length: np.ndarray, two_sided: np.ndarray | bool = False
+) -> np.ndarray:
     """Mask of triples for which no pose's sector of radii ``rho`` meets the facet.
 
     Parameters
@@ -175,19 +177,18 @@ def never(frame: TripleFrame, rho: Interval, length: np.ndarray, check_side: boo
         Radius interval per triple (``lo ≥ 0``).
     length
         Facet length per triple.
-    check_side
-        Require the sensor on the reflecting side (the sector model); ``False``
-        for a facet that blocks from both sides (the cone model's free sector).
+    two_sided
+        Per triple (or for all): the facet counts from both sides (a blocking
+        facet of the cone model); otherwise the sensor must be on its reflecting
+        side (the sector model's echo).
     """
     v, s = frame.v, frame.sin_psi
-    out = np.zeros(v.lo.shape, dtype=bool)
-    if check_side:
-        out |= v.hi < -ETA
-    else:
-        # Seen from the back, mirror the frame: v → −v and sin ψ → −sin ψ.
-        flip = v.hi < 0
-        v = Interval(np.where(flip, -v.hi, v.lo), np.where(flip, -v.lo, v.hi))
-        s = Interval(np.where(flip, -s.hi, s.lo), np.where(flip, -s.lo, s.hi))
+    two = np.broadcast_to(np.asarray(two_sided, dtype=bool), v.lo.shape)
+    out = ~two & (v.hi < -ETA)
+    # Seen wholly from the back, a two-sided facet is its mirror image: v → −v, sin ψ → −sin ψ.
+    flip = two & (v.hi < 0)
+    v = Interval(np.where(flip, -v.hi, v.lo), np.where(flip, -v.lo, v.hi))
+    s = Interval(np.where(flip, -s.hi, s.lo), np.where(flip, -s.lo, s.hi))
     # The beam meets the facet's line where v + ρ sin ψ = 0.
     on_line = v + rho * s
     out |= (on_line.lo > ETA) | (on_line.hi < -ETA)
@@ -202,9 +203,9 @@ def never(frame: TripleFrame, rho: Interval, length: np.ndarray, check_side: boo
         )
         hit_hi = np.where(s1 > 0, np.nextafter(v_hi / np.where(s1 > 0, s1, 1.0), np.inf), np.inf)
     hit_lo = np.where(np.isfinite(hit_lo), np.maximum(hit_lo, 0.0), 0.0)
-    # The bracket holds for the v ≥ 0 part; with the side condition the rest is
-    # infeasible anyway, without it (two-sided) only a box wholly on one side qualifies.
-    usable = v.hi >= -ETA if check_side else v.lo >= -ETA
+    # The bracket holds for the v ≥ 0 part: with the side condition the rest is
+    # infeasible anyway; a two-sided facet qualifies only when wholly on one side.
+    usable = np.where(two, v.lo >= -ETA, v.hi >= -ETA)
     rho_c = Interval(
         np.where(usable, np.maximum(rho.lo, hit_lo), rho.lo),
         np.where(usable, np.minimum(rho.hi, hit_hi), rho.hi),
@@ -223,12 +224,13 @@ def witness_points(
     b: np.ndarray,
     i: np.ndarray,
     j: np.ndarray,
+    rho: Interval,
 ) -> np.ndarray:
     """Candidate witness abscissae ``s ∈ [0, 1]`` on each facet, shape ``(K, 5)``.
 
     For the box's mid pose: where the central beam meets the facet's line, the
-    two points of the line at the measured range (the circle of radius
-    ``(ρ_lo + ρ_hi)/2``), and where the half-way beams meet it. A choice, not a
+    two points of the line at the middle of ``rho`` (the measured range), and
+    where the half-way beams meet it. A choice, not a
     proof: :func:`always` proves or rejects each.
     """
     bx = boxes[b]
@@ -247,9 +249,9 @@ def witness_points(
         for k, frac in enumerate((0.0, -0.5, 0.5)):
             psi = tm + beams.alpha[i] - at + frac * gamma
             sp, cp = np.sin(psi), np.cos(psi)
-            rho = np.where(sp < -1e-12, -v0 / sp, np.nan)
-            out[:, 2 * k if k else 0] = (u0 + rho * cp) / length
-        d = 0.5 * (beams.rho_lo[i] + beams.rho_hi[i])
+            hit = np.where(sp < -1e-12, -v0 / sp, np.nan)
+            out[:, 2 * k if k else 0] = (u0 + hit * cp) / length
+        d = rho.mid
         half_chord = np.sqrt(d * d - v0 * v0)
         out[:, 1] = (u0 - half_chord) / length
         out[:, 3] = (u0 + half_chord) / length
@@ -264,19 +266,20 @@ def always(
     j: np.ndarray,
     rho: Interval,
     witnesses: np.ndarray,
+    two_sided: np.ndarray | bool = False,
 ) -> np.ndarray:
     """Mask of triples for which every pose's sector of radii ``rho`` holds a witness of the facet.
 
-    For one witness ``P`` the proof is: the sensor is on the reflecting side,
+    For one witness ``P`` the proof is: the sensor is on the reflecting side
+    (unless ``two_sided``, per triple or for all),
     ``|P − T|`` lies in ``rho`` shrunk by ``η``, and the bearing of ``P`` from
     ``T`` minus ``θ + α`` lies in ``[−γ, γ]`` shrunk by ``η/ρ``, all over the box.
     """
-    ok_side = frame.v.lo >= ETA
+    ok_side = np.asarray(two_sided, dtype=bool) | (frame.v.lo >= ETA)
     result = np.zeros(len(i), dtype=bool)
     alpha = Interval.point(beams.alpha[i])
     gamma = beams.gamma[i]
     rho_in = Interval(rho.lo + 2 * ETA, rho.hi - 2 * ETA)
-    ang_slack = 2 * ETA / np.maximum(rho.lo, ETA)
     a, d = facets.a[j], facets.b[j] - facets.a[j]
     tmx, tmy = frame.tx.mid, frame.ty.mid
     for k in range(witnesses.shape[1]):
@@ -288,6 +291,8 @@ def always(
         dx, dy = Interval.point(px) - frame.tx, Interval.point(py) - frame.ty
         dist = iv.sqrt(iv.sqr(dx) + iv.sqr(dy))
         ok = dist.within(rho_in)
+        # A witness within η of the true facet point moves its bearing by at most η / distance.
+        ang_slack = 2 * ETA / np.maximum(dist.lo, ETA)
         phi0 = np.arctan2(py - tmy, px - tmx)
         c0, s0 = iv.cos(Interval.point(phi0)), iv.sin(Interval.point(phi0))
         along = dx * c0 + dy * s0

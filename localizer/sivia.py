@@ -23,7 +23,10 @@ from localizer.paving import Paving, SolveStats
 from localizer.scans import Scan
 from localizer.sector import BeamTable, FacetTable, always, contract_xy, never, triple_frame, witness_points
 
-OPEN, CONSISTENT, INCONSISTENT = 0, 1, -1
+# Per (box, beam) there are two decisions: the echo (some facet answers from the
+# crown sector) and, in the cone model, the free inner sector (no facet nearer).
+OPEN, YES, NO = 0, 1, -1
+ECHO, BLOCK = 0, 1
 FULL_TURN_HI = float(np.nextafter(2 * np.pi, np.inf))
 
 
@@ -39,6 +42,13 @@ class SiviaOptions:
         Precision in heading (rad).
     outliers
         ``n_o``, the number of readings allowed to be wrong.
+    model
+        ``"sector"`` (an echo in the crown sector) or ``"cone"`` (the first echo:
+        also no facet nearer than ``d − δ`` in the beam; readings with no return
+        say that the beam is free up to the maximum range).
+    range_max
+        Maximum range for no-return readings in the cone model, where the scan
+        does not give one; without either they constrain nothing.
     max_boxes
         Stop (with a valid, flagged outer approximation) after evaluating this many boxes.
     time_limit
@@ -59,6 +69,8 @@ class SiviaOptions:
     eps: float = 0.02
     eps_theta: float = math.radians(1.0)
     outliers: int = 0
+    model: str = "sector"
+    range_max: float | None = None
     max_boxes: int = 5_000_000
     time_limit: float | None = None
     batch_boxes: int = 65536
@@ -82,11 +94,30 @@ class Progress:
 @dataclass
 class _Batch:
     boxes: np.ndarray  # (N, 6)
-    state: np.ndarray  # (N, n) int8
-    tb: np.ndarray  # triples: box, beam, facet
+    echo: np.ndarray  # (N, n) int8: OPEN, YES, NO
+    block: np.ndarray  # (N, n) int8: OPEN, YES (blocked), NO (free)
+    tb: np.ndarray  # triples: box, beam, facet, kind (ECHO or BLOCK)
     ti: np.ndarray
     tj: np.ndarray
+    tk: np.ndarray
     depth: int
+
+    @property
+    def state(self) -> np.ndarray:
+        """Per (box, beam): ``YES`` consistent, ``NO`` inconsistent, ``OPEN`` undecided."""
+        bad = (self.echo == NO) | (self.block == YES)
+        good = (self.echo == YES) & (self.block == NO)
+        return np.where(bad, NO, np.where(good, YES, OPEN)).astype(np.int8)
+
+
+@dataclass(frozen=True)
+class _Beams:
+    """The beams the solver uses, with the radius bound of each one's free inner sector."""
+
+    table: BeamTable
+    used: np.ndarray  # indices into the scan
+    needs_echo: np.ndarray  # False for no-return readings (cone model)
+    free_hi: np.ndarray  # inner sector [0, free_hi] must be free (cone model); 0 = no constraint
 
 
 def full_domain(
@@ -102,17 +133,30 @@ def is_full_turn(domain: np.ndarray) -> bool:
     return bool(domain[5] - domain[4] >= 2 * np.pi)
 
 
-def _beam_table(scan: Scan) -> tuple[BeamTable, np.ndarray]:
-    used = np.flatnonzero(scan.has_return)
-    d, delta = scan.ranges[used], scan.range_errors[used]
-    beams = BeamTable.from_arrays(
+def _beam_table(scan: Scan, model: str, range_max: float | None) -> _Beams:
+    has_return = scan.has_return
+    rmax = scan.range_max if scan.range_max is not None else range_max
+    if model == "cone" and rmax is not None:
+        used = np.flatnonzero(has_return | np.isinf(scan.ranges))
+    else:
+        used = np.flatnonzero(has_return)
+    d = scan.ranges[used]
+    delta = np.where(np.isfinite(d), scan.range_errors[used], 0.0)
+    echo = np.isfinite(d)
+    d_fin = np.where(echo, d, 0.0)
+    table = BeamTable.from_arrays(
         scan.mounts[used],
         scan.angles[used],
         scan.half_widths[used],
-        np.nextafter(d - delta, -np.inf),
-        np.nextafter(d + delta, np.inf),
+        np.nextafter(d_fin - delta, -np.inf),
+        np.nextafter(d_fin + delta, np.inf),
     )
-    return beams, used
+    if model == "cone":
+        # Free up to d − δ (a nearer facet would have answered), or up to the maximum range.
+        free = np.where(echo, np.maximum(d_fin - delta, 0.0), rmax if rmax is not None else 0.0)
+    else:
+        free = np.zeros(len(used))
+    return _Beams(table, used, echo, free)
 
 
 def sivia(
@@ -148,9 +192,11 @@ def sivia(
         If the options are invalid for this scan.
     """
     opt = options or SiviaOptions()
+    if opt.model not in ("sector", "cone"):
+        raise InputError(f"{opt.model!r} is not a model (sector or cone)", "--model")
     start = time.perf_counter()
-    beams, used = _beam_table(scan)
-    n = len(used)
+    bt = _beam_table(scan, opt.model, opt.range_max)
+    n = len(bt.used)
     if n == 0:
         raise InputError("no reading with a return: nothing to localize with")
     if opt.outliers >= n:
@@ -162,14 +208,7 @@ def sivia(
     domain = np.asarray(domain, dtype=float)
     scale = np.array([opt.eps, opt.eps, opt.eps_theta])
     n_o = opt.outliers
-    root = _Batch(
-        boxes=domain[None, :].copy(),
-        state=np.zeros((1, n), dtype=np.int8),
-        tb=np.zeros(n * m, dtype=np.int64),
-        ti=np.repeat(np.arange(n), m),
-        tj=np.tile(np.arange(m), n),
-        depth=0,
-    )
+    root = _root_batch(domain, bt, m)
     stack = [root]
     kept_boxes: list[np.ndarray] = []
     kept_inside: list[np.ndarray] = []
@@ -184,7 +223,7 @@ def sivia(
         processed += len(batch.boxes)
         pair_tests += 2 * len(batch.tb)
         max_depth = max(max_depth, batch.depth)
-        inside, undecided = _evaluate(batch, beams, table, n, n_o, opt)
+        inside, undecided = _evaluate(batch, bt, table, n, n_o, opt)
         small = np.all((batch.boxes[:, 1::2] - batch.boxes[:, 0::2]) <= scale, axis=1)
         final = undecided & small
         split = undecided & ~small
@@ -206,7 +245,7 @@ def sivia(
             stack.clear()
             break
         if n_split:
-            stack.append(_bisect(batch, split, scale, m if not opt.inherit else None))
+            stack.append(_bisect(batch, split, scale, None if opt.inherit else (bt, m)))
         if progress is not None:
             frontier = sum(len(b.boxes) for b in stack)
             progress(Progress(processed, frontier, n_inside, n_boundary, elapsed))
@@ -222,50 +261,98 @@ def sivia(
     return Paving(boxes=boxes, inside=inside_mask, domain=domain, periodic=is_full_turn(domain), stats=stats)
 
 
+def _root_batch(domain: np.ndarray, bt: _Beams, m: int, boxes: np.ndarray | None = None) -> _Batch:
+    """A batch whose boxes test every beam against every facet, nothing inherited."""
+    boxes = domain[None, :].copy() if boxes is None else boxes
+    k = len(boxes)
+    echo = np.where(bt.needs_echo, OPEN, YES).astype(np.int8)
+    block = np.where(bt.free_hi > 0, OPEN, NO).astype(np.int8)
+    kinds_per_beam = [(i, ECHO) for i in np.flatnonzero(echo == OPEN)] + [
+        (i, BLOCK) for i in np.flatnonzero(block == OPEN)
+    ]
+    pi = np.array([p[0] for p in kinds_per_beam], dtype=np.int64)
+    pk = np.array([p[1] for p in kinds_per_beam], dtype=np.int8)
+    per_box = len(pi) * m
+    return _Batch(
+        boxes=boxes,
+        echo=np.tile(echo, (k, 1)),
+        block=np.tile(block, (k, 1)),
+        tb=np.repeat(np.arange(k, dtype=np.int64), per_box),
+        ti=np.tile(np.repeat(pi, m), k),
+        tj=np.tile(np.arange(m, dtype=np.int64), len(pi) * k),
+        tk=np.tile(np.repeat(pk, m), k),
+        depth=0,
+    )
+
+
 def _evaluate(
-    batch: _Batch, beams: BeamTable, table: FacetTable, n: int, n_o: int, opt: SiviaOptions
+    batch: _Batch, bt: _Beams, table: FacetTable, n: int, n_o: int, opt: SiviaOptions
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Update the batch's beam states and candidates; return inside and undecided masks."""
-    boxes, state = batch.boxes, batch.state
-    b, i, j = batch.tb, batch.ti, batch.tj
+    """Update the batch's decisions and candidates; return inside and undecided masks."""
+    boxes, echo, block = batch.boxes, batch.echo, batch.block
+    beams = bt.table
+    b, i, j, k = batch.tb, batch.ti, batch.tj, batch.tk
     if len(b):
         frame = triple_frame(boxes, beams, table, b, i, j)
-        rho = Interval(beams.rho_lo[i], beams.rho_hi[i])
-        out = never(frame, rho, table.length[j])
-        keep = ~out
-        b, i, j = b[keep], i[keep], j[keep]
-        frame = _select(frame, keep)
-        rho = rho[keep]
-    # A beam with no candidate facet left is inconsistent for the whole box.
-    has = np.zeros(state.shape, dtype=bool)
-    has[b, i] = True
-    state[(state == OPEN) & ~has] = INCONSISTENT
-    outside = (state == INCONSISTENT).sum(axis=1) > n_o
+        is_block = k == BLOCK
+        rho = Interval(
+            np.where(is_block, 0.0, beams.rho_lo[i]), np.where(is_block, bt.free_hi[i], beams.rho_hi[i])
+        )
+        keep = ~never(frame, rho, table.length[j], two_sided=is_block)
+        b, i, j, k = b[keep], i[keep], j[keep], k[keep]
+        frame, rho = _select(frame, keep), rho[keep]
+    # No candidate facet left: no echo is possible / the inner sector is free.
+    for kind, decision, settled in ((ECHO, echo, NO), (BLOCK, block, NO)):
+        has = np.zeros(decision.shape, dtype=bool)
+        sel = k == kind
+        has[b[sel], i[sel]] = True
+        decision[(decision == OPEN) & ~has] = settled
+    outside = _inconsistent_count(echo, block) > n_o
     if len(b):
         live = ~outside[b]
-        b, i, j, rho = b[live], i[live], j[live], rho[live]
+        b, i, j, k, rho = b[live], i[live], j[live], k[live], rho[live]
         frame = _select(frame, live)
         if opt.inside_test:
             # The bearing of any witness varies at least as much as the heading: a box
             # wider in heading than the beam cannot be proven, so do not try.
             provable = (boxes[b, 5] - boxes[b, 4]) < 2 * beams.gamma[i]
             if provable.any():
-                pb, pi, pj = b[provable], i[provable], j[provable]
-                wit = witness_points(boxes, beams, table, pb, pi, pj)
-                proven = always(_select(frame, provable), beams, table, pi, pj, rho[provable], wit)
-                state[pb[proven], pi[proven]] = CONSISTENT
-        still = state[b, i] == OPEN
+                pb, pi, pj, pk = b[provable], i[provable], j[provable], k[provable]
+                prho = rho[provable]
+                two = pk == BLOCK
+                # A blocking witness must lie strictly nearer than the free radius.
+                prho = Interval(np.where(two, 2e-9, prho.lo), prho.hi)
+                wit = witness_points(boxes, beams, table, pb, pi, pj, prho)
+                proven = always(_select(frame, provable), beams, table, pi, pj, prho, wit, two_sided=two)
+                echo[pb[proven & ~two], pi[proven & ~two]] = YES
+                block[pb[proven & two], pi[proven & two]] = YES
+                outside |= _inconsistent_count(echo, block) > n_o
+        still = np.where(k == ECHO, echo[b, i] == OPEN, block[b, i] == OPEN) & ~outside[b]
         if opt.contract:
-            cx, cy = contract_xy(frame, beams, table, i, j, rho)
-            outside |= _q_relaxed_contract(boxes, state, b[still], i[still], cx[still], cy[still], n - n_o)
-        b, i, j = b[still], i[still], j[still]
-    batch.tb, batch.ti, batch.tj = b, i, j
-    inside = ~outside & ((state == CONSISTENT).sum(axis=1) >= n - n_o)
+            sel = still & (k == ECHO)
+            cx, cy = contract_xy(_select(frame, sel), beams, table, i[sel], j[sel], rho[sel])
+            outside |= _q_relaxed_contract(boxes, echo, block, b[sel], i[sel], cx, cy, n - n_o)
+            still &= ~outside[b]
+        b, i, j, k = b[still], i[still], j[still], k[still]
+    batch.tb, batch.ti, batch.tj, batch.tk = b, i, j, k
+    consistent = ((echo == YES) & (block == NO)).sum(axis=1)
+    inside = ~outside & (consistent >= n - n_o)
     return inside, ~outside & ~inside
 
 
+def _inconsistent_count(echo: np.ndarray, block: np.ndarray) -> np.ndarray:
+    return ((echo == NO) | (block == YES)).sum(axis=1)
+
+
 def _q_relaxed_contract(
-    boxes: np.ndarray, state: np.ndarray, b: np.ndarray, i: np.ndarray, cx: Interval, cy: Interval, q: int
+    boxes: np.ndarray,
+    echo: np.ndarray,
+    block: np.ndarray,
+    b: np.ndarray,
+    i: np.ndarray,
+    cx: Interval,
+    cy: Interval,
+    q: int,
 ) -> np.ndarray:
     """Shrink x and y of each box to where at least ``q`` beams can hold; in place.
 
@@ -279,16 +366,17 @@ def _q_relaxed_contract(
     emptied
         ``(N,)`` bool: boxes contracted to nothing.
     """
-    N, n = state.shape
+    N, n = echo.shape
     emptied = np.zeros(N, dtype=bool)
+    # A beam whose echo is proven holds anywhere in the box unless it is blocked.
+    full = (echo == YES) & (block != YES)
     for dim, c in ((0, cx), (1, cy)):
         lo = np.full((N, n), np.inf)
         hi = np.full((N, n), -np.inf)
         np.minimum.at(lo, (b, i), c.lo)
         np.maximum.at(hi, (b, i), c.hi)
-        cons = state == CONSISTENT
-        lo = np.where(cons, boxes[:, [2 * dim]], lo)
-        hi = np.where(cons, boxes[:, [2 * dim + 1]], hi)
+        lo = np.where(full, boxes[:, [2 * dim]], lo)
+        hi = np.where(full, boxes[:, [2 * dim + 1]], hi)
         q_lo = np.partition(lo, q - 1, axis=1)[:, q - 1]
         q_hi = -np.partition(-hi, q - 1, axis=1)[:, q - 1]
         new_lo = np.maximum(boxes[:, 2 * dim], q_lo)
@@ -315,20 +403,24 @@ def _split_batch(batch: _Batch) -> list[_Batch]:
         parts.append(
             _Batch(
                 boxes=batch.boxes[lo:hi],
-                state=batch.state[lo:hi],
+                echo=batch.echo[lo:hi],
+                block=batch.block[lo:hi],
                 tb=batch.tb[sel] - lo,
                 ti=batch.ti[sel],
                 tj=batch.tj[sel],
+                tk=batch.tk[sel],
                 depth=batch.depth,
             )
         )
     return parts
 
 
-def _bisect(batch: _Batch, split: np.ndarray, scale: np.ndarray, reset_facets: int | None = None) -> _Batch:
-    """Children of the boxes selected by ``split``, inheriting states and candidates.
+def _bisect(
+    batch: _Batch, split: np.ndarray, scale: np.ndarray, reset: tuple[_Beams, int] | None = None
+) -> _Batch:
+    """Children of the boxes selected by ``split``, inheriting decisions and candidates.
 
-    With ``reset_facets`` (the number of facets), children inherit nothing.
+    With ``reset`` (the beams and the number of facets), children inherit nothing.
     """
     parents = batch.boxes[split]
     widths = (parents[:, 1::2] - parents[:, 0::2]) / scale
@@ -341,27 +433,21 @@ def _bisect(batch: _Batch, split: np.ndarray, scale: np.ndarray, reset_facets: i
     right[rows, 2 * dim] = mid
     children = np.empty((2 * len(parents), 6))
     children[0::2], children[1::2] = left, right
+    if reset is not None:
+        child = _root_batch(children[0], reset[0], reset[1], boxes=children)
+        child.depth = batch.depth + 1
+        return child
     new_index = np.full(len(batch.boxes), -1, dtype=np.int64)
     new_index[split] = np.arange(len(parents))
     keep = split[batch.tb]
     nb = new_index[batch.tb[keep]]
-    tb = np.stack([2 * nb, 2 * nb + 1], axis=1).ravel()
-    if reset_facets is not None:
-        n = batch.state.shape[1]
-        k = len(children)
-        return _Batch(
-            boxes=children,
-            state=np.zeros((k, n), dtype=np.int8),
-            tb=np.repeat(np.arange(k), n * reset_facets),
-            ti=np.tile(np.repeat(np.arange(n), reset_facets), k),
-            tj=np.tile(np.arange(reset_facets), n * k),
-            depth=batch.depth + 1,
-        )
     return _Batch(
         boxes=children,
-        state=np.repeat(batch.state[split], 2, axis=0),
-        tb=tb,
+        echo=np.repeat(batch.echo[split], 2, axis=0),
+        block=np.repeat(batch.block[split], 2, axis=0),
+        tb=np.stack([2 * nb, 2 * nb + 1], axis=1).ravel(),
         ti=np.repeat(batch.ti[keep], 2),
         tj=np.repeat(batch.tj[keep], 2),
+        tk=np.repeat(batch.tk[keep], 2),
         depth=batch.depth + 1,
     )

@@ -1,15 +1,19 @@
 """An independent brute-force consistency checker for the guarantee tests.
 
 It shares no code with the solver: no intervals, no boxes, no ray casting.
-Each facet is sampled densely; a reading is consistent at a pose when some
-sample lies in its crown sector, on the facet's reflecting side (sector
-model, METHOD.md §1.3). Two modes bracket the exact answer:
+Each facet is sampled densely. Sector model (METHOD.md §1.3): a reading is
+consistent at a pose when some sample lies in its crown sector, on the
+facet's reflecting side. Cone model: also, no facet point (either side) lies
+in the inner sector of radii ``[0, d − δ)`` (or ``[0, range_max)`` for a
+reading with no return). Two modes bracket the exact answer:
 
-- ``strict``: the sector as stated. Samples are real facet points, so a
-  "consistent" verdict is never wrong (up to float rounding).
-- ``loose``: the sector inflated by half the sample spacing, so that a facet
-  point in the exact sector always has a sample in the inflated one: an
-  "inconsistent" verdict is never wrong.
+- ``strict``: a "consistent" verdict is never wrong. Echo samples are real
+  facet points in the exact sector; the inner sector counts as free only if
+  no sample lies in it inflated by half the sample spacing (a facet point in
+  the exact inner sector always has a sample within that distance).
+- ``loose``: an "inconsistent" verdict is never wrong. The echo is looked for
+  in the sector inflated by half the spacing; the inner sector is blocked
+  only by a real sample inside it.
 """
 
 from __future__ import annotations
@@ -87,11 +91,61 @@ class Checker:
             out[i] = bool(ok.any())
         return out
 
-    def feasible(self, pose: np.ndarray, scan, outliers: int, mode: str) -> bool:
-        """Whether at least ``n − outliers`` readings with a return are consistent at ``pose``."""
-        used = np.isfinite(scan.ranges)
-        d, delta = scan.ranges[used], scan.range_errors[used]
-        ok = self.consistent(
-            pose, scan.mounts[used], scan.angles[used], scan.half_widths[used], d - delta, d + delta, mode
+    def blocked(
+        self,
+        pose: np.ndarray,
+        mounts: np.ndarray,
+        angles: np.ndarray,
+        half_widths: np.ndarray,
+        free_radius: np.ndarray,
+        mode: str,
+    ) -> np.ndarray:
+        """Per reading, whether a facet (either side) lies nearer than ``free_radius`` in its cone."""
+        x, y, th = (float(v) for v in pose)
+        # strict (never wrongly free): inflate the inner sector; loose: the exact one.
+        slack = 0.5 * self.spacing + 1e-9 if mode == "strict" else -1e-12
+        out = np.zeros(len(angles), dtype=bool)
+        for i in range(len(angles)):
+            mx, my = mounts[i]
+            tx = x + math.cos(th) * mx - math.sin(th) * my
+            ty = y + math.sin(th) * mx + math.cos(th) * my
+            rel = self.points - (tx, ty)
+            dist = np.hypot(rel[:, 0], rel[:, 1])
+            bearing = np.arctan2(rel[:, 1], rel[:, 0]) - (th + angles[i])
+            bearing = (bearing + math.pi) % (2 * math.pi) - math.pi
+            if slack > 0:
+                ang_ok = np.abs(bearing) <= half_widths[i] + np.arcsin(
+                    np.minimum(slack / np.maximum(dist, 1e-12), 1)
+                )
+                ang_ok |= dist <= slack
+            else:
+                ang_ok = np.abs(bearing) <= half_widths[i]
+            out[i] = bool((ang_ok & (dist < free_radius[i] + slack)).any())
+        return out
+
+    def feasible(self, pose: np.ndarray, scan, outliers: int, mode: str, model: str = "sector") -> bool:
+        """Whether at least ``n − outliers`` usable readings are consistent at ``pose``."""
+        finite = np.isfinite(scan.ranges)
+        if model == "cone" and scan.range_max is not None:
+            used = finite | np.isinf(scan.ranges)
+        else:
+            used = finite
+        d = np.where(finite, scan.ranges, 0.0)[used]
+        delta = np.where(finite, scan.range_errors, 0.0)[used]
+        echo = finite[used]
+        ok = np.ones(int(used.sum()), dtype=bool)
+        ok[echo] = self.consistent(
+            pose,
+            scan.mounts[used][echo],
+            scan.angles[used][echo],
+            scan.half_widths[used][echo],
+            (d - delta)[echo],
+            (d + delta)[echo],
+            mode,
         )
+        if model == "cone":
+            free = np.where(echo, np.maximum(d - delta, 0.0), scan.range_max or 0.0)
+            ok &= ~self.blocked(
+                pose, scan.mounts[used], scan.angles[used], scan.half_widths[used], free, mode
+            )
         return int(ok.sum()) >= int(used.sum()) - outliers

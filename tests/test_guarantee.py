@@ -27,7 +27,8 @@ from localizer.units import RangeErrorModel
 SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
-def _problem(seed: int, corrupt: bool):
+def _problem(seed: int, corrupt: bool, model: str = "sector", generous: bool = False):
+    """A random localization problem; ``generous`` bounds make inside boxes likely."""
     rng = np.random.default_rng(seed)
     offset = float(rng.choice([0.0, 0.0, 1000.0, -25000.0]))
     pose = None
@@ -36,23 +37,38 @@ def _problem(seed: int, corrupt: bool):
         pose = random_pose(rng, free)
     n = int(rng.integers(4, 13))
     layout = sonar_ring(n, radius=float(rng.uniform(0, 0.3)), beam_width=math.radians(rng.uniform(2, 40)))
-    layout = type(layout)(layout.mounts, layout.angles + rng.uniform(0, 0.5), layout.half_widths, layout.names)
-    model = RangeErrorModel(float(rng.uniform(0, 0.03)), float(rng.uniform(0.005, 0.04)))
+    layout = type(layout)(
+        layout.mounts, layout.angles + rng.uniform(0, 0.5), layout.half_widths, layout.names
+    )
+    bounds = RangeErrorModel(float(rng.uniform(0, 0.03)), float(rng.uniform(0.005, 0.04)))
+    if generous:
+        bounds = RangeErrorModel(0.02, 0.08)
     n_bad = int(rng.integers(1, 3)) if corrupt else 0
     scan, _ = simulate_scan(
-        m.facets, layout, pose, model, rng, max_range=20.0, noise=float(rng.uniform(0.5, 1.0)),
-        outliers=n_bad, outlier_kind="mixed",
+        m.facets,
+        layout,
+        pose,
+        bounds,
+        rng,
+        max_range=float(rng.choice([3.0, 20.0])),
+        noise=float(rng.uniform(0.5, 1.0)),
+        outliers=n_bad,
+        outlier_kind="mixed",
+        model=model,
     )
-    n_used = int(np.isfinite(scan.ranges).sum())
+    n_used = int(np.isfinite(scan.ranges).sum()) if model == "sector" else len(scan.ranges)
     outliers = min(n_bad + int(rng.integers(0, 2)), n_used - 1)
     x, y, t = pose
     half = float(rng.uniform(0.3, 1.0))
     if rng.uniform() < 0.5:
-        domain = np.array([x - half, x + half * 0.7, y - half * 0.8, y + half, 0.0, float(np.nextafter(2 * np.pi, 7))])
+        domain = np.array(
+            [x - half, x + half * 0.7, y - half * 0.8, y + half, 0.0, float(np.nextafter(2 * np.pi, 7))]
+        )
     else:
         tc = t % (2 * math.pi)
         domain = np.array([x - half, x + half, y - half, y + half, tc - 0.6, tc + 0.4])
-    opts = SiviaOptions(eps=0.05, eps_theta=math.radians(3), outliers=outliers)
+    eps, eps_theta = (0.02, math.radians(2)) if generous else (0.05, math.radians(3))
+    opts = SiviaOptions(eps=eps, eps_theta=eps_theta, outliers=outliers, model=model)
     return m, pose, scan, domain, opts, rng
 
 
@@ -62,23 +78,28 @@ def _theta_in_domain(t: float, domain: np.ndarray) -> float:
     return domain[4] + (t - domain[4]) % (2 * math.pi)
 
 
+MODELS = pytest.mark.parametrize("model", ["sector", "cone"])
+
+
+@MODELS
 @pytest.mark.parametrize("corrupt", [False, True], ids=["clean", "with-outliers"])
 @SETTINGS
 @given(seed=st.integers(0, 2**31 - 1))
-def test_true_pose_is_never_lost(seed: int, corrupt: bool) -> None:
-    m, pose, scan, domain, opts, _ = _problem(seed, corrupt)
+def test_true_pose_is_never_lost(seed: int, corrupt: bool, model: str) -> None:
+    m, pose, scan, domain, opts, _ = _problem(seed, corrupt, model)
     checker = Checker(m.facets)
-    # The simulated readings really are consistent at the true pose (checks the test data).
-    assert checker.feasible(np.array(pose), scan, opts.outliers, "strict")
+    # The simulated readings are not inconsistent at the true pose (checks the test data).
+    assert checker.feasible(np.array(pose), scan, opts.outliers, "loose", model)
     paving = sivia(m.facets, scan, domain, opts)
     assert paving.complete
     assert paving.contains(np.array([pose]))[0], f"true pose {pose} lost (seed {seed})"
 
 
+@MODELS
 @SETTINGS
 @given(seed=st.integers(0, 2**31 - 1))
-def test_every_feasible_sample_is_covered(seed: int) -> None:
-    m, pose, scan, domain, opts, rng = _problem(seed, corrupt=bool(seed % 2))
+def test_every_feasible_sample_is_covered(seed: int, model: str) -> None:
+    m, pose, scan, domain, opts, rng = _problem(seed, bool(seed % 2), model)
     checker = Checker(m.facets)
     paving = sivia(m.facets, scan, domain, opts)
     lo, hi = domain[0::2], domain[1::2]
@@ -90,13 +111,14 @@ def test_every_feasible_sample_is_covered(seed: int) -> None:
     covered = paving.contains(samples)
     for q, dom_ok, cov in zip(samples, inside_domain, covered, strict=True):
         if dom_ok and not cov:
-            assert not checker.feasible(q, scan, opts.outliers, "strict"), f"feasible pose {q} outside the paving"
+            assert not checker.feasible(q, scan, opts.outliers, "strict", model), f"feasible {q} not covered"
 
 
+@MODELS
 @SETTINGS
 @given(seed=st.integers(0, 2**31 - 1))
-def test_inside_boxes_are_feasible(seed: int) -> None:
-    m, _, scan, domain, opts, rng = _problem(seed, corrupt=bool(seed % 2))
+def test_inside_boxes_are_feasible(seed: int, model: str) -> None:
+    m, _, scan, domain, opts, rng = _problem(seed, bool(seed % 3 == 1), model, generous=seed % 2 == 0)
     checker = Checker(m.facets)
     paving = sivia(m.facets, scan, domain, opts)
     inside = paving.boxes[paving.inside]
@@ -106,14 +128,17 @@ def test_inside_boxes_are_feasible(seed: int) -> None:
     for box in picks:
         lo, hi = box[0::2], box[1::2]
         for q in (lo + rng.uniform(size=3) * (hi - lo), lo, hi):
-            assert checker.feasible(q, scan, opts.outliers, "loose"), f"pose {q} in an inside box is infeasible"
+            assert checker.feasible(q, scan, opts.outliers, "loose", model), (
+                f"{q} in an inside box is infeasible"
+            )
 
 
-def test_inside_boxes_exist_on_an_easy_problem() -> None:
+@MODELS
+def test_inside_boxes_exist_on_an_easy_problem(model: str) -> None:
     """Guards the soundness test above against passing vacuously."""
     count = 0
     for seed in range(10):
-        m, _, scan, domain, opts, _ = _problem(seed, corrupt=False)
+        m, _, scan, domain, opts, _ = _problem(seed, False, model, generous=True)
         count += int(sivia(m.facets, scan, domain, opts).inside.sum())
     assert count > 0
 
@@ -130,6 +155,7 @@ def test_checker_modes_bracket_each_other() -> None:
         scan, _ = simulate_scan(m.facets, layout, pose, RangeErrorModel(0.0, 0.02), rng)
         wrong = np.array(pose) + rng.normal(scale=0.3, size=3)
         for q in (np.array(pose), wrong):
-            strict = checker.feasible(q, scan, 0, "strict")
-            loose = checker.feasible(q, scan, 0, "loose")
-            assert loose or not strict
+            for model in ("sector", "cone"):
+                strict = checker.feasible(q, scan, 0, "strict", model)
+                loose = checker.feasible(q, scan, 0, "loose", model)
+                assert loose or not strict

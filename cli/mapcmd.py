@@ -1,0 +1,150 @@
+"""``localize map import|show``: bring maps in from ROS grids and segment lists, and look at them."""
+
+from __future__ import annotations
+
+import os
+import sys
+from typing import Any
+
+import typer
+import yaml
+from localize_cli import options
+from localize_cli.errors import handles_errors, state
+
+from localizer.errors import InputError
+from localizer.maps import Map, map_to_dict
+from localizer.outputs import to_json, write_text_atomic
+from localizer.rosmap import ImportReport, load_any_map
+from localizer.units import parse_count, parse_number
+
+map_app = typer.Typer(
+    name="map",
+    help="Maps: turn a ROS occupancy grid or a segment list into facets; summarise and plot a map.",
+    no_args_is_help=True,
+    add_completion=False,
+    rich_markup_mode=None,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+Tolerance = typer.Option(
+    None, "--tolerance", help="ROS grids: how far (m) facets may stray from the cell boundary [one cell]."
+)
+MinCells = typer.Option("1", "--min-cells", help="ROS grids: leave out occupied regions of fewer cells.")
+Inset = typer.Option(
+    "0",
+    "--inset",
+    help="ROS grids: move facets this far (m) into the occupied cells (half a cell: onto their centres).",
+)
+
+
+def _tolerance(text: str | None) -> float | None:
+    if text is None:
+        return None
+    value = parse_number(str(text).strip().removesuffix("m"), "--tolerance")
+    if value < 0:
+        raise InputError(f"{text!r} must not be negative", "--tolerance")
+    return value
+
+
+def _grid_options(tolerance: str | None, min_cells: str, inset: str) -> dict[str, Any]:
+    """Keyword arguments of :func:`localizer.rosmap.load_any_map` from the option texts."""
+    value = parse_number(str(inset).strip().removesuffix("m"), "--inset")
+    if value < 0:
+        raise InputError(f"{inset!r} must not be negative", "--inset")
+    return {
+        "tolerance": _tolerance(tolerance),
+        "min_cells": parse_count(min_cells, "--min-cells", minimum=1),
+        "inset": value,
+    }
+
+
+def map_yaml(m: Map, comments: list[str]) -> str:
+    """The map YAML of ``m`` (explicit facets), under ``#`` comment lines."""
+    head = "".join(f"# {c}\n" for c in comments)
+    body = yaml.safe_dump(map_to_dict(m), sort_keys=False, default_flow_style=None, width=1000)
+    return head + body
+
+
+def _comments(source: str, report: ImportReport | None, m: Map) -> list[str]:
+    if report is None:
+        return [f"Map {m.name!r} from {source}: {len(m.facets)} facets, reflecting on the left of A->B."]
+    ox, oy, yaw = report.origin
+    return [
+        f"Facets traced from the ROS map {source} ({report.width}x{report.height} cells of "
+        f"{report.resolution:g} m, origin [{ox:g}, {oy:g}, {yaw:g}]).",
+        "Each facet reflects on the left of A->B, towards free (or unknown) cells.",
+        f"{report.facets} facets from {report.blobs} occupied regions ({report.occupied_cells} cells"
+        + (f"; {report.blobs_dropped} regions under the size limit left out" if report.blobs_dropped else "")
+        + f"); tolerance {report.tolerance:g} m"
+        + (f"; moved {report.inset:g} m into the occupied cells." if report.inset else "."),
+        f"Distance from the cell boundary to the traced facets: max {report.max_error:.4f} m, "
+        f"RMS {report.rms_error:.4f} m.",
+    ]
+
+
+@handles_errors
+def import_command(
+    map_file: str = typer.Argument(
+        ..., metavar="MAP", help="ROS map_server YAML (or a segment CSV, or a map YAML); - for stdin."
+    ),
+    output: str = options.Output,
+    tolerance: str = Tolerance,
+    min_cells: str = MinCells,
+    inset: str = Inset,
+    report_file: str = typer.Option(None, "--report", help="Also write the import report as JSON here."),
+) -> None:
+    """Turn a ROS occupancy grid (or a segment CSV) into a map YAML of facets; the report goes to stderr."""
+    m, report, kind = load_any_map(map_file, **_grid_options(tolerance, min_cells, inset))
+    # Both destinations are checked first, so that a bad one leaves neither file written.
+    for path in (output, report_file):
+        if path is not None and path != "-" and not os.path.isdir(os.path.dirname(os.path.abspath(path))):
+            raise InputError("folder does not exist", path)
+    write_text_atomic(output, map_yaml(m, _comments(map_file, report, m)))
+    if report_file is not None:
+        doc = report.to_dict() if report is not None else {"source": map_file, "facets": len(m.facets)}
+        write_text_atomic(report_file, to_json(doc))
+    if not state.get("quiet", False):
+        line = report.summary() if report is not None else f"{map_file}: {len(m.facets)} facets ({kind})"
+        sys.stderr.write(f"localize: {line}\n")
+
+
+@handles_errors
+def show_command(
+    map_file: str = typer.Argument(
+        ..., metavar="MAP", help="Map YAML, segment CSV or ROS map_server YAML; - for stdin."
+    ),
+    plot: str = options.Plot,
+    normals: bool = typer.Option(
+        False, "--normals", help="Plot a tick on the reflecting side of each facet."
+    ),
+    tolerance: str = Tolerance,
+    min_cells: str = MinCells,
+    inset: str = Inset,
+) -> None:
+    """Print a JSON summary of a map (name, facets, landmarks, bounds); --plot draws it."""
+    m, report, kind = load_any_map(map_file, **_grid_options(tolerance, min_cells, inset))
+    xmin, xmax, ymin, ymax = m.bounds
+    doc = {
+        "name": m.name,
+        "source": map_file,
+        "format": kind,
+        "facets": len(m.facets),
+        "landmarks": len(m.landmark_ids),
+        "bounds": {
+            "xmin": round(xmin, 6),
+            "xmax": round(xmax, 6),
+            "ymin": round(ymin, 6),
+            "ymax": round(ymax, 6),
+        },
+    }
+    if report is not None:
+        doc["import"] = report.to_dict()
+    if plot is not None:
+        from localizer.plot_map import plot_map
+
+        plot_map(m, plot, normals=normals)
+    write_text_atomic("-", to_json(doc))
+
+
+map_app.command("import")(import_command)
+map_app.command("show")(show_command)

@@ -1,0 +1,41 @@
+"""SVG plot of a map alone: its facets (optionally with their reflecting side) and landmarks."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from localizer.maps import Map
+from localizer.plot_common import draw_map, new_figure, save_svg
+
+
+def facet_normal_ticks(facets: np.ndarray, length: float) -> np.ndarray:
+    """Short segments ``(m, 2, 2)`` from each facet's midpoint towards its reflecting (left) side.
+
+    Examples
+    --------
+    >>> facet_normal_ticks(np.array([[0.0, 0, 2, 0]]), 0.5).tolist()  # A→B along +x: left is +y
+    [[[1.0, 0.0], [1.0, 0.5]]]
+    """
+    f = np.asarray(facets, dtype=float).reshape(-1, 4)
+    mid = (f[:, :2] + f[:, 2:]) / 2
+    d = f[:, 2:] - f[:, :2]
+    norm = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-300)[:, None]
+    left = np.stack([-d[:, 1], d[:, 0]], axis=1) / norm
+    return np.stack([mid, mid + length * left], axis=1)
+
+
+def plot_map(m: Map, path: str | Path, title: str | None = None, normals: bool = False) -> None:
+    """Write an SVG of ``m``; with ``normals``, a tick on the reflecting side of each facet."""
+    fig, axes = new_figure()
+    ax = axes[0]
+    draw_map(ax, m)
+    if normals and len(m.facets):
+        from matplotlib.collections import LineCollection
+
+        xmin, xmax, ymin, ymax = m.bounds
+        ticks = facet_normal_ticks(m.facets, 0.006 * max(xmax - xmin, ymax - ymin, 1e-6))
+        ax.add_collection(LineCollection(ticks, colors="tab:red", linewidths=0.6, zorder=3))
+    ax.set_title(title if title is not None else f"{m.name}: {len(m.facets)} facets")
+    save_svg(fig, path)

@@ -1,0 +1,705 @@
+"""ROS ``map_server`` occupancy grids turned into oriented wall facets.
+
+A ROS map is a YAML file (``image``, ``resolution``, ``origin: [x, y, yaw]``,
+``negate``, ``occupied_thresh``, ``free_thresh``, optional ``mode``) beside an
+image (PGM ``P5``/``P2``, 8 or 16 bit, PPM, or PNG). Cells are classified as
+map_server does; the boundary between occupied cells and all other cells (free
+or unknown) is traced, simplified within a tolerance and cut into facets that
+reflect towards the non-occupied side.
+
+Conventions (those of map_server):
+
+- ``origin`` is the pose of the lower-left corner of the lower-left cell; the
+  grid is rotated by its yaw about that corner.
+- Image row 0 is the top of the map (largest ``y``).
+- Occupancy of a pixel of value ``v`` out of ``M`` (255 for 8-bit images) is
+  ``p = (M - v) / M`` (``p = v / M`` with ``negate``); a cell is occupied when
+  ``p > occupied_thresh``, free when ``p < free_thresh``, unknown otherwise.
+  In ``raw`` mode ``v`` is an occupancy in percent (above 100: unknown) and the
+  cell is occupied when ``v / 100 > occupied_thresh``.
+- Colour images are averaged over their colour channels; alpha is ignored.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import shapely
+
+from localizer.errors import InputError
+from localizer.maps import Map, load_map, load_yaml, read_text
+
+_REQUIRED_KEYS = ("image", "resolution", "origin", "occupied_thresh", "free_thresh")
+_MODES = ("trinary", "scale", "raw")
+_WHITESPACE = b" \t\r\n\x0b\x0c"
+_MAX_CELLS = 400_000_000  # far above any building map; guards against absurd headers
+_MAX_COORD = 1e7
+
+
+@dataclass(frozen=True)
+class RosMapInfo:
+    """The content of a map_server YAML file.
+
+    Attributes
+    ----------
+    image
+        Path of the image, resolved against the YAML file's folder.
+    resolution
+        Cell size (m).
+    origin
+        ``(x, y, yaw)`` of the lower-left corner of the grid (m, m, rad).
+    negate
+        Whether white means occupied.
+    occupied_thresh, free_thresh
+        Occupancy thresholds in ``[0, 1]``.
+    mode
+        ``trinary``, ``scale`` or ``raw``.
+    """
+
+    image: Path
+    resolution: float
+    origin: tuple[float, float, float]
+    negate: bool
+    occupied_thresh: float
+    free_thresh: float
+    mode: str = "trinary"
+
+
+@dataclass(frozen=True)
+class ImportReport:
+    """What an import did, and how far the facets stray from the grid.
+
+    Attributes
+    ----------
+    source, image
+        The YAML file and the image read.
+    width, height
+        Grid size in cells.
+    resolution
+        Cell size (m).
+    origin
+        ``(x, y, yaw)`` of the grid.
+    occupied_cells, free_cells, unknown_cells
+        Cell counts by class (``unknown`` includes intermediate ``scale`` values).
+    blobs
+        Connected occupied regions turned into facets.
+    blobs_dropped, cells_dropped
+        Regions (and their cells) smaller than ``min_cells``, left out.
+    boundary_edges
+        Cell edges between a kept occupied cell and a non-occupied one.
+    facets
+        Facets written.
+    tolerance
+        Simplification tolerance (m).
+    inset
+        How far (m) the facets were moved into the occupied cells.
+    max_error, rms_error
+        Largest and root-mean-square distance (m) from the boundary cell edges
+        (their midpoints and ends) to the nearest facet, before any ``inset``.
+    """
+
+    source: str
+    image: str
+    width: int
+    height: int
+    resolution: float
+    origin: tuple[float, float, float]
+    occupied_cells: int
+    free_cells: int
+    unknown_cells: int
+    blobs: int
+    blobs_dropped: int
+    cells_dropped: int
+    boundary_edges: int
+    facets: int
+    tolerance: float
+    inset: float
+    max_error: float
+    rms_error: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dictionary of the report."""
+        return asdict(self)
+
+    def summary(self) -> str:
+        """One line for a human."""
+        dropped = f", {self.blobs_dropped} small blobs dropped" if self.blobs_dropped else ""
+        inset = f", inset {self.inset:g} m" if self.inset else ""
+        return (
+            f"{self.source}: {self.width}x{self.height} cells of {self.resolution:g} m, "
+            f"{self.occupied_cells} occupied; {self.facets} facets from {self.blobs} blobs{dropped} "
+            f"(tolerance {self.tolerance:g} m{inset}); grid boundary to facets: "
+            f"max {self.max_error:.4f} m, RMS {self.rms_error:.4f} m"
+        )
+
+
+# --- the YAML ---------------------------------------------------------------------------------
+
+
+def _finite(value: Any, source: str, item: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise InputError(f"{value!r} is not a finite number", source, item)
+    return float(value)
+
+
+def is_ros_map_document(doc: Any) -> bool:
+    """Whether a parsed YAML document is a map_server map (it has an ``image`` key).
+
+    Examples
+    --------
+    >>> is_ros_map_document({"image": "m.pgm", "resolution": 0.05}), is_ros_map_document({"facets": []})
+    (True, False)
+    """
+    return isinstance(doc, dict) and "image" in doc
+
+
+def parse_ros_map_yaml(doc: Any, source: str, base_dir: str | Path) -> RosMapInfo:
+    """Validate a map_server YAML document.
+
+    Parameters
+    ----------
+    doc
+        The parsed YAML.
+    source
+        File name for messages.
+    base_dir
+        Folder against which a relative ``image`` path is resolved.
+
+    Raises
+    ------
+    InputError
+        Naming the key that is missing or wrong.
+
+    Examples
+    --------
+    >>> doc = {"image": "m.pgm", "resolution": 0.05, "origin": [1, 2, 0],
+    ...        "occupied_thresh": 0.65, "free_thresh": 0.196}
+    >>> info = parse_ros_map_yaml(doc, "m.yaml", "/maps")
+    >>> str(info.image), info.origin, info.negate, info.mode
+    ('/maps/m.pgm', (1.0, 2.0, 0.0), False, 'trinary')
+    >>> parse_ros_map_yaml({**doc, "free_thresh": 0.8}, "m.yaml", ".")
+    Traceback (most recent call last):
+    ...
+    localizer.errors.InputError: m.yaml: free_thresh: 0.8 is above occupied_thresh 0.65
+    """
+    if not isinstance(doc, dict):
+        raise InputError("a ROS map YAML must be a mapping with image, resolution, origin, ...", source)
+    for key in _REQUIRED_KEYS:
+        if key not in doc:
+            raise InputError(f"key {key!r} is missing", source)
+    image = doc["image"]
+    if not isinstance(image, str) or not image.strip():
+        raise InputError("must be the image file name", source, "image")
+    resolution = _finite(doc["resolution"], source, "resolution")
+    if resolution <= 0:
+        raise InputError(f"{doc['resolution']!r} must be positive", source, "resolution")
+    origin = doc["origin"]
+    if not isinstance(origin, list) or len(origin) != 3:
+        raise InputError("must be [x, y, yaw]", source, "origin")
+    ox, oy, yaw = (_finite(v, source, "origin") for v in origin)
+    if max(abs(ox), abs(oy)) > _MAX_COORD:
+        raise InputError("too large for a position in metres", source, "origin")
+    thresholds = {}
+    for key in ("occupied_thresh", "free_thresh"):
+        thresholds[key] = _finite(doc[key], source, key)
+        if not 0.0 <= thresholds[key] <= 1.0:
+            raise InputError(f"{doc[key]!r} is not in [0, 1]", source, key)
+    if thresholds["free_thresh"] > thresholds["occupied_thresh"]:
+        raise InputError(
+            f"{doc['free_thresh']!r} is above occupied_thresh {doc['occupied_thresh']!r}",
+            source,
+            "free_thresh",
+        )
+    negate = doc.get("negate", 0)
+    if negate not in (0, 1):
+        raise InputError(f"{negate!r} is not 0 or 1", source, "negate")
+    mode = doc.get("mode", "trinary")
+    if mode not in _MODES:
+        raise InputError(f"{mode!r} is not one of {', '.join(_MODES)}", source, "mode")
+    path = Path(image)
+    if not path.is_absolute():
+        path = Path(base_dir) / path
+    return RosMapInfo(
+        image=path,
+        resolution=resolution,
+        origin=(ox, oy, yaw),
+        negate=bool(negate),
+        occupied_thresh=thresholds["occupied_thresh"],
+        free_thresh=thresholds["free_thresh"],
+        mode=mode,
+    )
+
+
+# --- the image --------------------------------------------------------------------------------
+
+
+def _skip_space_and_comments(data: bytes, pos: int) -> int:
+    while pos < len(data):
+        if data[pos] in _WHITESPACE:
+            pos += 1
+        elif data[pos] == ord("#"):
+            end = data.find(b"\n", pos)
+            pos = len(data) if end < 0 else end + 1
+        else:
+            break
+    return pos
+
+
+def read_pnm(data: bytes, source: str) -> tuple[np.ndarray, int]:
+    """Decode a PGM (``P5``, ``P2``) or PPM (``P6``, ``P3``) image, 8 or 16 bit.
+
+    Returns
+    -------
+    pixels, maxval
+        ``(height, width)`` grey values, colour averaged over channels, as
+        floats in ``[0, maxval]``; row 0 is the top of the image.
+
+    Raises
+    ------
+    InputError
+        For a bad magic number or header, truncated data, or values above ``maxval``.
+
+    Examples
+    --------
+    >>> px, m = read_pnm(b"P2\\n# a comment\\n3 2\\n255\\n0 128 255\\n255 255 0\\n", "t.pgm")
+    >>> px.tolist(), m
+    ([[0.0, 128.0, 255.0], [255.0, 255.0, 0.0]], 255)
+    >>> read_pnm(b"P5\\n4 4\\n255\\n\\x00\\x00", "t.pgm")
+    Traceback (most recent call last):
+    ...
+    localizer.errors.InputError: t.pgm: image data truncated: 2 of 16 bytes
+    """
+    magic = data[:2]
+    if magic not in (b"P2", b"P5", b"P3", b"P6"):
+        raise InputError("not a PGM/PPM image (expected magic P5, P2, P6 or P3)", source)
+    channels = 3 if magic in (b"P3", b"P6") else 1
+    pos = 2
+    header: list[int] = []
+    for name in ("width", "height", "maxval"):
+        pos = _skip_space_and_comments(data, pos)
+        match = re.compile(rb"\d+").match(data, pos)
+        if match is None:
+            raise InputError(f"malformed or truncated header: no {name}", source)
+        header.append(int(match.group()))
+        pos = match.end()
+    width, height, maxval = header
+    if width < 1 or height < 1 or width * height > _MAX_CELLS:
+        raise InputError(f"unusable image size {width}x{height}", source)
+    if not 1 <= maxval <= 65535:
+        raise InputError(f"maxval {maxval} is not in 1..65535", source)
+    count = width * height * channels
+    if magic in (b"P5", b"P6"):
+        if pos >= len(data) or data[pos] not in _WHITESPACE:
+            raise InputError("malformed header: no whitespace before the image data", source)
+        pos += 1  # exactly one whitespace byte separates header and raster
+        dtype = np.dtype(">u2") if maxval > 255 else np.dtype("u1")
+        need = count * dtype.itemsize
+        if len(data) - pos < need:
+            raise InputError(f"image data truncated: {len(data) - pos} of {need} bytes", source)
+        values = np.frombuffer(data, dtype=dtype, count=count, offset=pos).astype(np.int64)
+    else:
+        tokens = re.sub(rb"#[^\n]*", b" ", data[pos:]).split()
+        if len(tokens) < count:
+            raise InputError(f"image data truncated: {len(tokens)} of {count} values", source)
+        try:
+            values = np.array(tokens[:count]).astype(np.int64)
+        except ValueError:
+            raise InputError("image data holds a value that is not a whole number", source) from None
+    if values.size and (values.max() > maxval or values.min() < 0):
+        raise InputError(f"image holds a value above maxval {maxval}", source)
+    pixels = values.reshape(height, width, channels).mean(axis=2)
+    return pixels, maxval
+
+
+def read_grid_image(path: Path, source: str) -> tuple[np.ndarray, float]:
+    """Read a map image: PGM/PPM by our decoder, PNG and others by matplotlib.
+
+    Returns
+    -------
+    pixels, maxval
+        ``(height, width)`` grey values in ``[0, maxval]`` (colour channels
+        averaged, alpha ignored); row 0 is the top of the image.
+    """
+    name = str(path)
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise InputError(f"image file {name!r} not found", source, "image") from None
+    except IsADirectoryError:
+        raise InputError(f"image {name!r} is a directory", source, "image") from None
+    except OSError as exc:
+        raise InputError(f"image {name!r} cannot be read ({exc.strerror})", source, "image") from None
+    if data[:1] == b"P" and data[1:2] in (b"2", b"3", b"5", b"6"):
+        return read_pnm(data, name)
+    import io
+
+    import matplotlib.image
+
+    try:
+        img = np.asarray(matplotlib.image.imread(io.BytesIO(data), format=path.suffix.lstrip(".") or None))
+    except Exception as exc:  # matplotlib/Pillow raise many types for a bad file
+        raise InputError(f"cannot decode image ({type(exc).__name__}: {exc})", name) from None
+    if img.ndim == 3:
+        colour = img[..., : 3 if img.shape[2] >= 3 else 1]
+        img = colour.mean(axis=2)
+    if img.ndim != 2 or img.size == 0:
+        raise InputError(f"unexpected image shape {img.shape}", name)
+    if np.issubdtype(img.dtype, np.integer):
+        return img.astype(float), float(np.iinfo(img.dtype).max)
+    return img.astype(float), 1.0
+
+
+def classify_cells(pixels: np.ndarray, maxval: float, info: RosMapInfo) -> tuple[np.ndarray, np.ndarray]:
+    """Occupied and free masks of a grid image, by the map_server rules.
+
+    Examples
+    --------
+    >>> info = RosMapInfo(Path("m.pgm"), 0.05, (0.0, 0.0, 0.0), False, 0.65, 0.196)
+    >>> occ, free = classify_cells(np.array([[0.0, 205, 254]]), 255, info)
+    >>> occ.tolist(), free.tolist()
+    ([[True, False, False]], [[False, False, True]])
+    """
+    if info.mode == "raw":
+        # Raw images hold the occupancy in percent; scale a [0, 1] float image back to bytes.
+        percent = np.round(pixels * 255.0) if maxval == 1.0 else pixels
+        known = percent <= 100
+        return known & (percent / 100.0 > info.occupied_thresh), known & (percent / 100.0 < info.free_thresh)
+    p = pixels / maxval if info.negate else (maxval - pixels) / maxval
+    return p > info.occupied_thresh, p < info.free_thresh
+
+
+# --- grid to facets ---------------------------------------------------------------------------
+
+
+def _signed_area(ring: np.ndarray) -> float:
+    x, y = ring[:, 0], ring[:, 1]
+    return 0.5 * float(np.dot(x[:-1], y[1:]) - np.dot(x[1:], y[:-1]))
+
+
+def _occupied_polygons(occupied: np.ndarray, resolution: float) -> list[shapely.Polygon]:
+    """Polygons of the occupied cells, in the grid frame (lower-left corner at 0, 0).
+
+    Traced by marching squares on the cell centres at level 1/2: edges follow
+    the cell boundaries, convex corners are cut by half a cell diagonal, and
+    occupied cells that touch only at a corner are joined (a diagonal wall
+    drawn as a staircase of cells must not let rays through).
+    """
+    import contourpy
+
+    height = occupied.shape[0]
+    rows, cols = np.nonzero(occupied)
+    r0, r1, c0, c1 = rows.min(), rows.max(), cols.min(), cols.max()
+    # Only the bounding box of the occupied cells, with one empty cell around it so
+    # that every contour closes. Coordinates in cells until the end.
+    z = np.zeros((r1 - r0 + 3, c1 - c0 + 3))
+    z[1:-1, 1:-1] = occupied[r0 : r1 + 1, c0 : c1 + 1][::-1]  # flip: row 0 is the top
+    xs = c0 - 1 + np.arange(z.shape[1]) + 0.5
+    ys = height - 1 - r1 - 1 + np.arange(z.shape[0]) + 0.5
+    gen = contourpy.contour_generator(xs, ys, z, name="serial", fill_type="OuterOffset")
+    # A saddle's centre value is exactly 1/2: a level just below joins its occupied cells.
+    points, offsets = gen.filled(0.5 - 1e-6, 1.5)
+    polygons = []
+    for pts, off in zip(points, offsets, strict=True):
+        # Every vertex is the midpoint of a cell edge: snap off the level's offset.
+        rings = np.split((np.round(pts * 2.0) / 2.0 + 0.0) * resolution, off[1:-1])  # + 0.0: no -0.0
+        polygons.append(shapely.Polygon(rings[0], rings[1:]))
+    return polygons
+
+
+def _cell_centres(mask: np.ndarray, resolution: float) -> np.ndarray:
+    rows, cols = np.nonzero(mask)
+    height = mask.shape[0]
+    return np.stack([(cols + 0.5) * resolution, (height - 1 - rows + 0.5) * resolution], axis=1)
+
+
+def _boundary_samples(occupied: np.ndarray, resolution: float) -> tuple[np.ndarray, int]:
+    """Midpoints and ends of the cell edges between occupied and other cells (grid frame)."""
+    # Padded and flipped: row r covers y in [r - 1, r] cells, column c covers x in [c - 1, c].
+    grid = np.zeros((occupied.shape[0] + 2, occupied.shape[1] + 2), dtype=bool)
+    grid[1:-1, 1:-1] = occupied[::-1]
+    # Rows r and r + 1 differ in column c: the edge y = r, x in [c - 1, c].
+    hr, hc = np.nonzero(grid[1:, :] != grid[:-1, :])
+    # Columns c and c + 1 differ in row r: the edge x = c, y in [r - 1, r].
+    vr, vc = np.nonzero(grid[:, 1:] != grid[:, :-1])
+    h_ends = np.concatenate([np.stack([hc - 1.0, hr + 0.0], axis=1), np.stack([hc + 0.0, hr + 0.0], axis=1)])
+    v_ends = np.concatenate([np.stack([vc + 0.0, vr - 1.0], axis=1), np.stack([vc + 0.0, vr + 0.0], axis=1)])
+    mids = np.concatenate([np.stack([hc - 0.5, hr + 0.0], axis=1), np.stack([vc + 0.0, vr - 0.5], axis=1)])
+    ends = np.unique(np.concatenate([h_ends, v_ends]), axis=0)
+    return np.concatenate([mids, ends]) * resolution, len(mids)
+
+
+def _inset_ring(points: np.ndarray, inset: float) -> np.ndarray:
+    """Move a ring's vertices ``inset`` to the right of its edges (mitre joins, limited)."""
+    edges = np.roll(points, -1, axis=0) - points
+    right = np.stack([edges[:, 1], -edges[:, 0]], axis=1) / np.hypot(edges[:, 0], edges[:, 1])[:, None]
+    before = np.roll(right, 1, axis=0)  # the normal of the edge arriving at each vertex
+    # The mitre vertex lies on both offset lines; past a 120-degree turn it is
+    # held at twice the inset, so that sliver tips do not shoot out.
+    cos_turn = np.sum(before * right, axis=1)
+    return points + inset * (before + right) / np.maximum(1.0 + cos_turn, 0.5)[:, None]
+
+
+def _rings_to_facets(polygons: list[shapely.Polygon], inset: float = 0.0) -> tuple[np.ndarray, list[str]]:
+    """Facets of every ring, oriented so that the non-occupied side is on the left.
+
+    With ``inset``, every ring is moved that far into the occupied side.
+    """
+    chunks: list[np.ndarray] = []
+    labels: list[str] = []
+    for b, poly in enumerate(polygons):
+        rings = [(np.asarray(poly.exterior.coords), f"blob[{b}].exterior", False)]
+        rings += [(np.asarray(h.coords), f"blob[{b}].holes[{k}]", True) for k, h in enumerate(poly.interiors)]
+        for coords, name, is_hole in rings:
+            # Occupied on the right: exteriors clockwise, holes (free inside) anticlockwise.
+            if (_signed_area(coords) > 0) != is_hole:
+                coords = coords[::-1]
+            points = coords[:-1]
+            keep = np.any(points != np.roll(points, -1, axis=0), axis=1)  # no zero-length edge
+            points = points[keep]
+            if len(points) < 2:
+                continue
+            if inset > 0:
+                points = _inset_ring(points, inset)
+            chunks.append(np.concatenate([points, np.roll(points, -1, axis=0)], axis=1))
+            labels += [f"{name}[{k}]" for k in range(len(points))]
+    facets = np.concatenate(chunks) if chunks else np.zeros((0, 4))
+    return facets, labels
+
+
+def _simplify(polygons: list[shapely.Polygon], tolerance: float) -> list[shapely.Polygon]:
+    """Simplify all polygons together, keeping each within ``tolerance`` of its trace.
+
+    Topology-preserving simplification never shrinks a ring below a triangle, so
+    a sliver thinner than the tolerance can come out as a triangle that strays
+    further than ``tolerance``; such polygons are simplified again on their own
+    with a halved tolerance, down to the unsimplified trace.
+    """
+    traced = np.array(polygons, dtype=object)
+    simplified = shapely.get_parts(
+        shapely.simplify(shapely.MultiPolygon(polygons), tolerance, preserve_topology=True)
+    )
+    if len(simplified) != len(traced):  # not expected; simplify each polygon on its own
+        simplified = shapely.simplify(traced, tolerance, preserve_topology=True)
+    step = tolerance
+    for _ in range(8):
+        stray = shapely.hausdorff_distance(shapely.boundary(traced), shapely.boundary(simplified))
+        bad = stray > tolerance * (1 + 1e-9) + 1e-12
+        if not bad.any():
+            break
+        step /= 2
+        simplified[bad] = shapely.simplify(traced[bad], step, preserve_topology=True)
+    else:
+        simplified[bad] = traced[bad]
+    return [p for p in simplified if not p.is_empty]
+
+
+def grid_to_facets(
+    occupied: np.ndarray, resolution: float, tolerance: float, min_cells: int = 1, inset: float = 0.0
+) -> tuple[np.ndarray, list[str], dict[str, float]]:
+    """Trace, simplify and orient the boundary of the occupied cells of a grid.
+
+    Parameters
+    ----------
+    occupied
+        ``(height, width)`` boolean grid, row 0 at the top.
+    resolution
+        Cell size (m).
+    tolerance
+        Largest distance (m) the simplified boundary may move from the traced one.
+    min_cells
+        Occupied regions (cells sharing an edge or a corner) of fewer cells are left out.
+    inset
+        Move the facets this far (m) into the occupied side after simplifying:
+        half a cell puts them on the centres of the boundary cells.
+
+    Returns
+    -------
+    facets, labels, stats
+        Facets ``(m, 4)`` in the grid frame (lower-left corner of the grid at
+        the origin), each with the non-occupied side on its left; a label per
+        facet; and ``blobs``, ``blobs_dropped``, ``cells_dropped``,
+        ``boundary_edges``, ``max_error``, ``rms_error`` (the distances from
+        the cell boundary to the facets before any ``inset``).
+
+    Examples
+    --------
+    >>> f, _, stats = grid_to_facets(np.ones((2, 2), dtype=bool), 1.0, 0.0)
+    >>> len(f), f[:3].tolist()  # a square with cut corners, clockwise: the outside is on the left
+    (8, [[0.0, 0.5, 0.0, 1.5], [0.0, 1.5, 0.5, 2.0], [0.5, 2.0, 1.5, 2.0]])
+    >>> stats["max_error"] == math.sqrt(0.125)  # a grid corner lies half a diagonal from the cut
+    True
+    """
+    occupied = np.asarray(occupied, dtype=bool)
+    if not occupied.any():
+        raise InputError("the grid has no occupied cells: nothing to turn into walls")
+    polygons = _occupied_polygons(occupied, resolution)
+    kept_mask = occupied
+    blobs_dropped = cells_dropped = 0
+    if min_cells > 1:
+        centres = _cell_centres(occupied, resolution)
+        tree = shapely.STRtree(polygons)
+        point_idx, poly_idx = tree.query(shapely.points(centres), predicate="within")
+        counts = np.bincount(poly_idx, minlength=len(polygons))
+        small = counts < min_cells
+        if small.any():
+            dropped_cells = point_idx[small[poly_idx]]
+            rows, cols = np.nonzero(occupied)
+            kept_mask = occupied.copy()
+            kept_mask[rows[dropped_cells], cols[dropped_cells]] = False
+            blobs_dropped, cells_dropped = int(small.sum()), len(dropped_cells)
+            polygons = [p for p, s in zip(polygons, small, strict=True) if not s]
+    if not polygons:
+        raise InputError(f"every occupied region has fewer than {min_cells} cells: no walls left")
+    parts = _simplify(polygons, tolerance)
+    facets, labels = _rings_to_facets(parts)
+    samples, n_edges = _boundary_samples(kept_mask, resolution)
+    tree = shapely.STRtree(shapely.linestrings(facets.reshape(-1, 2, 2)))
+    _, dist = tree.query_nearest(shapely.points(samples), return_distance=True, all_matches=False)
+    if inset > 0:
+        facets, labels = _rings_to_facets(parts, inset)
+    stats = {
+        "blobs": len(parts),
+        "blobs_dropped": blobs_dropped,
+        "cells_dropped": cells_dropped,
+        "boundary_edges": n_edges,
+        "max_error": float(dist.max()),
+        "rms_error": float(np.sqrt(np.mean(dist**2))),
+    }
+    return facets, labels, stats
+
+
+def _to_world(facets: np.ndarray, origin: tuple[float, float, float]) -> np.ndarray:
+    ox, oy, yaw = origin
+    c, s = math.cos(yaw), math.sin(yaw)
+    pts = facets.reshape(-1, 2)
+    world = np.stack([ox + c * pts[:, 0] - s * pts[:, 1], oy + s * pts[:, 0] + c * pts[:, 1]], axis=1)
+    return world.reshape(-1, 4)
+
+
+# --- entry points -----------------------------------------------------------------------------
+
+
+def import_ros_map_document(
+    doc: Any,
+    source: str,
+    base_dir: str | Path,
+    tolerance: float | None = None,
+    *,
+    min_cells: int = 1,
+    inset: float = 0.0,
+    name: str | None = None,
+) -> tuple[Map, ImportReport]:
+    """Import an already parsed map_server YAML document (see :func:`import_ros_map`)."""
+    info = parse_ros_map_yaml(doc, source, base_dir)
+    tol = info.resolution if tolerance is None else float(tolerance)
+    if not math.isfinite(tol) or tol < 0:
+        raise InputError(f"{tolerance!r} must be a non-negative number of metres", "tolerance")
+    if min_cells < 1:
+        raise InputError(f"{min_cells!r} must be at least 1", "min_cells")
+    if not (math.isfinite(inset) and 0 <= inset <= 10 * info.resolution):
+        raise InputError(f"{inset!r} must be between 0 and 10 cells ({10 * info.resolution:g} m)", "inset")
+    pixels, maxval = read_grid_image(info.image, source)
+    occupied, free = classify_cells(pixels, maxval, info)
+    try:
+        facets, labels, stats = grid_to_facets(occupied, info.resolution, tol, min_cells, inset)
+    except InputError as exc:
+        raise exc.located(str(info.image)) from None
+    m = Map(
+        name=name or (Path(source).stem if source != "<stdin>" else "map"),
+        facets=_to_world(facets, info.origin),
+        facet_labels=tuple(labels),
+    )
+    report = ImportReport(
+        source=source,
+        image=str(info.image),
+        width=int(occupied.shape[1]),
+        height=int(occupied.shape[0]),
+        resolution=info.resolution,
+        origin=info.origin,
+        occupied_cells=int(occupied.sum()),
+        free_cells=int(free.sum()),
+        unknown_cells=int(occupied.size - occupied.sum() - free.sum()),
+        blobs=int(stats["blobs"]),
+        blobs_dropped=int(stats["blobs_dropped"]),
+        cells_dropped=int(stats["cells_dropped"]),
+        boundary_edges=int(stats["boundary_edges"]),
+        facets=len(m.facets),
+        tolerance=tol,
+        inset=float(inset),
+        max_error=stats["max_error"],
+        rms_error=stats["rms_error"],
+    )
+    return m, report
+
+
+def import_ros_map(
+    yaml_path: str, tolerance: float | None = None, *, min_cells: int = 1, inset: float = 0.0
+) -> tuple[Map, ImportReport]:
+    """Read a ROS map_server map and turn its occupied cells into facets.
+
+    Parameters
+    ----------
+    yaml_path
+        The map YAML (``-`` for standard input; its image is then found from
+        the current folder).
+    tolerance
+        Simplification tolerance in metres; ``None`` for one cell.
+    min_cells
+        Leave out occupied regions of fewer cells (1 keeps every cell).
+    inset
+        Move the facets this far (m) into the occupied cells; 0 keeps them on
+        the cell boundary, half a cell puts them on the boundary cells' centres.
+
+    Returns
+    -------
+    map, report
+        Facets in the map frame reflecting towards free (or unknown) space,
+        and what was done, with the distance from the grid to the facets.
+
+    Raises
+    ------
+    InputError
+        For a malformed YAML file or image, or a grid without occupied cells.
+    """
+    text, source = read_text(yaml_path)
+    if not text.strip():
+        raise InputError("file is empty", source)
+    base_dir = Path(source).parent if source != "<stdin>" else Path.cwd()
+    doc = load_yaml(text, source)
+    return import_ros_map_document(doc, source, base_dir, tolerance, min_cells=min_cells, inset=inset)
+
+
+def load_any_map(
+    path: str, tolerance: float | None = None, *, min_cells: int = 1, inset: float = 0.0
+) -> tuple[Map, ImportReport | None, str]:
+    """Read a map in any supported form: map YAML, segment CSV or ROS map YAML.
+
+    ``tolerance``, ``min_cells`` and ``inset`` apply to ROS maps (see
+    :func:`import_ros_map`).
+
+    Returns
+    -------
+    map, report, kind
+        The map, the import report (ROS maps only, else ``None``) and the kind
+        of input: ``"yaml"``, ``"segments-csv"`` or ``"ros-map"``.
+    """
+    from localizer.segments_io import looks_like_segments_csv
+
+    text, source = read_text(path)
+    stdin_text = text if source == "<stdin>" else None
+    if Path(source).suffix.lower() == ".csv" or looks_like_segments_csv(text):
+        return load_map(path, stdin_text), None, "segments-csv"
+    if text.strip():
+        doc = load_yaml(text, source)
+        if is_ros_map_document(doc):
+            base_dir = Path(source).parent if source != "<stdin>" else Path.cwd()
+            m, report = import_ros_map_document(
+                doc, source, base_dir, tolerance, min_cells=min_cells, inset=inset
+            )
+            return m, report, "ros-map"
+    return load_map(path, stdin_text), None, "yaml"
