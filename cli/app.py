@@ -34,16 +34,11 @@ def _global(
 
 def _register() -> None:
     # One module per subcommand; each is wrapped by the shared error boundary.
-    from localize_cli import simulate, sivia
+    from localize_cli import mapcmd, simulate, sivia
 
     app.command("sivia")(handles_errors(sivia.sivia_command))
     app.command("simulate")(handles_errors(simulate.simulate_command))
-    from localize_cli import mapcmd
-
     app.add_typer(mapcmd.map_app, name="map")
-    from localize_cli import bearings
-
-    app.command("bearings")(handles_errors(bearings.bearings_command))
 
 
 _register()
