@@ -29,7 +29,7 @@ def _samples(facets: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray
     pts, owner = [], []
     for j, (ax, ay, bx, by) in enumerate(facets):
         length = math.hypot(bx - ax, by - ay)
-        k = max(2, int(math.ceil(length / spacing)) + 1)
+        k = max(2, math.ceil(length / spacing) + 1)
         s = np.linspace(0.0, 1.0, k)
         pts.append(np.stack([ax + s * (bx - ax), ay + s * (by - ay)], axis=1))
         owner.append(np.full(k, j))
@@ -126,10 +126,8 @@ class Checker:
     def feasible(self, pose: np.ndarray, scan, outliers: int, mode: str, model: str = "sector") -> bool:
         """Whether at least ``n − outliers`` usable readings are consistent at ``pose``."""
         finite = np.isfinite(scan.ranges)
-        if model == "cone" and scan.range_max is not None:
-            used = finite | np.isinf(scan.ranges)
-        else:
-            used = finite
+        # The cone model also uses readings with no return, when the maximum range is known.
+        used = finite | np.isinf(scan.ranges) if model == "cone" and scan.range_max is not None else finite
         d = np.where(finite, scan.ranges, 0.0)[used]
         delta = np.where(finite, scan.range_errors, 0.0)[used]
         echo = finite[used]

@@ -20,7 +20,9 @@ def random_room(rng: np.random.Generator, offset: float = 0.0) -> tuple[Map, Pol
         k = int(rng.integers(4, 10))
         ang = np.sort(rng.uniform(0, 2 * math.pi, k))
         rad = rng.uniform(1.5, 4.0, k)
-        ring = [[float(cx + r * math.cos(a)), float(cy + r * math.sin(a))] for a, r in zip(ang, rad, strict=True)]
+        ring = [
+            [float(cx + r * math.cos(a)), float(cy + r * math.sin(a))] for a, r in zip(ang, rad, strict=True)
+        ]
         if Polygon(ring).is_valid and np.min(np.diff(np.append(ang, ang[0] + 2 * math.pi))) > 0.2:
             break
     if rng.uniform() < 0.5:
