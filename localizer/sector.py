@@ -340,3 +340,29 @@ def contract_xy(
     x = Interval(np.where(empty, np.inf, x.lo), np.where(empty, -np.inf, x.hi))
     y = Interval(np.where(empty, np.inf, y.lo), np.where(empty, -np.inf, y.hi))
     return x, y
+
+
+def pair_discs(
+    boxes: np.ndarray, beams: BeamTable, b: np.ndarray, i: np.ndarray, rho_lo: np.ndarray, rho_hi: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A disc ``(cx, cy, r)`` holding the sector of radii ``[rho_lo, rho_hi]`` of beam ``i`` for every pose of box ``b``.
+
+    ``|T + ρ e(φ) − c| ≤ r_T + |ρ − ρ_m| + ρ_m |e(φ) − e(φ_m)|``, with ``r_T`` the
+    half-diagonal of the sensor's position box and ``|e(φ) − e(φ_m)| ≤ 2 sin(a/2)``
+    for a half-width ``a`` of the directions (at most ``π``). The radius is
+    rounded up generously for float error; the centre is only a choice.
+    """
+    bx = boxes[b]
+    theta = Interval(bx[:, 4], bx[:, 5])
+    w = theta + Interval.point(beams.mount_phi[i])
+    r_m = beams.mount_r[i]
+    tx = Interval(bx[:, 0], bx[:, 1]) + iv.cos(w).scale(r_m)
+    ty = Interval(bx[:, 2], bx[:, 3]) + iv.sin(w).scale(r_m)
+    half = 0.5 * (theta.hi - theta.lo) + beams.gamma[i]
+    phi_m = 0.5 * (theta.lo + theta.hi) + beams.alpha[i]
+    rho_m = 0.5 * (rho_lo + rho_hi)
+    cx = tx.mid + rho_m * np.cos(phi_m)
+    cy = ty.mid + rho_m * np.sin(phi_m)
+    r_t = 0.5 * np.hypot(tx.hi - tx.lo, ty.hi - ty.lo)
+    radius = r_t + 0.5 * (rho_hi - rho_lo) + 2 * rho_m * np.sin(0.5 * np.minimum(half, np.pi))
+    return cx, cy, radius * (1 + 1e-12) + ETA

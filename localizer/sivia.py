@@ -17,11 +17,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from localizer.distfield import DistanceField, FacetGrid, point_segment_distance
 from localizer.errors import InputError
 from localizer.interval import Interval
 from localizer.paving import Paving, SolveStats
 from localizer.scans import Scan
-from localizer.sector import BeamTable, FacetTable, always, contract_xy, never, triple_frame, witness_points
+from localizer.sector import (
+    BeamTable,
+    FacetTable,
+    always,
+    contract_xy,
+    never,
+    pair_discs,
+    triple_frame,
+    witness_points,
+)
 
 # Per (box, beam) there are two decisions: the echo (some facet answers from the
 # crown sector) and, in the cone model, the free inner sector (no facet nearer).
@@ -64,6 +74,9 @@ class SiviaOptions:
         (off: every child re-tests every beam against every facet).
     inside_test
         Try to prove boxes inside (off: an outer-only paving, every kept box boundary).
+    distance_field
+        Use the distance-field and disc bounds before the facet tests; ``None``
+        decides by map size (on from 32 facets).
     """
 
     eps: float = 0.02
@@ -78,6 +91,7 @@ class SiviaOptions:
     contract: bool = True
     inherit: bool = True
     inside_test: bool = True
+    distance_field: bool | None = None
 
 
 @dataclass(frozen=True)
@@ -209,6 +223,8 @@ def sivia(
     scale = np.array([opt.eps, opt.eps, opt.eps_theta])
     n_o = opt.outliers
     root = _root_batch(domain, bt, m)
+    use_field = opt.distance_field if opt.distance_field is not None else m >= 32
+    field = _build_field(facets) if use_field else None
     stack = [root]
     kept_boxes: list[np.ndarray] = []
     kept_inside: list[np.ndarray] = []
@@ -223,7 +239,7 @@ def sivia(
         processed += len(batch.boxes)
         pair_tests += 2 * len(batch.tb)
         max_depth = max(max_depth, batch.depth)
-        inside, undecided = _evaluate(batch, bt, table, n, n_o, opt)
+        inside, undecided = _evaluate(batch, bt, table, n, n_o, opt, field)
         small = np.all((batch.boxes[:, 1::2] - batch.boxes[:, 0::2]) <= scale, axis=1)
         final = undecided & small
         split = undecided & ~small
@@ -285,10 +301,63 @@ def _root_batch(domain: np.ndarray, bt: _Beams, m: int, boxes: np.ndarray | None
     )
 
 
+def _build_field(facets: np.ndarray) -> tuple[DistanceField, np.ndarray]:
+    f = np.asarray(facets, dtype=float)
+    extent = float(max(np.ptp(f[:, 0::2]), np.ptp(f[:, 1::2]), 1e-3))
+    step = min(max(extent / 300.0, 0.05), 0.5)
+    grid = FacetGrid.build(f, max(1.0, 10 * step))
+    return DistanceField.build(grid, step), f
+
+
+def _disc_prune(batch: _Batch, bt: _Beams, field: tuple[DistanceField, np.ndarray]) -> None:
+    """Decide pairs, and drop triples, by the disc that holds each beam's sector over its box.
+
+    No facet within the echo disc: no echo. No facet within the inner-sector disc:
+    the beam is free. A facet farther from the disc's centre than its radius is
+    no candidate. Cheap float tests with a generous slack on the radius.
+    """
+    dist_field, facets = field
+    boxes, echo, block, beams = batch.boxes, batch.echo, batch.block, bt.table
+    discs = {}
+    for kind, decision, lo, hi in (
+        (ECHO, echo, beams.rho_lo, beams.rho_hi),
+        (BLOCK, block, np.zeros_like(bt.free_hi), bt.free_hi),
+    ):
+        pb, pi = np.nonzero(decision == OPEN)
+        if len(pb) == 0:
+            continue
+        cx, cy, r = pair_discs(boxes, beams, pb, pi, lo[pi], hi[pi])
+        clear = dist_field.lower_bound(cx, cy) > r
+        decision[pb[clear], pi[clear]] = NO
+        where = np.full(decision.shape, -1, dtype=np.int64)
+        where[pb, pi] = np.arange(len(pb))
+        discs[kind] = (where, cx, cy, r)
+    b, i, j, k = batch.tb, batch.ti, batch.tj, batch.tk
+    keep = np.zeros(len(b), dtype=bool)
+    for kind, (where, cx, cy, r) in discs.items():
+        sel = np.flatnonzero(k == kind)
+        pos = where[b[sel], i[sel]]
+        ok = pos >= 0
+        sel, pos = sel[ok], pos[ok]
+        d = point_segment_distance(cx[pos], cy[pos], facets[j[sel]])
+        keep[sel[d <= r[pos] * (1 + 1e-12) + 1e-9]] = True
+    decided = np.where(k == ECHO, echo[b, i] != OPEN, block[b, i] != OPEN)
+    keep &= ~decided
+    batch.tb, batch.ti, batch.tj, batch.tk = b[keep], i[keep], j[keep], k[keep]
+
+
 def _evaluate(
-    batch: _Batch, bt: _Beams, table: FacetTable, n: int, n_o: int, opt: SiviaOptions
+    batch: _Batch,
+    bt: _Beams,
+    table: FacetTable,
+    n: int,
+    n_o: int,
+    opt: SiviaOptions,
+    field: tuple[DistanceField, np.ndarray] | None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Update the batch's decisions and candidates; return inside and undecided masks."""
+    if field is not None:
+        _disc_prune(batch, bt, field)
     boxes, echo, block = batch.boxes, batch.echo, batch.block
     beams = bt.table
     b, i, j, k = batch.tb, batch.ti, batch.tj, batch.tk
