@@ -345,7 +345,7 @@ def contract_xy(
 def pair_discs(
     boxes: np.ndarray, beams: BeamTable, b: np.ndarray, i: np.ndarray, rho_lo: np.ndarray, rho_hi: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A disc ``(cx, cy, r)`` holding the sector of radii ``[rho_lo, rho_hi]`` of beam ``i`` for every pose of box ``b``.
+    """A disc ``(cx, cy, r)`` holding beam ``i``'s sector of radii ``[rho_lo, rho_hi]`` over box ``b``.
 
     ``|T + ρ e(φ) − c| ≤ r_T + |ρ − ρ_m| + ρ_m |e(φ) − e(φ_m)|``, with ``r_T`` the
     half-diagonal of the sensor's position box and ``|e(φ) − e(φ_m)| ≤ 2 sin(a/2)``
