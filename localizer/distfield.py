@@ -166,5 +166,6 @@ class FacetGrid:
         d = point_segment_distance(cx[q], cy[q], self.facets[f])
         keep = d <= radius[q] * (1 + _REL) + _ABS
         q, f = q[keep], f[keep]
-        code = np.unique(q * len(self.facets) + f)
+        code = np.sort(q * len(self.facets) + f)
+        code = code[np.concatenate([[True], code[1:] != code[:-1]])] if len(code) else code
         return code // len(self.facets), code % len(self.facets)

@@ -152,10 +152,12 @@ def triple_frame(
     ct, st = facets.cos[j], facets.sin[j]
     at = Interval.point(facets.angle[j])
     r = beams.mount_r[i]
-    # Mount offset as r·(cos, sin)(θ + φm): one trig call, no dependency between terms.
-    w = theta + Interval.point(beams.mount_phi[i])
-    wx, wy = iv.cos(w).scale(r), iv.sin(w).scale(r)
-    tx, ty = x + wx, y + wy
+    if np.any(r):
+        # Mount offset as r·(cos, sin)(θ + φm): one trig call, no dependency between terms.
+        w = theta + Interval.point(beams.mount_phi[i])
+        tx, ty = x + iv.cos(w).scale(r), y + iv.sin(w).scale(r)
+    else:  # sensors at the robot's origin (a laser, usually): T = (x, y)
+        tx, ty = x, y
     dx, dy = tx - ax, ty - ay
     u = dx * ct + dy * st
     v = dy * ct - dx * st

@@ -77,6 +77,13 @@ class SiviaOptions:
     distance_field
         Use the distance-field and disc bounds before the facet tests; ``None``
         decides by map size (on from 32 facets).
+    lazy
+        List a beam's candidate facets only once the disc holding its sector
+        over the box has a radius below ``enum_radius`` (the facets in that
+        disc); before, only the distance field decides it. ``None``: on from
+        65 facets. Needs the distance field.
+    enum_radius
+        Disc radius (m) below which candidates are listed, in lazy mode.
     """
 
     eps: float = 0.02
@@ -92,6 +99,8 @@ class SiviaOptions:
     inherit: bool = True
     inside_test: bool = True
     distance_field: bool | None = None
+    lazy: bool | None = None
+    enum_radius: float = 4.0
 
 
 @dataclass(frozen=True)
@@ -115,6 +124,10 @@ class _Batch:
     tj: np.ndarray
     tk: np.ndarray
     depth: int
+    # Per (box, beam): whether the candidate facets of the echo / of the inner
+    # sector are listed as triples. Unlisted pairs wait for a small enough disc.
+    echo_listed: np.ndarray | None = None
+    block_listed: np.ndarray | None = None
 
     @property
     def state(self) -> np.ndarray:
@@ -222,9 +235,10 @@ def sivia(
     domain = np.asarray(domain, dtype=float)
     scale = np.array([opt.eps, opt.eps, opt.eps_theta])
     n_o = opt.outliers
-    root = _root_batch(domain, bt, m)
     use_field = opt.distance_field if opt.distance_field is not None else m >= 32
-    field = _build_field(facets) if use_field else None
+    lazy = use_field and (opt.lazy if opt.lazy is not None else m > 64)
+    field = _build_field(facets, opt.enum_radius) if use_field else None
+    root = _root_batch(domain, bt, m, lazy=lazy)
     stack = [root]
     kept_boxes: list[np.ndarray] = []
     kept_inside: list[np.ndarray] = []
@@ -261,7 +275,7 @@ def sivia(
             stack.clear()
             break
         if n_split:
-            stack.append(_bisect(batch, split, scale, None if opt.inherit else (bt, m)))
+            stack.append(_bisect(batch, split, scale, None if opt.inherit else (bt, m, lazy)))
         if progress is not None:
             frontier = sum(len(b.boxes) for b in stack)
             progress(Progress(processed, frontier, n_inside, n_boundary, elapsed))
@@ -277,12 +291,28 @@ def sivia(
     return Paving(boxes=boxes, inside=inside_mask, domain=domain, periodic=is_full_turn(domain), stats=stats)
 
 
-def _root_batch(domain: np.ndarray, bt: _Beams, m: int, boxes: np.ndarray | None = None) -> _Batch:
-    """A batch whose boxes test every beam against every facet, nothing inherited."""
+def _root_batch(
+    domain: np.ndarray, bt: _Beams, m: int, boxes: np.ndarray | None = None, lazy: bool = False
+) -> _Batch:
+    """A batch whose boxes test every beam against every facet (or list none, lazily)."""
     boxes = domain[None, :].copy() if boxes is None else boxes
     k = len(boxes)
     echo = np.where(bt.needs_echo, OPEN, YES).astype(np.int8)
     block = np.where(bt.free_hi > 0, OPEN, NO).astype(np.int8)
+    if lazy:
+        none = np.zeros(0, dtype=np.int64)
+        return _Batch(
+            boxes=boxes,
+            echo=np.tile(echo, (k, 1)),
+            block=np.tile(block, (k, 1)),
+            tb=none,
+            ti=none,
+            tj=none,
+            tk=none.astype(np.int8),
+            depth=0,
+            echo_listed=np.zeros((k, len(echo)), dtype=bool),
+            block_listed=np.zeros((k, len(echo)), dtype=bool),
+        )
     kinds_per_beam = [(i, ECHO) for i in np.flatnonzero(echo == OPEN)] + [
         (i, BLOCK) for i in np.flatnonzero(block == OPEN)
     ]
@@ -298,30 +328,35 @@ def _root_batch(domain: np.ndarray, bt: _Beams, m: int, boxes: np.ndarray | None
         tj=np.tile(np.arange(m, dtype=np.int64), len(pi) * k),
         tk=np.tile(np.repeat(pk, m), k),
         depth=0,
+        echo_listed=np.ones((k, len(echo)), dtype=bool),
+        block_listed=np.ones((k, len(echo)), dtype=bool),
     )
 
 
-def _build_field(facets: np.ndarray) -> tuple[DistanceField, np.ndarray]:
+def _build_field(facets: np.ndarray, enum_radius: float) -> tuple[DistanceField, FacetGrid]:
     f = np.asarray(facets, dtype=float)
     extent = float(max(np.ptp(f[:, 0::2]), np.ptp(f[:, 1::2]), 1e-3))
     step = min(max(extent / 300.0, 0.05), 0.5)
-    grid = FacetGrid.build(f, max(1.0, 10 * step))
-    return DistanceField.build(grid, step), f
+    grid = FacetGrid.build(f, max(enum_radius, 10 * step))
+    return DistanceField.build(grid, step), grid
 
 
-def _disc_prune(batch: _Batch, bt: _Beams, field: tuple[DistanceField, np.ndarray]) -> None:
-    """Decide pairs, and drop triples, by the disc that holds each beam's sector over its box.
+def _disc_prune(batch: _Batch, bt: _Beams, field: tuple[DistanceField, FacetGrid]) -> None:
+    """Decide pairs, list candidates and drop triples by the disc holding each beam's sector over its box.
 
-    No facet within the echo disc: no echo. No facet within the inner-sector disc:
-    the beam is free. A facet farther from the disc's centre than its radius is
-    no candidate. Cheap float tests with a generous slack on the radius.
+    No facet within the echo disc: no echo. No facet within the inner-sector
+    disc: the beam is free. A facet farther from the disc's centre than its
+    radius is no candidate; an unlisted pair whose disc is small enough gets
+    the facets in its disc as candidates. Float tests with a generous slack.
     """
-    dist_field, facets = field
+    dist_field, grid = field
+    facets = grid.facets
     boxes, echo, block, beams = batch.boxes, batch.echo, batch.block, bt.table
     discs = {}
-    for kind, decision, lo, hi in (
-        (ECHO, echo, beams.rho_lo, beams.rho_hi),
-        (BLOCK, block, np.zeros_like(bt.free_hi), bt.free_hi),
+    new_b, new_i, new_j, new_k = [], [], [], []
+    for kind, decision, listed, lo, hi in (
+        (ECHO, echo, batch.echo_listed, beams.rho_lo, beams.rho_hi),
+        (BLOCK, block, batch.block_listed, np.zeros_like(bt.free_hi), bt.free_hi),
     ):
         pb, pi = np.nonzero(decision == OPEN)
         if len(pb) == 0:
@@ -332,6 +367,15 @@ def _disc_prune(batch: _Batch, bt: _Beams, field: tuple[DistanceField, np.ndarra
         where = np.full(decision.shape, -1, dtype=np.int64)
         where[pb, pi] = np.arange(len(pb))
         discs[kind] = (where, cx, cy, r)
+        if listed is not None:
+            todo = np.flatnonzero(~clear & ~listed[pb, pi] & (r <= grid.cell))
+            if len(todo):
+                q, f = grid.near(cx[todo], cy[todo], r[todo])
+                listed[pb[todo], pi[todo]] = True
+                new_b.append(pb[todo][q])
+                new_i.append(pi[todo][q])
+                new_j.append(f)
+                new_k.append(np.full(len(q), kind, dtype=np.int8))
     b, i, j, k = batch.tb, batch.ti, batch.tj, batch.tk
     keep = np.zeros(len(b), dtype=bool)
     for kind, (where, cx, cy, r) in discs.items():
@@ -343,7 +387,10 @@ def _disc_prune(batch: _Batch, bt: _Beams, field: tuple[DistanceField, np.ndarra
         keep[sel[d <= r[pos] * (1 + 1e-12) + 1e-9]] = True
     decided = np.where(k == ECHO, echo[b, i] != OPEN, block[b, i] != OPEN)
     keep &= ~decided
-    batch.tb, batch.ti, batch.tj, batch.tk = b[keep], i[keep], j[keep], k[keep]
+    batch.tb = np.concatenate([b[keep], *new_b])
+    batch.ti = np.concatenate([i[keep], *new_i])
+    batch.tj = np.concatenate([j[keep], *new_j])
+    batch.tk = np.concatenate([k[keep], *new_k]).astype(np.int8)
 
 
 def _evaluate(
@@ -371,11 +418,11 @@ def _evaluate(
         b, i, j, k = b[keep], i[keep], j[keep], k[keep]
         frame, rho = _select(frame, keep), rho[keep]
     # No candidate facet left: no echo is possible / the inner sector is free.
-    for kind, decision, settled in ((ECHO, echo, NO), (BLOCK, block, NO)):
+    for kind, decision, listed in ((ECHO, echo, batch.echo_listed), (BLOCK, block, batch.block_listed)):
         has = np.zeros(decision.shape, dtype=bool)
         sel = k == kind
         has[b[sel], i[sel]] = True
-        decision[(decision == OPEN) & ~has] = settled
+        decision[(decision == OPEN) & listed & ~has] = NO
     outside = _inconsistent_count(echo, block) > n_o
     if len(b):
         live = ~outside[b]
@@ -400,7 +447,9 @@ def _evaluate(
         if opt.contract:
             sel = still & (k == ECHO)
             cx, cy = contract_xy(_select(frame, sel), beams, table, i[sel], j[sel], rho[sel])
-            outside |= _q_relaxed_contract(boxes, echo, block, b[sel], i[sel], cx, cy, n - n_o)
+            outside |= _q_relaxed_contract(
+                boxes, echo, block, batch.echo_listed, b[sel], i[sel], cx, cy, n - n_o
+            )
             still &= ~outside[b]
         b, i, j, k = b[still], i[still], j[still], k[still]
     batch.tb, batch.ti, batch.tj, batch.tk = b, i, j, k
@@ -417,6 +466,7 @@ def _q_relaxed_contract(
     boxes: np.ndarray,
     echo: np.ndarray,
     block: np.ndarray,
+    echo_listed: np.ndarray,
     b: np.ndarray,
     i: np.ndarray,
     cx: Interval,
@@ -438,7 +488,8 @@ def _q_relaxed_contract(
     N, n = echo.shape
     emptied = np.zeros(N, dtype=bool)
     # A beam whose echo is proven holds anywhere in the box unless it is blocked.
-    full = (echo == YES) & (block != YES)
+    # So does one whose candidates are not listed yet: nothing is known of it.
+    full = ((echo == YES) | ((echo == OPEN) & ~echo_listed)) & (block != YES)
     for dim, c in ((0, cx), (1, cy)):
         lo = np.full((N, n), np.inf)
         hi = np.full((N, n), -np.inf)
@@ -479,13 +530,15 @@ def _split_batch(batch: _Batch) -> list[_Batch]:
                 tj=batch.tj[sel],
                 tk=batch.tk[sel],
                 depth=batch.depth,
+                echo_listed=batch.echo_listed[lo:hi],
+                block_listed=batch.block_listed[lo:hi],
             )
         )
     return parts
 
 
 def _bisect(
-    batch: _Batch, split: np.ndarray, scale: np.ndarray, reset: tuple[_Beams, int] | None = None
+    batch: _Batch, split: np.ndarray, scale: np.ndarray, reset: tuple[_Beams, int, bool] | None = None
 ) -> _Batch:
     """Children of the boxes selected by ``split``, inheriting decisions and candidates.
 
@@ -503,7 +556,7 @@ def _bisect(
     children = np.empty((2 * len(parents), 6))
     children[0::2], children[1::2] = left, right
     if reset is not None:
-        child = _root_batch(children[0], reset[0], reset[1], boxes=children)
+        child = _root_batch(children[0], reset[0], reset[1], boxes=children, lazy=reset[2])
         child.depth = batch.depth + 1
         return child
     new_index = np.full(len(batch.boxes), -1, dtype=np.int64)
@@ -519,4 +572,6 @@ def _bisect(
         tj=np.repeat(batch.tj[keep], 2),
         tk=np.repeat(batch.tk[keep], 2),
         depth=batch.depth + 1,
+        echo_listed=np.repeat(batch.echo_listed[split], 2, axis=0),
+        block_listed=np.repeat(batch.block_listed[split], 2, axis=0),
     )

@@ -11,6 +11,7 @@ Maps, poses, sensor layouts, error bounds and corruptions are random.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -159,3 +160,30 @@ def test_checker_modes_bracket_each_other() -> None:
                 strict = checker.feasible(q, scan, 0, "strict", model)
                 loose = checker.feasible(q, scan, 0, "loose", model)
                 assert loose or not strict
+
+
+@MODELS
+@pytest.mark.parametrize(
+    "bounds",
+    [{"distance_field": True, "lazy": False}, {"distance_field": True, "lazy": True, "enum_radius": 0.6}],
+    ids=["distance-field", "lazy-candidates"],
+)
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**31 - 1))
+def test_large_map_machinery_keeps_the_guarantee(seed: int, model: str, bounds: dict) -> None:
+    """The distance field, disc bounds and lazily listed candidates (used on big maps) lose nothing."""
+    m, pose, scan, domain, opts, rng = _problem(seed, bool(seed % 2), model)
+    opts = dataclasses.replace(opts, **bounds)
+    checker = Checker(m.facets)
+    paving = sivia(m.facets, scan, domain, opts)
+    assert paving.contains(np.array([pose]))[0], f"true pose {pose} lost"
+    lo, hi = domain[0::2], domain[1::2]
+    samples = np.array(pose) + rng.normal(scale=[0.05, 0.05, 0.05], size=(60, 3))
+    samples[:, 2] = [_theta_in_domain(t, domain) for t in samples[:, 2]]
+    ok = np.all((samples >= lo) & (samples <= hi), axis=1) & ~paving.contains(samples)
+    for q in samples[ok]:
+        assert not checker.feasible(q, scan, opts.outliers, "strict", model), f"feasible {q} not covered"
+    inside = paving.boxes[paving.inside]
+    for box in inside[rng.integers(0, len(inside), size=min(20, len(inside)))] if len(inside) else []:
+        q = box[0::2] + rng.uniform(size=3) * (box[1::2] - box[0::2])
+        assert checker.feasible(q, scan, opts.outliers, "loose", model), f"{q} in an inside box is infeasible"
