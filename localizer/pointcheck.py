@@ -82,7 +82,8 @@ def sector_hits(facets: np.ndarray, scan: Scan, pose: np.ndarray) -> tuple[np.nd
     hi_all = np.where(no_inner, s_hi, np.where(piece2[0] <= piece2[1], piece2[1], piece1[1]))
     s_star = np.clip(s_mid, lo_all, hi_all)
     P = A + s_star[..., None] * D
-    gap = np.where(hit, np.abs(np.sqrt((P**2).sum(-1)) - d), np.inf)
+    with np.errstate(invalid="ignore"):  # no-return readings: inf - inf, masked out below
+        gap = np.where(hit, np.abs(np.sqrt((P**2).sum(-1)) - d), np.inf)
     return hit, gap
 
 
