@@ -129,13 +129,6 @@ class _Batch:
     echo_listed: np.ndarray | None = None
     block_listed: np.ndarray | None = None
 
-    @property
-    def state(self) -> np.ndarray:
-        """Per (box, beam): ``YES`` consistent, ``NO`` inconsistent, ``OPEN`` undecided."""
-        bad = (self.echo == NO) | (self.block == YES)
-        good = (self.echo == YES) & (self.block == NO)
-        return np.where(bad, NO, np.where(good, YES, OPEN)).astype(np.int8)
-
 
 @dataclass(frozen=True)
 class _Beams:
