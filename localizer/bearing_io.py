@@ -1,0 +1,513 @@
+"""Bearings files (CSV or JSON of SPEC.md) in, bearing solutions out.
+
+A bearings file has one observation per row: ``landmark`` (an id of the map),
+``bearing_deg`` or ``bearing_rad`` (robot frame, counter-clockwise), optional
+``sigma_deg``/``sigma_rad`` and optional ``scan``. Rows sharing a ``scan`` id
+form one scan; all scans of a file are solved as one batch. In CSV, blank
+lines and lines starting with ``#`` are skipped.
+
+JSON is ``{"bearings": [{"landmark": "L1", "bearing_deg": 12.5, ...}, ...]}``
+with the same fields.
+
+Every malformed input raises :class:`~localizer.errors.InputError` naming the
+file, the line (CSV) or item (JSON) and what is wrong.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from localizer.bearings import CHI2_ALPHA, BearingSolution, wrap_angle
+from localizer.errors import InputError
+from localizer.maps import Map
+from localizer.outputs import to_json
+from localizer.scans import read_csv_rows
+
+COLUMNS = ("landmark", "bearing_deg", "bearing_rad", "sigma_deg", "sigma_rad", "scan")
+_MAX_DEG = 1e6
+
+
+@dataclass(frozen=True)
+class BearingScans:
+    """Observations grouped into scans, padded to a common length.
+
+    Attributes
+    ----------
+    source
+        File name for messages (``"<stdin>"`` for standard input).
+    scan_ids
+        Scan ids in order of first appearance; ``None`` when the input has no ``scan``.
+    landmark_ids
+        Per scan, the landmark id of each observation, in input order.
+    landmark_index
+        ``(B, N)`` row of each observation's landmark in the map (``-1`` for padding).
+    bearings
+        ``(B, N)`` bearings (rad).
+    sigmas
+        ``(B, N)`` standard deviations (rad); NaN where not given.
+    mask
+        ``(B, N)`` which entries hold an observation.
+    where
+        ``(B, N)`` where each observation came from: ``"line 4"`` or ``"bearings[3]"``.
+    """
+
+    source: str
+    scan_ids: tuple[str, ...] | None
+    landmark_ids: tuple[tuple[str, ...], ...]
+    landmark_index: np.ndarray
+    bearings: np.ndarray
+    sigmas: np.ndarray
+    mask: np.ndarray
+    where: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.bearings)
+
+    def landmark_positions(self, m: Map) -> np.ndarray:
+        """``(B, N, 2)`` positions of the observed landmarks in ``m`` (0 for padding)."""
+        xy = m.landmarks[np.maximum(self.landmark_index, 0)]
+        return np.where(self.mask[..., None], xy, 0.0)
+
+    def with_default_sigma(self, sigma: float | None) -> BearingScans:
+        """Fill missing ``σ`` with ``sigma``; without one, a scan must give all or none.
+
+        Raises
+        ------
+        InputError
+            For a scan that gives ``σ`` for some bearings but not others, when
+            ``sigma`` is ``None``: there is no honest way to weigh them together.
+        """
+        given = np.isfinite(self.sigmas) & self.mask
+        if sigma is not None:
+            return replace(self, sigmas=np.where(self.mask & ~given, sigma, self.sigmas))
+        partial = given.any(axis=1) & ~(given | ~self.mask).all(axis=1)
+        if partial.any():
+            i = int(np.flatnonzero(partial)[0])
+            j = int(np.flatnonzero(self.mask[i] & ~given[i])[0])
+            raise InputError(
+                "sigma is missing here but given for other bearings of the scan (fill it in or give --sigma)",
+                self.source,
+                str(self.where[i, j]),
+            )
+        return self
+
+
+def _number(text: Any, source: str, item: str, name: str) -> float | None:
+    """A finite number, ``None`` when empty/absent."""
+    if text is None or (isinstance(text, str) and not text.strip()):
+        return None
+    if isinstance(text, bool) or not isinstance(text, (int, float, str)):
+        raise InputError(f"{name} {text!r} is not a number", source, item)
+    try:
+        value = float(text)
+    except ValueError:
+        raise InputError(f"{name} {text!r} is not a number", source, item) from None
+    if not math.isfinite(value):
+        raise InputError(f"{name} {text!r} is not a finite number", source, item)
+    return value
+
+
+def _landmark_id(value: Any, source: str, item: str) -> str:
+    if isinstance(value, bool) or value is None:
+        raise InputError("landmark is missing" if value is None else "landmark must be a name", source, item)
+    if isinstance(value, float):
+        if not value.is_integer():
+            raise InputError(f"landmark {value!r} is not a name or a whole number", source, item)
+        value = int(value)
+    if isinstance(value, (dict, list)):
+        raise InputError("landmark must be a name", source, item)
+    text = str(value).strip()
+    if not text:
+        raise InputError("landmark is empty", source, item)
+    return text
+
+
+def _observation(
+    raw: dict[str, Any], source: str, item: str, known: dict[str, int]
+) -> tuple[str | None, str, int, float, float]:
+    """Validate one row/item: ``(scan, landmark, map index, bearing rad, sigma rad or NaN)``."""
+    lid = _landmark_id(raw.get("landmark"), source, item)
+    if lid not in known:
+        shown = ", ".join(list(known)[:10]) + (", ..." if len(known) > 10 else "")
+        raise InputError(f"unknown landmark {lid!r} (the map has {shown})", source, item)
+    deg = _number(raw.get("bearing_deg"), source, item, "bearing_deg")
+    rad = _number(raw.get("bearing_rad"), source, item, "bearing_rad")
+    if (deg is None) == (rad is None):
+        raise InputError("give exactly one of bearing_deg and bearing_rad", source, item)
+    bearing = math.radians(deg) if deg is not None else rad
+    assert bearing is not None
+    if abs(bearing) > math.radians(_MAX_DEG):
+        raise InputError("bearing is out of range", source, item)
+    sdeg = _number(raw.get("sigma_deg"), source, item, "sigma_deg")
+    srad = _number(raw.get("sigma_rad"), source, item, "sigma_rad")
+    if sdeg is not None and srad is not None:
+        raise InputError("give at most one of sigma_deg and sigma_rad", source, item)
+    sigma = math.radians(sdeg) if sdeg is not None else srad
+    if sigma is not None and not 0 < sigma < math.pi:
+        raise InputError("sigma must be positive and below 180 degrees", source, item)
+    scan = None
+    if "scan" in raw:
+        value = raw["scan"]
+        if isinstance(value, (dict, list, bool)) or value is None or not str(value).strip():
+            raise InputError("scan id is empty or not a name", source, item)
+        if isinstance(value, float) and value.is_integer():
+            value = int(value)
+        scan = str(value).strip()
+    return scan, lid, known[lid], float(bearing), math.nan if sigma is None else float(sigma)
+
+
+def _group(
+    rows: list[tuple[str | None, str, int, float, float]], wheres: list[str], source: str, has_scan: bool
+) -> BearingScans:
+    """Group validated observations into padded scan arrays; reject repeated landmarks."""
+    order: dict[str | None, int] = {}
+    members: list[list[int]] = []
+    for k, (scan, *_rest) in enumerate(rows):
+        if scan not in order:
+            order[scan] = len(order)
+            members.append([])
+        members[order[scan]].append(k)
+    nb, width = len(members), max(len(g) for g in members)
+    index = np.full((nb, width), -1, dtype=int)
+    bearings = np.zeros((nb, width))
+    sigmas = np.full((nb, width), np.nan)
+    mask = np.zeros((nb, width), dtype=bool)
+    where = np.full((nb, width), "", dtype=object)
+    ids: list[tuple[str, ...]] = []
+    for b, group in enumerate(members):
+        seen: dict[str, str] = {}
+        for j, k in enumerate(group):
+            scan, lid, idx, bearing, sigma = rows[k]
+            if lid in seen:
+                in_scan = f" of scan {scan!r}" if has_scan else ""
+                raise InputError(
+                    f"landmark {lid!r} appears twice{in_scan} (first at {seen[lid]})", source, wheres[k]
+                )
+            seen[lid] = wheres[k]
+            index[b, j], bearings[b, j], sigmas[b, j], mask[b, j], where[b, j] = (
+                idx,
+                bearing,
+                sigma,
+                True,
+                wheres[k],
+            )
+        ids.append(tuple(rows[k][1] for k in group))
+    scan_ids = tuple(str(s) for s in order) if has_scan else None
+    return BearingScans(source, scan_ids, tuple(ids), index, bearings, sigmas, mask, where)
+
+
+def parse_bearings_csv(text: str, source: str, landmark_ids: Sequence[str]) -> BearingScans:
+    """Parse the CSV bearings of SPEC.md against the map's landmark ids.
+
+    Examples
+    --------
+    >>> obs = parse_bearings_csv("landmark,bearing_deg\\nA,90\\nB,-45\\nC,180\\n", "b.csv", ["A", "B", "C"])
+    >>> obs.scan_ids, obs.landmark_ids, np.degrees(obs.bearings).round(6).tolist()
+    (None, (('A', 'B', 'C'),), [[90.0, -45.0, 180.0]])
+    >>> parse_bearings_csv("landmark,bearing_deg\\nA,90\\nZ,10\\n", "b.csv", ["A", "B"])
+    Traceback (most recent call last):
+    ...
+    localizer.errors.InputError: b.csv: line 3: unknown landmark 'Z' (the map has A, B)
+    """
+    # Blank lines and ``#`` comment lines are skipped; line numbers stay physical.
+    numbered = read_csv_rows(text.lstrip("\ufeff"), source)
+    if not numbered:
+        raise InputError("file is empty", source)
+    header_line, header_row = numbered[0]
+    header = [h.strip() for h in header_row]
+    at_header = f"line {header_line}"
+    for h in header:
+        if h not in COLUMNS:
+            raise InputError(f"unknown column {h!r} (known: {', '.join(COLUMNS)})", source, at_header)
+    if len(set(header)) != len(header):
+        raise InputError("a column name is repeated", source, at_header)
+    if "landmark" not in header:
+        raise InputError("column 'landmark' is required", source, at_header)
+    if "bearing_deg" not in header and "bearing_rad" not in header:
+        raise InputError("column bearing_deg or bearing_rad is required", source, at_header)
+    known = {lid: k for k, lid in enumerate(landmark_ids)}
+    rows, wheres = [], []
+    for lineno, row in numbered[1:]:
+        item = f"line {lineno}"
+        if len(row) != len(header):
+            raise InputError(f"{len(row)} fields, header has {len(header)}", source, item)
+        raw = {h: c.strip() for h, c in zip(header, row, strict=True)}
+        rows.append(_observation(raw, source, item, known))
+        wheres.append(item)
+    if not rows:
+        raise InputError("no bearings (only a header)", source)
+    return _group(rows, wheres, source, "scan" in header)
+
+
+def parse_bearings_json(text: str, source: str, landmark_ids: Sequence[str]) -> BearingScans:
+    """Parse ``{"bearings": [...]}`` against the map's landmark ids.
+
+    Examples
+    --------
+    >>> obs = parse_bearings_json('{"bearings": [{"landmark": "A", "bearing_rad": 0.5, "scan": 7}]}',
+    ...                           "b.json", ["A"])
+    >>> obs.scan_ids, obs.bearings.tolist()
+    (('7',), [[0.5]])
+    """
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"invalid JSON: {exc.msg}", source, f"line {exc.lineno}") from None
+    if not isinstance(doc, dict) or "bearings" not in doc:
+        raise InputError('expected {"bearings": [...]}', source)
+    extra = set(doc) - {"bearings"}
+    if extra:
+        raise InputError(f"unknown key {sorted(extra)[0]!r}", source)
+    items = doc["bearings"]
+    if not isinstance(items, list) or not items:
+        raise InputError("'bearings' must be a non-empty list", source, "bearings")
+    known = {lid: k for k, lid in enumerate(landmark_ids)}
+    rows, wheres = [], []
+    has_scan = any(isinstance(it, dict) and "scan" in it for it in items)
+    for k, it in enumerate(items):
+        item = f"bearings[{k}]"
+        if not isinstance(it, dict):
+            raise InputError("a bearing must be an object", source, item)
+        unknown = set(it) - set(COLUMNS)
+        if unknown:
+            raise InputError(
+                f"unknown field {sorted(unknown)[0]!r} (known: {', '.join(COLUMNS)})", source, item
+            )
+        if has_scan and "scan" not in it:
+            raise InputError("scan is missing (other bearings have one)", source, item)
+        for key in ("bearing_deg", "bearing_rad", "sigma_deg", "sigma_rad"):
+            if isinstance(it.get(key), str):
+                raise InputError(f"{key} must be a number, not a string", source, item)
+        rows.append(_observation(it, source, item, known))
+        wheres.append(item)
+    return _group(rows, wheres, source, has_scan)
+
+
+def parse_bearings(text: str, source: str, landmark_ids: Sequence[str]) -> BearingScans:
+    """Parse bearings: JSON when the text starts with ``{``, CSV otherwise."""
+    if not text.strip():
+        raise InputError("file is empty", source)
+    if not landmark_ids:
+        raise InputError("the map has no landmarks to take bearings to", source)
+    if text.lstrip("\ufeff \t\r\n").startswith("{"):
+        return parse_bearings_json(text, source, landmark_ids)
+    return parse_bearings_csv(text, source, landmark_ids)
+
+
+def load_bearings(path: str, landmark_ids: Sequence[str], stdin_text: str | None = None) -> BearingScans:
+    """Read a bearings file (``-`` for standard input)."""
+    from localizer.maps import read_text
+
+    text, source = read_text(path, stdin_text)
+    return parse_bearings(text, source, landmark_ids)
+
+
+# --------------------------------------------------------------------------- results
+
+
+def _num(v: float) -> float | None:
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def _pose(p: np.ndarray) -> dict[str, float | None]:
+    return {"x": _num(p[0]), "y": _num(p[1]), "theta": _num(p[2])}
+
+
+def truth_errors(sol: BearingSolution, truth: Sequence[float]) -> dict[str, Any]:
+    """Position and heading error against a true pose, and the NEES under the reported covariance."""
+    t = np.asarray(truth, dtype=float)
+    err = np.array([sol.pose[0] - t[0], sol.pose[1] - t[1], float(wrap_angle(sol.pose[2] - t[2]))])
+    nees = math.nan
+    if np.isfinite(sol.covariance).all() and np.isfinite(err).all():
+        try:
+            nees = float(err @ np.linalg.solve(sol.covariance, err))
+        except np.linalg.LinAlgError:
+            nees = math.nan
+    return {
+        "pose": _pose(np.array([t[0], t[1], float(np.mod(t[2], 2 * np.pi))])),
+        "position_error_m": _num(math.hypot(err[0], err[1])),
+        "heading_error_rad": _num(err[2]),
+        "nees": _num(nees),
+    }
+
+
+def solution_record(
+    sol: BearingSolution,
+    landmark_ids: Sequence[str],
+    bearings: np.ndarray,
+    scan_id: str | None = None,
+    truth: Sequence[float] | None = None,
+) -> dict[str, Any]:
+    """The JSON-ready result of one scan (see the README for the fields)."""
+    rec: dict[str, Any] = {}
+    if scan_id is not None:
+        rec["scan"] = scan_id
+    cov = sol.covariance
+    std = np.sqrt(np.abs(np.diagonal(cov)))
+    rec.update(
+        status=sol.status,
+        pose=_pose(sol.pose),
+        std=_pose(std),
+        covariance=[[_num(v) for v in row] for row in cov],
+        method=sol.method,
+        bearings=len(landmark_ids),
+        inliers=[lid for lid, k in zip(landmark_ids, sol.inliers, strict=True) if k],
+        outliers=[lid for lid, k in zip(landmark_ids, sol.inliers, strict=True) if not k],
+        residuals=[
+            {
+                "landmark": lid,
+                "bearing_rad": _num(b),
+                "residual_rad": _num(e),
+                "residual_deg": _num(math.degrees(e)),
+                "sigma_rad": _num(s),
+                "inlier": bool(k),
+                "in_front": bool(f),
+            }
+            for lid, b, e, s, k, f in zip(
+                landmark_ids, bearings, sol.residuals, sol.sigmas, sol.inliers, sol.in_front, strict=True
+            )
+        ],
+        sigma={
+            "rad": _num(sol.sigma),
+            "deg": _num(math.degrees(sol.sigma)),
+            "estimated": sol.sigma_estimated,
+        },
+        chi2={"value": _num(sol.chi2), "dof": sol.dof, "p_value": _num(sol.p_value), "alpha": CHI2_ALPHA},
+        cheirality_ok=sol.cheirality_ok,
+        conditioning={
+            "rcond": _num(sol.conditioning.rcond),
+            "position_error_per_deg_m": _num(sol.conditioning.position_error_per_deg),
+            "total": None if sol.conditioning.total is None else _num(sol.conditioning.total),
+            "flags": list(sol.conditioning.flags),
+        },
+    )
+    if truth is not None:
+        rec["truth"] = truth_errors(sol, truth)
+    return rec
+
+
+def records_to_json(record: dict[str, Any]) -> str:
+    """One record as indented JSON."""
+    return to_json(record)
+
+
+def records_to_jsonl(records: Sequence[dict[str, Any]]) -> str:
+    """JSON Lines: one compact record per line."""
+    return "".join(to_json(r, indent=None) for r in records)
+
+
+CSV_COLUMNS = (
+    "scan", "status", "method", "x", "y", "theta", "std_x", "std_y", "std_theta",
+    "cov_xx", "cov_xy", "cov_xtheta", "cov_yy", "cov_ytheta", "cov_thetatheta",
+    "bearings", "inliers", "outliers", "sigma_rad", "sigma_estimated", "chi2", "dof", "p_value",
+    "cheirality_ok", "rcond", "position_error_per_deg_m", "flags",
+)  # fmt: skip
+
+
+def _cell(v: Any) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+def records_to_csv(records: Sequence[dict[str, Any]]) -> str:
+    """One CSV row per scan (:data:`CSV_COLUMNS`); outliers and flags joined by ``;``."""
+    out = io.StringIO()
+    w = csv.writer(out, lineterminator="\n")
+    w.writerow(CSV_COLUMNS)
+    for r in records:
+        c = r["covariance"]
+        w.writerow(
+            _cell(v)
+            for v in (
+                r.get("scan"), r["status"], r["method"], r["pose"]["x"], r["pose"]["y"], r["pose"]["theta"],
+                r["std"]["x"], r["std"]["y"], r["std"]["theta"],
+                c[0][0], c[0][1], c[0][2], c[1][1], c[1][2], c[2][2],
+                r["bearings"], len(r["inliers"]), ";".join(r["outliers"]), r["sigma"]["rad"],
+                r["sigma"]["estimated"], r["chi2"]["value"], r["chi2"]["dof"], r["chi2"]["p_value"],
+                r["cheirality_ok"], r["conditioning"]["rcond"], r["conditioning"]["position_error_per_deg_m"],
+                ";".join(r["conditioning"]["flags"]),
+            )
+        )  # fmt: skip
+    return out.getvalue()
+
+
+def _f(v: float | None, fmt: str) -> str:
+    """``format(v, fmt)``, or a dash as wide as the format says for ``None``."""
+    if v is None:
+        width = fmt.split(".")[0]
+        return "-".rjust(int(width)) if width.isdigit() else "-"
+    return format(v, fmt)
+
+
+def _deg(v: float | None) -> float | None:
+    return None if v is None else math.degrees(v)
+
+
+def _pose_line(label: str, p: dict[str, float | None]) -> str:
+    theta = _f(_deg(p["theta"]), ".3f")
+    return f"{label:<7} x {_f(p['x'], '.4f')} m   y {_f(p['y'], '.4f')} m   theta {theta} deg"
+
+
+def records_to_text(records: Sequence[dict[str, Any]], map_name: str) -> str:
+    """A human summary: the details of one scan, or a table of many."""
+    lines: list[str] = []
+    if len(records) == 1 and "scan" not in records[0]:
+        r = records[0]
+        chi = r["chi2"]
+        sig = r["sigma"]
+        cond = r["conditioning"]
+        lines += [
+            f"map {map_name}: {r['bearings']} bearings, method {r['method']}, status {r['status']}",
+            _pose_line("pose", r["pose"]),
+            _pose_line("std", r["std"]),
+            f"sigma   {_f(sig['deg'], '.3f')} deg ({'estimated' if sig['estimated'] else 'given'})   "
+            f"chi2 {_f(chi['value'], '.2f')} for {chi['dof']} dof (p = {_f(chi['p_value'], '.3g')})",
+            f"conditioning  rcond {_f(cond['rcond'], '.3g')}   "
+            f"{_f(cond['position_error_per_deg_m'], '.3g')} m per degree of noise   "
+            f"flags: {', '.join(cond['flags']) or 'none'}",
+            f"outliers: {', '.join(r['outliers']) or 'none'}   "
+            f"cheirality: {'ok' if r['cheirality_ok'] else 'FAILED'}",
+        ]
+        if "truth" in r:
+            t = r["truth"]
+            lines.append(
+                f"truth   position error {_f(t['position_error_m'], '.4f')} m   heading error "
+                f"{_f(_deg(t['heading_error_rad']), '.3f')} deg   NEES {_f(t['nees'], '.2f')}"
+            )
+        lines.append(
+            f"{'landmark':<12} {'bearing_deg':>12} {'residual_deg':>13} {'inlier':>7} {'in_front':>9}"
+        )
+        for e in r["residuals"]:
+            lines.append(
+                f"{e['landmark']:<12} {_f(_deg(e['bearing_rad']), '12.4f')} {_f(e['residual_deg'], '13.4f')} "
+                f"{'yes' if e['inlier'] else 'no':>7} {'yes' if e['in_front'] else 'no':>9}"
+            )
+        return "\n".join(lines) + "\n"
+    lines.append(
+        f"{'scan':<12} {'status':<12} {'method':<9} {'x':>10} {'y':>10} {'theta_deg':>9} "
+        f"{'std_xy':>8} {'n':>3} {'out':>3} {'p_value':>8}  flags"
+    )
+    for r in records:
+        p, s = r["pose"], r["std"]
+        std_xy = None if s["x"] is None or s["y"] is None else math.hypot(s["x"], s["y"])
+        lines.append(
+            f"{r.get('scan', '-')!s:<12} {r['status']:<12} {r['method']:<9} {_f(p['x'], '10.4f')} "
+            f"{_f(p['y'], '10.4f')} {_f(_deg(p['theta']), '9.3f')} {_f(std_xy, '8.4f')} {r['bearings']:>3} "
+            f"{len(r['outliers']):>3} {_f(r['chi2']['p_value'], '8.3g')}  "
+            f"{','.join(r['conditioning']['flags'])}"
+        )
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,125 @@
+"""Simulated landmark bearings: what a robot at a known pose would measure.
+
+The output is the bearings CSV of SPEC.md (``landmark,bearing_deg,sigma_deg``),
+so that it feeds ``localize bearings`` unchanged.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+
+import numpy as np
+
+from localizer.bearings import wrap_angle
+from localizer.errors import InputError
+from localizer.maps import Map
+
+#: A simulated outlier lies at least this far from the true bearing (rad), and
+#: at least ten standard deviations, so that it is wrong, not merely noisy.
+MIN_OUTLIER_OFFSET = math.radians(5.0)
+
+
+def visible_landmarks(m: Map, pose: tuple[float, float, float], fov: float | None = None) -> np.ndarray:
+    """Indices of the landmarks inside the field of view ``fov`` (full angle, rad) at ``pose``.
+
+    Examples
+    --------
+    >>> from localizer.maps import map_from_dict
+    >>> m = map_from_dict({"landmarks": [{"id": "a", "x": 1, "y": 0}, {"id": "b", "x": -1, "y": 0}]})
+    >>> visible_landmarks(m, (0.0, 0.0, 0.0), fov=math.pi).tolist()
+    [0]
+    """
+    x, y, theta = pose
+    d = m.landmarks - np.array([x, y])
+    dist = np.hypot(d[:, 0], d[:, 1])
+    rel = wrap_angle(np.arctan2(d[:, 1], d[:, 0]) - theta)
+    seen = dist > 1e-9
+    if fov is not None and fov < 2 * math.pi:
+        seen &= np.abs(rel) <= 0.5 * fov
+    return np.flatnonzero(seen)
+
+
+def simulate_bearings(
+    m: Map,
+    pose: tuple[float, float, float],
+    sigma: float,
+    outliers: int,
+    rng: np.random.Generator,
+    fov: float | None = None,
+) -> str:
+    """Bearings CSV to the landmarks of ``m`` seen from ``pose``.
+
+    Parameters
+    ----------
+    m
+        The map; its landmarks are observed in map order.
+    pose
+        ``(x, y, theta)`` of the robot (m, m, rad).
+    sigma
+        Standard deviation of the Gaussian bearing noise (rad); 0 for exact
+        bearings, written with an empty ``sigma_deg``.
+    outliers
+        Number of bearings replaced by wrong ones (uniform in the field of
+        view, at least :data:`MIN_OUTLIER_OFFSET` and 10 σ from the truth).
+    rng
+        Random generator (seeded by the caller for reproducible output).
+    fov
+        Full field of view (rad); ``None`` or ``2π`` sees all round.
+
+    Returns
+    -------
+    str
+        CSV text with columns ``landmark,bearing_deg,sigma_deg``.
+
+    Raises
+    ------
+    InputError
+        If the map has no landmarks, none is in view, ``sigma`` is negative,
+        ``fov`` is not positive, or there are fewer bearings than ``outliers``.
+
+    Examples
+    --------
+    >>> from localizer.maps import map_from_dict
+    >>> m = map_from_dict({"landmarks": [{"id": "a", "x": 1, "y": 0}, {"id": "b", "x": 0, "y": 2}]})
+    >>> print(simulate_bearings(m, (0.0, 0.0, 0.0), 0.0, 0, np.random.default_rng(0)), end="")
+    landmark,bearing_deg,sigma_deg
+    a,0.0,
+    b,90.0,
+    """
+    if not len(m.landmarks):
+        raise InputError("has no landmarks to take bearings to", f"map {m.name!r}")
+    if not math.isfinite(sigma) or sigma < 0:
+        raise InputError("must not be negative", "--sigma")
+    if fov is not None and not fov > 0:
+        raise InputError("must be positive", "--fov")
+    if outliers < 0:
+        raise InputError("must not be negative", "--outliers")
+    x, y, theta = pose
+    seen = visible_landmarks(m, pose, fov)
+    if not len(seen):
+        raise InputError("no landmark in the field of view from this pose", "--pose")
+    if outliers > len(seen):
+        raise InputError(f"only {len(seen)} landmarks in view to corrupt", "--outliers")
+    d = m.landmarks[seen] - np.array([x, y])
+    true = wrap_angle(np.arctan2(d[:, 1], d[:, 0]) - theta)
+    noisy = true + (rng.normal(0.0, sigma, len(seen)) if sigma > 0 else 0.0)
+    half = math.pi if fov is None or fov >= 2 * math.pi else 0.5 * fov
+    if outliers:
+        chosen = rng.choice(len(seen), size=outliers, replace=False)
+        gap = max(MIN_OUTLIER_OFFSET, 10.0 * sigma)
+        for k in chosen:
+            value = rng.uniform(-half, half)
+            for _ in range(100):  # a narrow field of view may leave little room
+                if abs(float(wrap_angle(value - true[k]))) >= gap:
+                    break
+                value = rng.uniform(-half, half)
+            noisy[k] = value
+    out = io.StringIO()
+    w = csv.writer(out, lineterminator="\n")
+    w.writerow(["landmark", "bearing_deg", "sigma_deg"])
+    sigma_text = repr(math.degrees(sigma)) if sigma > 0 else ""
+    for k, b in zip(seen, wrap_angle(noisy), strict=True):
+        w.writerow([m.landmark_ids[k], repr(math.degrees(float(b))), sigma_text])
+    return out.getvalue()
