@@ -244,9 +244,9 @@ def sivia(
             stack.extend(_split_batch(batch))
             continue
         processed += len(batch.boxes)
-        pair_tests += 2 * len(batch.tb)
         max_depth = max(max_depth, batch.depth)
-        inside, undecided = _evaluate(batch, bt, table, n, n_o, opt, field)
+        inside, undecided, tested = _evaluate(batch, bt, table, n, n_o, opt, field)
+        pair_tests += tested
         small = np.all((batch.boxes[:, 1::2] - batch.boxes[:, 0::2]) <= scale, axis=1)
         final = undecided & small
         split = undecided & ~small
@@ -393,14 +393,21 @@ def _evaluate(
     n: int,
     n_o: int,
     opt: SiviaOptions,
-    field: tuple[DistanceField, np.ndarray] | None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Update the batch's decisions and candidates; return inside and undecided masks."""
+    field: tuple[DistanceField, FacetGrid] | None,
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Update the batch's decisions and candidates.
+
+    Returns the inside and undecided masks, and the number of beam × facet tests run.
+    """
     if field is not None:
         _disc_prune(batch, bt, field)
     boxes, echo, block = batch.boxes, batch.echo, batch.block
     beams = bt.table
     b, i, j, k = batch.tb, batch.ti, batch.tj, batch.tk
+    # Boxes already refuted by enough beams spend nothing on facet tests.
+    live = (_inconsistent_count(echo, block) <= n_o)[b]
+    b, i, j, k = b[live], i[live], j[live], k[live]
+    tested = len(b)
     if len(b):
         frame = triple_frame(boxes, beams, table, b, i, j)
         is_block = k == BLOCK
@@ -448,7 +455,7 @@ def _evaluate(
     batch.tb, batch.ti, batch.tj, batch.tk = b, i, j, k
     consistent = ((echo == YES) & (block == NO)).sum(axis=1)
     inside = ~outside & (consistent >= n - n_o)
-    return inside, ~outside & ~inside
+    return inside, ~outside & ~inside, tested
 
 
 def _inconsistent_count(echo: np.ndarray, block: np.ndarray) -> np.ndarray:
