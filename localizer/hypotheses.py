@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from localizer.angles import wrap_turn, wrap_turn_float
 from localizer.components import label_components, touching_pairs
 from localizer.paving import Paving
 from localizer.pointcheck import explain
@@ -21,7 +22,9 @@ class Hypothesis:
     Attributes
     ----------
     pose
-        ``(3,)`` representative pose: volume-weighted centre, circular mean heading in ``[0, 2π)``.
+        ``(3,)`` representative pose: the centre of the component's box nearest to
+        its volume-weighted centre (inside boxes first) at which the readings are
+        consistent; the weighted centre itself when no such box centre is found.
     x, y
         Bounding intervals (m).
     theta_from, theta_width
@@ -35,8 +38,10 @@ class Hypothesis:
     consistent
         ``(n,)`` whether each reading is consistent at ``pose``.
     pose_feasible
-        Whether ``pose`` itself satisfies the outlier bound (a centre of a
-        curved component may not).
+        Whether ``pose`` itself satisfies the outlier bound.
+    centre
+        ``(3,)`` volume-weighted centre, circular mean heading in ``[0, 2π)`` (it
+        may lie outside a thin or curved component).
     """
 
     pose: np.ndarray
@@ -51,42 +56,87 @@ class Hypothesis:
     facet: np.ndarray
     consistent: np.ndarray
     pose_feasible: bool
+    centre: np.ndarray
 
 
 def heading_arc(lo: np.ndarray, hi: np.ndarray, periodic: bool) -> tuple[float, float]:
     """Smallest arc ``(start, width)`` covering the heading intervals.
+
+    With ``periodic``, headings are taken modulo ``2π`` and ``start`` lies in
+    ``[0, 2π)``: the arc is the circle less its largest gap.
 
     Examples
     --------
     >>> start, width = heading_arc(np.array([6.0, 0.0]), np.array([2 * np.pi, 0.5]), True)
     >>> round(start, 3), round(width, 3)
     (6.0, 0.783)
+    >>> start, width = heading_arc(np.array([-0.1, 0.05]), np.array([0.1, 0.08]), True)
+    >>> round(start, 3), round(width, 3)  # across 0: from -0.1 (as 2π - 0.1) to 0.1
+    (6.183, 0.2)
     """
     if not periodic:
         return float(lo.min()), float(hi.max() - lo.min())
-    start = np.mod(lo, TWO_PI)
-    end = start + np.minimum(hi - lo, TWO_PI)
-    # Unroll the circle twice so that every gap shows between two sorted intervals.
-    a2 = np.concatenate([start, start + TWO_PI])
-    b2 = np.concatenate([end, end + TWO_PI])
-    order = np.argsort(a2, kind="stable")
-    a2, b2 = a2[order], b2[order]
-    reach = np.maximum.accumulate(b2)
-    gaps = a2[1:] - reach[:-1]
-    window = (reach[:-1] >= a2[0]) & (reach[:-1] < a2[0] + TWO_PI)
+    width = hi - lo
+    if not len(lo) or (width >= TWO_PI).any():
+        return 0.0, TWO_PI
+    start = wrap_turn(lo)
+    end = start + width
+    # Three copies of the circle on the line: on [0, 4π) their union is exactly the
+    # periodic union, so every gap of the circle shows once with its left end in [0, 2π).
+    a3 = np.concatenate([start - TWO_PI, start, start + TWO_PI])
+    b3 = np.concatenate([end - TWO_PI, end, end + TWO_PI])
+    order = np.argsort(a3, kind="stable")
+    a3, b3 = a3[order], b3[order]
+    reach = np.maximum.accumulate(b3)
+    gaps = a3[1:] - reach[:-1]
+    window = (reach[:-1] >= 0.0) & (reach[:-1] < TWO_PI)
     gaps = np.where(window, gaps, -np.inf)
     k = int(np.argmax(gaps))
     if not gaps[k] > 0:
         return 0.0, TWO_PI
-    arc_start = a2[k + 1]
-    return float(np.mod(arc_start, TWO_PI)), float(reach[k] + TWO_PI - arc_start)
+    # The arc runs from the gap's right end round to its left end.
+    return wrap_turn_float(a3[k + 1]), max(float(reach[k] + TWO_PI - a3[k + 1]), 0.0)
 
 
 def circular_mean(theta: np.ndarray, weights: np.ndarray) -> float:
-    """Weighted circular mean in ``[0, 2π)``."""
+    """Weighted circular mean in ``[0, 2π)``.
+
+    Examples
+    --------
+    >>> circular_mean(np.array([-1e-17]), np.array([1.0]))  # np.mod alone gives 2π here
+    0.0
+    """
     c = float(np.sum(weights * np.cos(theta)))
     s = float(np.sum(weights * np.sin(theta)))
-    return float(np.mod(np.arctan2(s, c), TWO_PI))
+    return wrap_turn_float(np.arctan2(s, c))
+
+
+def _representative(
+    facets: np.ndarray,
+    scan: Scan,
+    mean_pose: np.ndarray,
+    centres: np.ndarray,
+    ins_first: np.ndarray,
+    need: int,
+    tries: int = 32,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A feasible pose near the weighted centre: box centres tried nearest first, inside boxes first.
+
+    Returns the pose and its matching (facet per reading, consistency per reading).
+    """
+    facet, ok = explain(facets, scan, mean_pose)
+    if ok.sum() >= need:
+        return mean_pose, facet, ok
+    d_theta = np.abs((centres[:, 2] - mean_pose[2] + np.pi) % TWO_PI - np.pi)
+    dist = np.hypot(centres[:, 0] - mean_pose[0], centres[:, 1] - mean_pose[1]) + d_theta
+    order = np.lexsort((dist, ~ins_first))[:tries]
+    for k in order:
+        q = centres[k].copy()
+        q[2] = np.mod(q[2], TWO_PI)
+        f, o = explain(facets, scan, q)
+        if o.sum() >= need:
+            return q, f, o
+    return mean_pose, facet, ok
 
 
 def find_hypotheses(
@@ -128,8 +178,10 @@ def find_hypotheses(
         x = float(np.average(centre[:, 0], weights=w_safe))
         y = float(np.average(centre[:, 1], weights=w_safe))
         th = circular_mean(centre[:, 2], w_safe)
-        pose = np.array([x, y, th])
-        facet_used, ok_used = explain(facets, used_scan, pose)
+        mean_pose = np.array([x, y, th])
+        pose, facet_used, ok_used = _representative(
+            facets, used_scan, mean_pose, centre, ins_first=paving.inside[sel], need=need
+        )
         facet = np.full(len(scan), -1)
         consistent = np.zeros(len(scan), dtype=bool)
         facet[used] = facet_used
@@ -150,6 +202,7 @@ def find_hypotheses(
                 facet=facet,
                 consistent=consistent,
                 pose_feasible=bool(ok_used.sum() >= need),
+                centre=mean_pose,
             )
         )
     return hyps, labels

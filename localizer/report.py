@@ -7,19 +7,22 @@ result file explains itself.
 
 from __future__ import annotations
 
+import json
 import math
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
 
+from localizer.angles import wrap_turn_float
 from localizer.maps import Map
-from localizer.outputs import to_json
+from localizer.outputs import clean_json, to_json
 from localizer.rangeloc import RangeLocalization
 from localizer.scans import Scan
 
 
 def _pose(p: np.ndarray) -> dict[str, float]:
-    return {"x": float(p[0]), "y": float(p[1]), "theta": float(np.mod(p[2], 2 * np.pi))}
+    return {"x": float(p[0]), "y": float(p[1]), "theta": wrap_turn_float(p[2])}
 
 
 def summary(
@@ -60,6 +63,7 @@ def summary(
                 "id": k,
                 "pose": _pose(h.pose),
                 "pose_feasible": h.pose_feasible,
+                "centre": _pose(h.centre),
                 "bounds": {
                     "x": list(h.x),
                     "y": list(h.y),
@@ -154,23 +158,45 @@ def summary_text(doc: dict[str, Any]) -> str:
 BOX_COLUMNS = ("x_lo", "x_hi", "y_lo", "y_hi", "theta_lo", "theta_hi", "status", "component")
 
 
-def boxes_rows(result: RangeLocalization) -> list[list[Any]]:
+def boxes_rows(result: RangeLocalization, start: int = 0, stop: int | None = None) -> list[list[Any]]:
     """One row per box: the six bounds, ``inside``/``boundary``, hypothesis id."""
     pav = result.paving
-    status = np.where(pav.inside, "inside", "boundary").tolist()
+    sl = slice(start, stop)
+    status = np.where(pav.inside[sl], "inside", "boundary").tolist()
     return [
         [*bounds, st, comp]
-        for bounds, st, comp in zip(pav.boxes.tolist(), status, result.labels.tolist(), strict=True)
+        for bounds, st, comp in zip(pav.boxes[sl].tolist(), status, result.labels[sl].tolist(), strict=True)
     ]
+
+
+# Rows rendered at a time: the text of a few million boxes never sits in memory at once.
+_ROWS_PER_CHUNK = 50_000
+
+
+def boxes_csv_chunks(result: RangeLocalization, rows: int = _ROWS_PER_CHUNK) -> Iterator[str]:
+    """The paving as CSV text, in chunks of ``rows`` boxes (floats in shortest round-trip form)."""
+    yield ",".join(BOX_COLUMNS) + "\n"
+    for start in range(0, len(result.paving.boxes), rows):
+        yield "".join(
+            f"{r[0]!r},{r[1]!r},{r[2]!r},{r[3]!r},{r[4]!r},{r[5]!r},{r[6]},{r[7]}\n"
+            for r in boxes_rows(result, start, start + rows)
+        )
 
 
 def boxes_csv(result: RangeLocalization) -> str:
     """The paving as CSV (floats in their shortest round-trip form)."""
-    lines = [",".join(BOX_COLUMNS)]
-    lines += [",".join(map(repr, row[:6])) + f",{row[6]},{row[7]}" for row in boxes_rows(result)]
-    return "\n".join(lines) + "\n"
+    return "".join(boxes_csv_chunks(result))
+
+
+def boxes_json_chunks(result: RangeLocalization, rows: int = _ROWS_PER_CHUNK) -> Iterator[str]:
+    """The text of :func:`boxes_json`, in chunks of ``rows`` boxes."""
+    yield '{"columns": ' + json.dumps(list(BOX_COLUMNS)) + ', "boxes": ['
+    for start in range(0, len(result.paving.boxes), rows):
+        body = json.dumps(clean_json(boxes_rows(result, start, start + rows)), allow_nan=False)[1:-1]
+        yield (", " if start else "") + body
+    yield "]}\n"
 
 
 def boxes_json(result: RangeLocalization) -> str:
     """The paving as JSON: ``{"columns": [...], "boxes": [[...], ...]}``."""
-    return to_json({"columns": list(BOX_COLUMNS), "boxes": boxes_rows(result)}, indent=None)
+    return "".join(boxes_json_chunks(result))
