@@ -6,10 +6,11 @@ import logging
 import sys
 
 import typer
-from localize_cli.errors import handles_errors, state
+from localize_cli.errors import LocalizeGroup, handles_errors, state
 
 app = typer.Typer(
     name="localize",
+    cls=LocalizeGroup,
     help="Where is the robot? Guaranteed pose sets from ranges (sivia), poses from bearings.",
     no_args_is_help=True,
     add_completion=False,

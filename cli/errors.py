@@ -1,9 +1,11 @@
-"""The one boundary where library exceptions become exit codes.
+"""The one boundary where exceptions become exit codes.
 
 Every subcommand is wrapped by :func:`handles_errors`: an :class:`InputError`
 is one line on stderr and exit 2, an empty feasible set exit 1, Ctrl-C exit
 130, and anything else (a bug) one line and exit 3. Tracebacks only with
-``--debug``.
+``--debug``. Command-line usage errors (an unknown option, a missing
+argument), found before any command runs, are one line and exit 2 too: the
+application's group, :class:`LocalizeGroup`, reports them.
 """
 
 from __future__ import annotations
@@ -15,8 +17,10 @@ from collections.abc import Callable
 from typing import Any, TypeVar
 
 import typer
+from typer import _click
+from typer.core import TyperGroup
 
-from localizer.errors import LocalizeError
+from localizer.errors import LocalizeError, one_line
 
 EXIT_INTERRUPTED = 130
 EXIT_INTERNAL = 3
@@ -29,7 +33,7 @@ state: dict[str, bool] = {"debug": False}
 def _fail(message: str, code: int) -> None:
     if state["debug"]:
         traceback.print_exc(file=sys.stderr)
-    sys.stderr.write(message + "\n")
+    sys.stderr.write(one_line(message) + "\n")
     sys.stderr.flush()
     raise typer.Exit(code)
 
@@ -58,3 +62,49 @@ def handles_errors(fn: F) -> F:
         return None
 
     return wrapper  # type: ignore[return-value]
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def _usage_line(exc: _click.exceptions.UsageError) -> str:
+    """``localize: error: sivia: No such option: --bogus (see 'localize sivia --help')``."""
+    ctx = exc.ctx
+    path = ctx.command_path if ctx is not None else "localize"
+    command = path.partition(" ")[2]
+    where = f"{command}: " if command else ""
+    return f"localize: error: {where}{_one_line(exc.format_message())} (see '{path} --help')"
+
+
+class LocalizeGroup(TyperGroup):
+    """The application's command group: every failure is one line on stderr and an exit status.
+
+    Click prints a usage error as a block (usage, hint, message); here it is one
+    line and exit 2, for scripts that log stderr. ``--help``, and a bare
+    ``localize`` (which shows the help), work as usual.
+    """
+
+    def main(self, *args: Any, standalone_mode: bool = True, **kwargs: Any) -> Any:
+        if not standalone_mode:
+            return super().main(*args, standalone_mode=False, **kwargs)
+        kwargs.setdefault("prog_name", "localize")
+        code = 0
+        try:
+            rv = super().main(*args, standalone_mode=False, **kwargs)
+            # Non-standalone click returns the code of a typer.Exit, else the command's value.
+            code = rv if isinstance(rv, int) else 0
+        except _click.exceptions.NoArgsIsHelpError as exc:
+            exc.show()
+            code = exc.exit_code
+        except _click.exceptions.UsageError as exc:
+            sys.stderr.write(_usage_line(exc) + "\n")
+            code = 2
+        except _click.exceptions.ClickException as exc:
+            sys.stderr.write(f"localize: error: {_one_line(exc.format_message())}\n")
+            code = exc.exit_code
+        except (_click.exceptions.Abort, KeyboardInterrupt):
+            sys.stderr.write("localize: interrupted\n")
+            code = EXIT_INTERRUPTED
+        sys.stderr.flush()
+        sys.exit(code)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import sys
 from typing import Any
 
@@ -13,7 +12,7 @@ from localize_cli.errors import handles_errors, state
 
 from localizer.errors import InputError
 from localizer.maps import Map, map_to_dict
-from localizer.outputs import to_json, write_text_atomic
+from localizer.outputs import OutputBatch, check_destinations, to_json
 from localizer.rosmap import ImportReport, load_any_map
 from localizer.units import parse_count, parse_number
 
@@ -94,15 +93,15 @@ def import_command(
     report_file: str = typer.Option(None, "--report", help="Also write the import report as JSON here."),
 ) -> None:
     """Turn a ROS occupancy grid (or a segment CSV) into a map YAML of facets; the report goes to stderr."""
-    m, report, kind = load_any_map(map_file, **_grid_options(tolerance, min_cells, inset))
-    # Both destinations are checked first, so that a bad one leaves neither file written.
-    for path in (output, report_file):
-        if path is not None and path != "-" and not os.path.isdir(os.path.dirname(os.path.abspath(path))):
-            raise InputError("folder does not exist", path)
-    write_text_atomic(output, map_yaml(m, _comments(map_file, report, m)))
-    if report_file is not None:
-        doc = report.to_dict() if report is not None else {"source": map_file, "facets": len(m.facets)}
-        write_text_atomic(report_file, to_json(doc))
+    grid = _grid_options(tolerance, min_cells, inset)
+    # Both destinations are checked first, and both files written together at the end.
+    check_destinations({"--output": output, "--report": report_file})
+    m, report, kind = load_any_map(map_file, **grid)
+    with OutputBatch() as out:
+        out.add(output, map_yaml(m, _comments(map_file, report, m)))
+        if report_file is not None:
+            doc = report.to_dict() if report is not None else {"source": map_file, "facets": len(m.facets)}
+            out.add(report_file, to_json(doc))
     if not state.get("quiet", False):
         line = report.summary() if report is not None else f"{map_file}: {len(m.facets)} facets ({kind})"
         sys.stderr.write(f"localize: {line}\n")
@@ -122,7 +121,9 @@ def show_command(
     inset: str = Inset,
 ) -> None:
     """Print a JSON summary of a map (name, facets, landmarks, bounds); --plot draws it."""
-    m, report, kind = load_any_map(map_file, **_grid_options(tolerance, min_cells, inset))
+    grid = _grid_options(tolerance, min_cells, inset)
+    check_destinations({"--plot": plot})
+    m, report, kind = load_any_map(map_file, **grid)
     xmin, xmax, ymin, ymax = m.bounds
     doc = {
         "name": m.name,
@@ -139,11 +140,12 @@ def show_command(
     }
     if report is not None:
         doc["import"] = report.to_dict()
-    if plot is not None:
-        from localizer.plot_map import plot_map
+    with OutputBatch() as out:
+        if plot is not None:
+            from localizer.plot_map import map_svg
 
-        plot_map(m, plot, normals=normals)
-    write_text_atomic("-", to_json(doc))
+            out.add(plot, map_svg(m, normals=normals))
+        out.add("-", to_json(doc))
 
 
 map_app.command("import")(import_command)

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import logging
+import math
+import re
 
 import numpy as np
 import typer
@@ -10,8 +12,8 @@ from localize_cli import options
 
 from localizer.errors import InputError
 from localizer.maps import load_map
-from localizer.outputs import write_text_atomic
-from localizer.scans import load_scan, scan_to_csv
+from localizer.outputs import check_destination, write_text_atomic
+from localizer.scans import MAX_BEAMS, MAX_RANGE, load_scan, scan_to_csv
 from localizer.simulate import layout_from_scan, simulate_scan, sonar_ring
 from localizer.units import parse_angle, parse_count, parse_pose, parse_positive, parse_range_error
 
@@ -37,10 +39,13 @@ def simulate_command(
     output: str = options.Output,
 ) -> None:
     """Write the scan (CSV) a robot at --pose would get; it feeds `localize sivia` unchanged."""
-    m = load_map(map_file)
     x, y, theta = parse_pose(pose)
-    rng = np.random.default_rng(seed)
+    if seed < 0:
+        raise InputError(f"{seed} must not be negative", "--seed")
     n_out = parse_count(outliers, "--outliers")
+    check_destination(output, "--output")
+    m = load_map(map_file)
+    rng = np.random.default_rng(seed)
     if bearings:
         from localizer.bearing_sim import simulate_bearings
 
@@ -56,8 +61,16 @@ def simulate_command(
     if not len(m.facets):
         raise InputError("map has no facets to measure", map_file)
     width = parse_angle(beam_width, "--beam-width")
-    if sensors.strip().isdigit():
-        layout = sonar_ring(int(sensors), parse_number_m(ring_radius, "--ring-radius"), width)
+    if not 0 <= width < math.pi:
+        raise InputError(f"{beam_width!r} must be in [0, 180) degrees", "--beam-width")
+    if re.fullmatch(r"\s*[0-9]+\s*", sensors):
+        count = parse_count(sensors, "--sensors", minimum=1)
+        if count > MAX_BEAMS:
+            raise InputError(f"{count} sensors: at most {MAX_BEAMS}", "--sensors")
+        radius = parse_number_m(ring_radius, "--ring-radius")
+        if radius > 1e3:
+            raise InputError(f"{ring_radius!r} m is not the radius of a robot", "--ring-radius")
+        layout = sonar_ring(count, radius, width)
     else:
         from localizer.scans import BeamDefaults
 
@@ -68,7 +81,7 @@ def simulate_command(
         (x, y, theta),
         parse_range_error(range_error),
         rng,
-        max_range=parse_positive(max_range, "--max-range"),
+        max_range=_max_range(max_range),
         model=model,
         noise=float(parse_number_m(noise, "--noise")),
         outliers=n_out,
@@ -76,6 +89,13 @@ def simulate_command(
     )
     log.info("simulated %d readings, %d corrupted", len(scan), int(corrupted.sum()))
     write_text_atomic(output, scan_to_csv(scan))
+
+
+def _max_range(text: str) -> float:
+    value = parse_positive(text, "--max-range")
+    if value > MAX_RANGE:
+        raise InputError(f"{text!r} is out of range (at most {MAX_RANGE:g} m)", "--max-range")
+    return value
 
 
 def parse_number_m(text: str, what: str) -> float:

@@ -3,23 +3,25 @@
 from __future__ import annotations
 
 import logging
-import math
 import sys
 
 import typer
 from localize_cli import options
 from localize_cli.errors import state
 
+from localizer.angles import wrap_turn_float
 from localizer.errors import InconsistentDataError, InputError
 from localizer.maps import load_map
-from localizer.outputs import write_text_atomic
+from localizer.outputs import OutputBatch, check_destinations
 from localizer.rangeloc import localize_ranges
-from localizer.report import boxes_csv, boxes_json, summary, summary_json, summary_text
+from localizer.report import boxes_csv_chunks, boxes_json_chunks, summary, summary_json, summary_text
 from localizer.scans import load_scan
 from localizer.sivia import Progress, SiviaOptions
 from localizer.units import parse_angle, parse_count, parse_domain, parse_number, parse_pose, parse_positive
 
 log = logging.getLogger("localizer")
+# Readings dropped as invalid are listed one by one up to this many (all are counted).
+_WARNINGS_SHOWN = 10
 
 
 class _ProgressPrinter:
@@ -100,6 +102,8 @@ def sivia_command(
         raise InputError(f"{eps_theta!r} must be positive", "--eps-theta")
     search = parse_domain(domain) if domain is not None else None
     true_pose = parse_pose(truth, "--truth") if truth is not None else None
+    # Every destination is checked before the solve, and every output written after it.
+    check_destinations({"--output": output, "--boxes": boxes, "--plot": plot})
     m = load_map(map_file)
     scan = load_scan(
         scan_file,
@@ -107,8 +111,10 @@ def sivia_command(
         index=None if scan_index is None else parse_count(scan_index, "--scan-index"),
         time=None if scan_time is None else parse_number(scan_time, "--scan-time"),
     )
-    for w in scan.warnings:
+    for w in scan.warnings[:_WARNINGS_SHOWN]:
         log.warning(w)
+    if len(scan.warnings) > _WARNINGS_SHOWN:
+        log.warning("... and %d more readings dropped", len(scan.warnings) - _WARNINGS_SHOWN)
     result = localize_ranges(m, scan, search, opts, _ProgressPrinter(not state.get("quiet", False)))
     if not result.paving.complete:
         log.warning(
@@ -128,16 +134,18 @@ def sivia_command(
         import numpy as np
 
         doc["truth"] = {
-            "pose": {"x": true_pose[0], "y": true_pose[1], "theta": float(np.mod(true_pose[2], 2 * math.pi))},
+            "pose": {"x": true_pose[0], "y": true_pose[1], "theta": wrap_turn_float(true_pose[2])},
             "in_outer_approximation": bool(result.paving.contains(np.array([true_pose]))[0]),
         }
-    if boxes is not None:
-        write_text_atomic(boxes, boxes_json(result) if boxes.endswith(".json") else boxes_csv(result))
-    if plot is not None:
-        from localizer.plot_paving import plot_localization
+    # Everything is rendered before anything is written; a failure leaves no file.
+    with OutputBatch() as out:
+        if boxes is not None:
+            out.add(boxes, boxes_json_chunks(result) if boxes.endswith(".json") else boxes_csv_chunks(result))
+        if plot is not None:
+            from localizer.plot_paving import localization_svg
 
-        plot_localization(result, m, scan, plot, true_pose)
-    write_text_atomic(output, summary_json(doc) if fmt == "json" else summary_text(doc))
+            out.add(plot, localization_svg(result, m, scan, true_pose))
+        out.add(output, summary_json(doc) if fmt == "json" else summary_text(doc))
     if not result.hypotheses:
         raise InconsistentDataError(
             "no pose is consistent with the readings: allow more --outliers or widen the error bounds"

@@ -36,12 +36,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from localizer import textio
 from localizer.errors import InputError
-from localizer.scans import BeamDefaults, Scan, _RawBeam, build_scan
+from localizer.scans import MAX_BEAMS, MAX_RANGE, BeamDefaults, Scan, _RawBeam, build_scan
 
 LASER_RECORDS = ("FLASER", "ROBOTLASER1")
 _SATURATION_CODES = (8.191, 16.383, 32.767, 81.91)
-_MAX_BEAMS = 100_000
+_MAX_ANGLE = 1e4  # rad
 _RECORD_TYPE = re.compile(r"[A-Z][A-Z0-9_]*\s")
 
 
@@ -132,11 +133,12 @@ def read_gzip_text(path: str) -> str:
     Raises
     ------
     InputError
-        If the file is missing, not gzip, truncated, or not UTF-8 text.
+        If the file is missing, not gzip, truncated, too large, or not UTF-8 text.
     """
     try:
         with gzip.open(path, "rb") as fh:
-            data = fh.read()
+            # Bounded: a small file may inflate to gigabytes.
+            data = fh.read(textio.MAX_INPUT_BYTES + 1)
     except FileNotFoundError:
         raise InputError("no such file", path) from None
     except IsADirectoryError:
@@ -145,10 +147,9 @@ def read_gzip_text(path: str) -> str:
         raise InputError(f"not a valid gzip file ({exc or type(exc).__name__})", path) from None
     except OSError as exc:
         raise InputError(exc.strerror or "cannot be read", path) from None
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError:
-        raise InputError("not a UTF-8 text file (after gunzip)", path) from None
+    except ValueError:  # a NUL byte in the name
+        raise InputError("is not a file name", repr(path)) from None
+    return textio.decode_text(data, path)
 
 
 def _numbers(tokens: list[str], source: str, item: str, what: str) -> np.ndarray:
@@ -172,7 +173,7 @@ def _count(token: str, source: str, item: str, what: str) -> int:
         value = int(token)
     except ValueError:
         raise InputError(f"{what} {token!r} is not a whole number", source, item) from None
-    if not 0 < value <= _MAX_BEAMS:
+    if not 0 < value <= MAX_BEAMS:
         raise InputError(f"{what} {value} is out of range", source, item)
     return value
 
@@ -218,6 +219,8 @@ def _robotlaser(tokens: list[str], lineno: int, source: str) -> LaserRecord:
     head = _numbers(tokens[2:6], source, item, "laser setting")
     _finite(head, source, item, "start angle, field of view, resolution and max range")
     start, _fov, resolution, max_range = (float(v) for v in head)
+    if abs(start) > _MAX_ANGLE or abs(resolution) > 2 * math.pi:
+        raise InputError("start angle or resolution is out of range (radians expected)", source, item)
     n = _count(tokens[8], source, item, "number of readings")
     if len(tokens) < 10 + n:
         raise InputError(f"ROBOTLASER1 announces {n} readings, found fewer", source, item)
@@ -343,7 +346,8 @@ def record_to_scan(
     warnings: list[str] = []
     for k in range(len(record.ranges)):
         r = float(record.ranges[k])
-        if math.isnan(r) or r <= 0:
+        too_far = math.isfinite(r) and r > MAX_RANGE and (range_max is None or r < range_max)
+        if math.isnan(r) or r <= 0 or too_far:
             warnings.append(f"{source}: line {record.line}: reading {k} ({r:g}) dropped: not a distance")
             continue
         beams.append(_RawBeam(range=r, angle=float(record.angles[k]), sensor=f"beam{k}"))

@@ -8,6 +8,8 @@ vectorised over pairs.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 
 TWO_PI = 2 * np.pi
@@ -23,49 +25,33 @@ def _overlap(a: np.ndarray, b: np.ndarray, periodic: bool, tol: float) -> np.nda
     """Whether boxes ``a[k]`` and ``b[k]`` overlap or touch in every dimension."""
     ok = (a[:, 0] <= b[:, 1] + tol) & (b[:, 0] <= a[:, 1] + tol)
     ok &= (a[:, 2] <= b[:, 3] + tol) & (b[:, 2] <= a[:, 3] + tol)
-    t_ok = (a[:, 4] <= b[:, 5] + tol) & (b[:, 4] <= a[:, 5] + tol)
-    if periodic:
-        for shift in (TWO_PI, -TWO_PI):
-            t_ok |= (a[:, 4] + shift <= b[:, 5] + tol) & (b[:, 4] <= a[:, 5] + shift + tol)
+    if not periodic:
+        t_ok = (a[:, 4] <= b[:, 5] + tol) & (b[:, 4] <= a[:, 5] + tol)
+        return ok & t_ok
+    # Modulo a turn, whatever number of turns apart the two intervals are written:
+    # one starts inside the other (measured counter-clockwise from the other's start).
+    wa, wb = a[:, 5] - a[:, 4], b[:, 5] - b[:, 4]
+    d = np.mod(b[:, 4] - a[:, 4], TWO_PI)
+    t_ok = (d <= wa + tol) | (TWO_PI - d <= wb + tol) | (wa >= TWO_PI) | (wb >= TWO_PI)
     return ok & t_ok
 
 
-def touching_pairs(
-    boxes: np.ndarray, periodic: bool, tol: float = 1e-12, max_cells: int = 4096
-) -> tuple[np.ndarray, np.ndarray]:
-    """Index pairs ``(p, q)``, ``p < q``, of boxes that overlap or touch.
-
-    Boxes are registered in the cells of a coarse grid over ``(y, θ)`` that they
-    meet; within a cell, a sort-and-sweep on ``x`` lists candidates. The cost
-    follows the number of neighbours, not the square of the number of boxes.
-
-    Parameters
-    ----------
-    boxes
-        ``(k, 6)`` boxes ``x_lo, x_hi, y_lo, y_hi, theta_lo, theta_hi``.
-    periodic
-        Whether heading wraps with period ``2π``.
-    tol
-        Gap still counted as touching (covers rounding of bisection midpoints).
-    max_cells
-        Boxes meeting more cells than this are compared with every box instead.
-
-    Examples
-    --------
-    >>> b = np.array([[0, 1, 0, 1, 0, 1], [1, 2, 0, 1, 0, 1], [5, 6, 0, 1, 0, 1.0]])
-    >>> p, q = touching_pairs(b, periodic=False)
-    >>> list(zip(p.tolist(), q.tolist()))
-    [(0, 1)]
-    """
+def _pair_chunks(
+    boxes: np.ndarray, periodic: bool, tol: float, max_cells: int
+) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    """Touching pairs, a few million at a time (repeats possible; see :func:`touching_pairs`)."""
     k = len(boxes)
-    empty = np.zeros(0, np.int64)
     if k < 2:
-        return empty, empty
+        return
     widths = boxes[:, 1::2] - boxes[:, 0::2]
     gy = max(4 * float(np.median(widths[:, 1])), 1e-9)
     gt = max(4 * float(np.median(widths[:, 2])), 1e-9)
     y0, t0 = float(boxes[:, 2].min()), float(boxes[:, 4].min())
-    nt = max(int(np.ceil(TWO_PI / gt)), 1) if periodic else None
+    nt = None
+    if periodic:
+        # A whole number of heading cells per turn, so that cell indices wrap with it.
+        nt = max(int(np.ceil(TWO_PI / gt)), 1)
+        gt = TWO_PI / nt
     iy0 = np.floor((boxes[:, 2] - tol - y0) / gy).astype(np.int64)
     iy1 = np.floor((boxes[:, 3] + tol - y0) / gy).astype(np.int64)
     it0 = np.floor((boxes[:, 4] - tol - t0) / gt).astype(np.int64)
@@ -99,8 +85,7 @@ def touching_pairs(
     ends = np.searchsorted(code_sorted, (key * span + rank_hi)[order], side="right")
     starts = np.arange(len(order)) + 1
     counts = np.maximum(ends - starts, 0)
-    out_p: list[np.ndarray] = []
-    out_q: list[np.ndarray] = []
+    del key, rank_lo, rank_hi, box, local, cy, ct, code  # only the sorted forms are needed now
     chunk = 2_000_000
     first = 0
     cum = np.cumsum(counts)
@@ -113,21 +98,109 @@ def touching_pairs(
         f = starts[e] + offs
         p, q = box_sorted[e], box_sorted[f]
         ok = (p != q) & _overlap(boxes[p], boxes[q], periodic, tol)
-        out_p.append(p[ok])
-        out_q.append(q[ok])
+        yield p[ok], q[ok]
         first = last
     for g in np.flatnonzero(big):
         ok = _overlap(np.broadcast_to(boxes[g], boxes.shape), boxes, periodic, tol)
         ok[g] = False
         partners = np.flatnonzero(ok)
-        out_p.append(np.full(len(partners), g))
-        out_q.append(partners)
-    if not out_p:
+        yield np.full(len(partners), g), partners
+
+
+def touching_pairs(
+    boxes: np.ndarray, periodic: bool, tol: float = 1e-12, max_cells: int = 4096
+) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs ``(p, q)``, ``p < q``, of boxes that overlap or touch.
+
+    Boxes are registered in the cells of a coarse grid over ``(y, θ)`` that they
+    meet; within a cell, a sort-and-sweep on ``x`` lists candidates. The cost
+    follows the number of neighbours, not the square of the number of boxes.
+
+    Parameters
+    ----------
+    boxes
+        ``(k, 6)`` boxes ``x_lo, x_hi, y_lo, y_hi, theta_lo, theta_hi``.
+    periodic
+        Whether heading wraps with period ``2π``.
+    tol
+        Gap still counted as touching (covers rounding of bisection midpoints).
+    max_cells
+        Boxes meeting more cells than this are compared with every box instead.
+
+    Examples
+    --------
+    >>> b = np.array([[0, 1, 0, 1, 0, 1], [1, 2, 0, 1, 0, 1], [5, 6, 0, 1, 0, 1.0]])
+    >>> p, q = touching_pairs(b, periodic=False)
+    >>> list(zip(p.tolist(), q.tolist()))
+    [(0, 1)]
+    """
+    k = len(boxes)
+    empty = np.zeros(0, np.int64)
+    chunks = list(_pair_chunks(boxes, periodic, tol, max_cells))
+    if not chunks:
         return empty, empty
-    p_all, q_all = np.concatenate(out_p), np.concatenate(out_q)
+    p_all = np.concatenate([c[0] for c in chunks])
+    q_all = np.concatenate([c[1] for c in chunks])
     lo, hi = np.minimum(p_all, q_all), np.maximum(p_all, q_all)
     pair = _sorted_unique(lo * k + hi)
     return pair // k, pair % k
+
+
+def label_touching(
+    boxes: np.ndarray, periodic: bool, tol: float = 1e-12, max_cells: int = 4096
+) -> np.ndarray:
+    """Component label of each box, as ``label_components(k, *touching_pairs(boxes, periodic))``.
+
+    The pairs are merged chunk by chunk and never held all at once: memory
+    follows the number of boxes, not the number of touching pairs.
+
+    Examples
+    --------
+    >>> b = np.array([[0, 1, 0, 1, 0, 1], [5, 6, 0, 1, 0, 1], [1, 2, 0, 1, 0, 1.0]])
+    >>> label_touching(b, periodic=False).tolist()
+    [0, 1, 0]
+    """
+    k = len(boxes)
+    parent = np.arange(k)
+    for p, q in _pair_chunks(boxes, periodic, tol, max_cells):
+        parent = _union(parent, p, q)
+    return _labels(parent)
+
+
+def _roots(parent: np.ndarray, nodes: np.ndarray) -> np.ndarray:
+    """The root of each of ``nodes`` (pointer jumping on those nodes only)."""
+    r = parent[nodes]
+    while True:
+        up = parent[r]
+        if np.array_equal(up, r):
+            return r
+        r = up
+
+
+def _union(parent: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Merge the sets of the edges ``(p, q)`` into the forest ``parent``; return it compressed.
+
+    Roots are the smallest node of their set. Once two nodes share a root they
+    always will, so edges can be merged in any number of chunks, and an edge
+    whose ends share a root is done.
+    """
+    while len(p):
+        # Hook each edge's larger root onto the smaller; keep the edges not yet joined.
+        rp, rq = _roots(parent, p), _roots(parent, q)
+        lo, hi = np.minimum(rp, rq), np.maximum(rp, rq)
+        open_ = lo != hi
+        p, q, lo, hi = p[open_], q[open_], lo[open_], hi[open_]
+        np.minimum.at(parent, hi, lo)
+    while True:  # every node onto its root
+        grand = parent[parent]
+        if np.array_equal(grand, parent):
+            return parent
+        parent = grand
+
+
+def _labels(parent: np.ndarray) -> np.ndarray:
+    _, labels = np.unique(parent, return_inverse=True)
+    return labels.reshape(len(parent))
 
 
 def label_components(k: int, p: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -141,19 +214,4 @@ def label_components(k: int, p: np.ndarray, q: np.ndarray) -> np.ndarray:
     >>> label_components(5, np.array([0, 3]), np.array([2, 4])).tolist()
     [0, 1, 0, 2, 2]
     """
-    parent = np.arange(k)
-    while True:
-        # Hook each edge's larger root onto the smaller, then compress paths.
-        rp, rq = parent[p], parent[q]
-        lo, hi = np.minimum(rp, rq), np.maximum(rp, rq)
-        changed = lo != hi
-        if not changed.any():
-            break
-        np.minimum.at(parent, hi[changed], lo[changed])
-        while True:
-            grand = parent[parent]
-            if np.array_equal(grand, parent):
-                break
-            parent = grand
-    _, labels = np.unique(parent, return_inverse=True)
-    return labels.reshape(k)
+    return _labels(_union(np.arange(k), p, q))

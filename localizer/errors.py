@@ -6,6 +6,23 @@ The command-line layer maps them to exit codes at a single boundary:
 
 from __future__ import annotations
 
+# What str.splitlines() breaks a line at: a message with one of these (from a
+# file name, a value quoted from the input) would no longer be one line.
+_LINE_BREAKS = {c: repr(c)[1:-1] for c in "\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029"}
+
+
+def one_line(text: str) -> str:
+    r"""``text`` with every line break escaped (``\n``), so that it prints as one line.
+
+    Examples
+    --------
+    >>> print(one_line("a.csv\nb: not found"))
+    a.csv\nb: not found
+    """
+    if not any(c in text for c in _LINE_BREAKS):
+        return text
+    return "".join(_LINE_BREAKS.get(c, c) for c in text)
+
 
 class LocalizeError(Exception):
     """Base class of every error the library raises on purpose."""
@@ -43,7 +60,7 @@ class InputError(LocalizeError, ValueError):
 
     def __str__(self) -> str:
         parts = [p for p in (self.source, self.item, self.message) if p]
-        return ": ".join(parts)
+        return one_line(": ".join(parts))
 
     def located(self, source: str | None = None, item: str | None = None) -> InputError:
         """Return a copy with the source and/or item filled in where missing."""

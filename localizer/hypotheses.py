@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from localizer.angles import wrap_turn, wrap_turn_float
-from localizer.components import label_components, touching_pairs
+from localizer.components import label_touching
 from localizer.paving import Paving
 from localizer.pointcheck import explain
 from localizer.scans import Scan
@@ -153,8 +153,7 @@ def find_hypotheses(
     boxes = paving.boxes
     if len(boxes) == 0:
         return [], np.zeros(0, dtype=np.int64)
-    p, q = touching_pairs(boxes, paving.periodic)
-    labels = label_components(len(boxes), p, q)
+    labels = label_touching(boxes, paving.periodic)
     vol = paving.volumes
     n_comp = int(labels.max()) + 1
     comp_vol = np.bincount(labels, weights=vol, minlength=n_comp)

@@ -2,10 +2,11 @@
 
 An :class:`Interval` holds two float64 arrays ``lo`` and ``hi`` of the same
 shape; every operation returns an enclosure of the exact real result
-(METHOD.md §1.6). Basic operations are widened by one ulp on each side with
-``numpy.nextafter``; ``sin``, ``cos``, ``atan`` by a fixed absolute slack that
+(METHOD.md §1.6). Basic operations are widened on each side by a relative
+step of 2⁻⁵¹ (an overflowed bound becomes the largest float, not an infinity
+on the wrong side); ``sin``, ``cos``, ``atan`` by a fixed absolute slack that
 covers the few-ulp error of numpy's libm; ``sqrt`` is correctly rounded and
-needs one ulp.
+needs one step.
 
 Examples
 --------
@@ -35,6 +36,9 @@ _TRIG_SLACK = 1e-14
 # Slack used only to decide whether an extremum lies in an interval: erring
 # on the side of "yes" widens the result, which is safe.
 _EXTREMUM_SLACK = 1e-9
+# Relative error bound of the float turn count (x - phase) / TWO_PI: 2^-50 is
+# twice the worst case of three roundings and the representation of 2π.
+_TURN_REL = 2.0**-50
 
 
 # Outward rounding by a relative step of 2^-51 (two ulps and more) plus a tiny
@@ -43,23 +47,45 @@ _EXTREMUM_SLACK = 1e-9
 # than numpy.nextafter, which is not vectorised.
 _REL = 2.0**-51
 _TINY = 1e-300
+_MAX = float(np.finfo(float).max)
 
 
 def _down(a: np.ndarray) -> np.ndarray:
+    """A float at or below every real that rounds to ``a`` (``+inf``: an overflowed result).
+
+    Examples
+    --------
+    >>> bool(_down(np.array(np.inf)) == np.finfo(float).max), float(_down(np.array(-np.inf)))
+    (True, -inf)
+    """
     step = np.abs(a)
     step *= _REL
     step += _TINY
-    out = np.subtract(a, step)
-    # +inf - inf is NaN: an infinite bound stays what it was.
-    return np.where(np.isnan(out), a, out) if out.ndim == 0 or np.isinf(a).any() else out
+    if np.ndim(a) and not np.isinf(a).any():
+        return np.subtract(a, step)
+    # +inf - inf is NaN. A lower bound of +inf comes from an overflow: the exact
+    # value is finite, so the largest float is below it; -inf stays -inf.
+    with np.errstate(invalid="ignore"):
+        out = np.subtract(a, step)
+    return np.where(a == _INF, _MAX, out)
 
 
 def _up(a: np.ndarray) -> np.ndarray:
+    """A float at or above every real that rounds to ``a`` (``-inf``: an overflowed result).
+
+    Examples
+    --------
+    >>> bool(_up(np.array(-np.inf)) == -np.finfo(float).max), float(_up(np.array(np.inf)))
+    (True, inf)
+    """
     step = np.abs(a)
     step *= _REL
     step += _TINY
-    out = np.add(a, step)
-    return np.where(np.isnan(out), a, out) if out.ndim == 0 or np.isinf(a).any() else out
+    if np.ndim(a) and not np.isinf(a).any():
+        return np.add(a, step)
+    with np.errstate(invalid="ignore"):
+        out = np.add(a, step)
+    return np.where(a == -_INF, -_MAX, out)
 
 
 @dataclass(frozen=True, slots=True)
@@ -180,9 +206,22 @@ def sqrt(a: Interval) -> Interval:
 
 
 def _contains_shifted(a: Interval, phase: float) -> np.ndarray:
-    """Mask where ``[lo, hi]`` contains ``phase + 2kπ`` for some integer ``k``."""
-    k_lo = np.ceil((a.lo - phase) / TWO_PI - _EXTREMUM_SLACK)
-    k_hi = np.floor((a.hi - phase) / TWO_PI + _EXTREMUM_SLACK)
+    """Mask where ``[lo, hi]`` may contain ``phase + 2kπ`` for some integer ``k``.
+
+    The turn count ``(x - phase) / 2π`` is computed in floats with a relative
+    error below ``4·2⁻⁵³`` (the subtraction, the division and the float ``2π``),
+    so the slack grows with it: exact near zero, conservative (wider) for huge
+    angles, where a few ulps of ``x`` are a large part of a turn.
+
+    Examples
+    --------
+    >>> bool(_contains_shifted(Interval(np.array([1e13]), np.array([1e13 + 7.0])), 0.0)[0])
+    True
+    """
+    q_lo = (a.lo - phase) / TWO_PI
+    q_hi = (a.hi - phase) / TWO_PI
+    k_lo = np.ceil(q_lo - (_EXTREMUM_SLACK + _TURN_REL * np.abs(q_lo)))
+    k_hi = np.floor(q_hi + (_EXTREMUM_SLACK + _TURN_REL * np.abs(q_hi)))
     return k_lo <= k_hi
 
 

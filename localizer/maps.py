@@ -14,13 +14,16 @@ from typing import Any
 
 import numpy as np
 import shapely
-import yaml
 from shapely.geometry import LinearRing, Polygon
 from shapely.validation import explain_validity
 
 from localizer.errors import InputError
+from localizer.textio import load_yaml, read_text
 
 _MAX_COORD = 1e7
+#: Shortest facet accepted (m): far below any real wall, far above the solver's
+#: geometric slack (1e-9 m), so that a facet always has a direction.
+MIN_FACET_LENGTH = 1e-6
 _KNOWN_KEYS = {"name", "units", "free_space", "facets", "walls", "landmarks"}
 
 
@@ -80,8 +83,10 @@ def facets_from_segments(segments: np.ndarray, labels: Sequence[str] | None = No
     return out
 
 
-def _where(source: str, item: str) -> tuple[str, str]:
-    return source, item
+def _short(value: Any, limit: int = 40) -> str:
+    """``repr(value)``, cut to ``limit`` characters for a one-line message."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _point(value: Any, source: str, item: str) -> tuple[float, float]:
@@ -92,12 +97,15 @@ def _point(value: Any, source: str, item: str) -> tuple[float, float]:
 
 def _coord(value: Any, source: str, item: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(f"{value!r} is not a number", source, item)
-    v = float(value)
+        raise InputError(f"{_short(value)} is not a number", source, item)
+    try:
+        v = float(value)
+    except OverflowError:  # an integer beyond the float range
+        raise InputError(f"{_short(value)} is too large for a coordinate in metres", source, item) from None
     if not math.isfinite(v):
-        raise InputError(f"{value!r} is not a finite number", source, item)
+        raise InputError(f"{_short(value)} is not a finite number", source, item)
     if abs(v) > _MAX_COORD:
-        raise InputError(f"{value!r} is too large for a coordinate in metres", source, item)
+        raise InputError(f"{_short(value)} is too large for a coordinate in metres", source, item)
     return v
 
 
@@ -114,12 +122,34 @@ def _ring(value: Any, source: str, item: str) -> list[tuple[float, float]]:
         clean.pop()
     if len(clean) < 3:
         raise InputError("a ring needs at least 3 distinct points", source, item)
+    if _collinear(clean):
+        raise InputError("ring encloses no area (its points are on one line)", source, item)
+    for k in range(len(clean)):
+        a, b = clean[k], clean[(k + 1) % len(clean)]
+        if math.hypot(b[0] - a[0], b[1] - a[1]) < MIN_FACET_LENGTH:
+            raise InputError(f"edge {k} is shorter than {MIN_FACET_LENGTH:g} m", source, item)
     ring = LinearRing(clean)
     if not ring.is_simple:
         raise InputError("ring is self-intersecting", source, item)
     if Polygon(clean).area <= 0:
         raise InputError("ring encloses no area", source, item)
     return clean
+
+
+def _collinear(points: list[tuple[float, float]]) -> bool:
+    """Whether all points lie on one line (to rounding), so a ring through them has no area.
+
+    Examples
+    --------
+    >>> _collinear([(0, 0), (1, 0), (3, 0)]), _collinear([(0, 0), (1, 0), (1, 1)])
+    (True, False)
+    """
+    p = np.asarray(points, dtype=float)
+    d = p - p[0]
+    far = d[int(np.argmax(np.hypot(d[:, 0], d[:, 1])))]
+    cross = far[0] * d[:, 1] - far[1] * d[:, 0]
+    scale = np.hypot(far[0], far[1]) * np.hypot(d[:, 0], d[:, 1])
+    return bool(np.all(np.abs(cross) <= 1e-12 * scale))
 
 
 def _oriented(points: list[tuple[float, float]], ccw: bool) -> list[tuple[float, float]]:
@@ -146,7 +176,7 @@ def _free_space(value: Any, source: str) -> tuple[list, list[str]]:
             raise InputError("a polygon needs an 'exterior' ring", source, item)
         extra = set(poly) - {"exterior", "holes"}
         if extra:
-            raise InputError(f"unknown key {sorted(extra)[0]!r}", source, item)
+            raise InputError(f"unknown key {_short(sorted(extra, key=str)[0])}", source, item)
         exterior = _oriented(_ring(poly["exterior"], source, f"{item}.exterior"), ccw=True)
         holes_raw = poly.get("holes") or []
         if not isinstance(holes_raw, list):
@@ -178,6 +208,8 @@ def _explicit_facets(value: Any, source: str) -> tuple[list, list[str]]:
         ax, ay, bx, by = (_coord(c, source, item) for c in f)
         if ax == bx and ay == by:
             raise InputError("facet has zero length", source, item)
+        if math.hypot(bx - ax, by - ay) < MIN_FACET_LENGTH:
+            raise InputError(f"facet is shorter than {MIN_FACET_LENGTH:g} m", source, item)
         facets.append((ax, ay, bx, by))
         labels.append(item)
     return facets, labels
@@ -198,6 +230,9 @@ def _walls(value: Any, source: str) -> tuple[list, list[str]]:
             a, b = pts[k], pts[k + 1]
             if a == b:
                 raise InputError("wall segment has zero length", source, f"{item}[{k}]")
+            if math.hypot(b[0] - a[0], b[1] - a[1]) < MIN_FACET_LENGTH:
+                short = f"wall segment is shorter than {MIN_FACET_LENGTH:g} m"
+                raise InputError(short, source, f"{item}[{k}]")
             facets.append((*a, *b))
             facets.append((*b, *a))
             labels += [f"{item}[{k}]", f"{item}[{k}]'"]
@@ -216,12 +251,14 @@ def _landmarks(value: Any, source: str) -> tuple[list[str], list[tuple[float, fl
             raise InputError("a landmark needs id, x and y", source, item)
         extra = set(lm) - {"id", "x", "y"}
         if extra:
-            raise InputError(f"unknown key {sorted(extra)[0]!r}", source, item)
-        if isinstance(lm["id"], (dict, list)) or lm["id"] is None:
+            raise InputError(f"unknown key {_short(sorted(extra, key=str)[0])}", source, item)
+        if isinstance(lm["id"], bool) or not isinstance(lm["id"], (str, int, float)):
             raise InputError("id must be a name or a number", source, item)
-        lid = str(lm["id"])
+        lid = str(lm["id"]).strip()
+        if not lid:
+            raise InputError("id is empty", source, item)
         if lid in seen:
-            raise InputError(f"duplicate landmark id {lid!r}", source, item)
+            raise InputError(f"duplicate landmark id {_short(lid)}", source, item)
         seen.add(lid)
         ids.append(lid)
         pts.append((_coord(lm["x"], source, item), _coord(lm["y"], source, item)))
@@ -259,10 +296,10 @@ def map_from_dict(data: Any, source: str = "<map>", default_name: str = "map") -
         raise InputError("a map must be a YAML mapping with free_space/facets/walls", source)
     extra = set(data) - _KNOWN_KEYS
     if extra:
-        raise InputError(f"unknown section {sorted(extra)[0]!r}", source)
+        raise InputError(f"unknown section {_short(sorted(extra, key=str)[0])}", source)
     units = data.get("units", "m")
     if units not in ("m", "meters", "metres"):
-        raise InputError(f"units {units!r} not supported (use m)", source, "units")
+        raise InputError(f"units {_short(units)} not supported (use m)", source, "units")
     facets: list = []
     labels: list[str] = []
     for key, reader in (("free_space", _free_space), ("facets", _explicit_facets), ("walls", _walls)):
@@ -274,6 +311,8 @@ def map_from_dict(data: Any, source: str = "<map>", default_name: str = "map") -
     if not facets and not ids:
         raise InputError("map has neither facets nor landmarks", source)
     name = data.get("name", default_name)
+    if isinstance(name, bool) or not isinstance(name, (str, int)):
+        raise InputError(f"must be a string, not {type(name).__name__} {_short(name)}", source, "name")
     return Map(
         name=str(name),
         facets=np.array(facets, dtype=float).reshape(-1, 4),
@@ -281,47 +320,6 @@ def map_from_dict(data: Any, source: str = "<map>", default_name: str = "map") -
         landmark_ids=tuple(ids),
         landmarks=np.array(pts, dtype=float).reshape(-1, 2),
     )
-
-
-def read_text(path: str | Path, stdin_text: str | None = None) -> tuple[str, str]:
-    """Read a whole text input; ``-`` is standard input.
-
-    Returns
-    -------
-    (text, source)
-        The content and the name to use in messages.
-    """
-    p = str(path)
-    if p == "-":
-        if stdin_text is None:
-            import sys
-
-            stdin_text = sys.stdin.read()
-        return stdin_text, "<stdin>"
-    try:
-        with open(p, encoding="utf-8") as fh:
-            return fh.read(), p
-    except FileNotFoundError:
-        raise InputError("no such file", p) from None
-    except IsADirectoryError:
-        raise InputError("is a directory, not a file", p) from None
-    except UnicodeDecodeError:
-        raise InputError("not a UTF-8 text file", p) from None
-    except OSError as exc:
-        raise InputError(exc.strerror or "cannot be read", p) from None
-
-
-def load_yaml(text: str, source: str) -> Any:
-    """Parse YAML safely (no object construction), with a located error."""
-    # The C loader is the same safe loader, several times faster; fall back when absent.
-    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-    try:
-        return yaml.load(text, Loader=loader)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}" if mark is not None else None
-        problem = getattr(exc, "problem", None) or "not valid YAML"
-        raise InputError(f"invalid YAML: {problem}", source, where) from None
 
 
 def load_map(path: str | Path, stdin_text: str | None = None) -> Map:

@@ -59,13 +59,20 @@ def draw_pose(ax: Any, pose: np.ndarray, color: str, size: float = 0.3, label: s
     )
 
 
-def save_svg(fig: Any, path: str | Path) -> None:
-    """Save ``fig`` as SVG with fixed metadata and ids, so equal inputs give equal bytes."""
+def svg_text(fig: Any) -> str:
+    """``fig`` as SVG text with fixed metadata and ids, so equal inputs give equal bytes; closes it."""
     import matplotlib
     import matplotlib.pyplot as plt
 
     buf = io.StringIO()
-    with matplotlib.rc_context({"svg.hashsalt": "localize", "svg.fonttype": "none"}):
-        fig.savefig(buf, format="svg", metadata={"Date": None, "Creator": "localize"})
-    plt.close(fig)
-    write_text_atomic(path, buf.getvalue())
+    try:
+        with matplotlib.rc_context({"svg.hashsalt": "localize", "svg.fonttype": "none"}):
+            fig.savefig(buf, format="svg", metadata={"Date": None, "Creator": "localize"})
+    finally:
+        plt.close(fig)
+    return buf.getvalue()
+
+
+def save_svg(fig: Any, path: str | Path) -> None:
+    """Save ``fig`` as deterministic SVG (see :func:`svg_text`), atomically."""
+    write_text_atomic(path, svg_text(fig))

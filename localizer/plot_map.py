@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 
 from localizer.maps import Map
-from localizer.plot_common import draw_map, new_figure, save_svg
+from localizer.outputs import write_text_atomic
+from localizer.plot_common import draw_map, new_figure, svg_text
 
 
 def facet_normal_ticks(facets: np.ndarray, length: float) -> np.ndarray:
@@ -27,7 +28,12 @@ def facet_normal_ticks(facets: np.ndarray, length: float) -> np.ndarray:
 
 
 def plot_map(m: Map, path: str | Path, title: str | None = None, normals: bool = False) -> None:
-    """Write an SVG of ``m``; with ``normals``, a tick on the reflecting side of each facet."""
+    """Write the SVG of :func:`map_svg` to ``path`` (atomically)."""
+    write_text_atomic(path, map_svg(m, title, normals))
+
+
+def map_svg(m: Map, title: str | None = None, normals: bool = False) -> str:
+    """An SVG of ``m``; with ``normals``, a tick on the reflecting side of each facet."""
     fig, axes = new_figure()
     ax = axes[0]
     draw_map(ax, m)
@@ -38,4 +44,4 @@ def plot_map(m: Map, path: str | Path, title: str | None = None, normals: bool =
         ticks = facet_normal_ticks(m.facets, 0.006 * max(xmax - xmin, ymax - ymin, 1e-6))
         ax.add_collection(LineCollection(ticks, colors="tab:red", linewidths=0.6, zorder=3))
     ax.set_title(title if title is not None else f"{m.name}: {len(m.facets)} facets")
-    save_svg(fig, path)
+    return svg_text(fig)

@@ -8,7 +8,8 @@ from typing import Any
 import numpy as np
 
 from localizer.maps import Map
-from localizer.plot_common import draw_map, draw_pose, new_figure, save_svg
+from localizer.outputs import write_text_atomic
+from localizer.plot_common import draw_map, draw_pose, new_figure, svg_text
 from localizer.rangeloc import RangeLocalization
 from localizer.scans import Scan
 from localizer.simulate import SensorLayout, world_beams
@@ -47,7 +48,17 @@ def plot_localization(
     path: str | Path,
     truth: tuple[float, float, float] | None = None,
 ) -> None:
-    """Write the SVG: left the (x, y) projection with beams, right the (x, θ) projection."""
+    """Write the SVG of :func:`localization_svg` to ``path`` (atomically)."""
+    write_text_atomic(path, localization_svg(result, m, scan, truth))
+
+
+def localization_svg(
+    result: RangeLocalization,
+    m: Map,
+    scan: Scan,
+    truth: tuple[float, float, float] | None = None,
+) -> str:
+    """The SVG text: left the (x, y) projection with beams, right the (x, θ) projection."""
     fig, (ax, ax_t) = new_figure(ncols=2)
     draw_map(ax, m)
     pav = result.paving
@@ -80,4 +91,4 @@ def plot_localization(
     ax_t.set_title("paving in (x, θ): green inside, amber boundary")
     if result.hypotheses or truth is not None:
         ax.legend(loc="upper right", fontsize=7)
-    save_svg(fig, path)
+    return svg_text(fig)

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from localizer.budget import plan
 from localizer.hypotheses import Hypothesis, find_hypotheses
 from localizer.maps import Map
 from localizer.paving import Paving
@@ -70,7 +71,21 @@ def localize_ranges(
     """
     opts = options or SiviaOptions()
     box = search_domain(m, domain)
-    paving = sivia(m.facets, scan, box, opts, progress)
+    # Batch sizes within the memory budget; facets out of every beam's reach left
+    # out when the map would otherwise be too wide for it (budget.plan).
+    solve = plan(m.facets, scan, box, opts)
+    paving = _canonical(sivia(m.facets[solve.facet_index], scan, box, solve.options, progress))
     t0 = time.perf_counter()
     hyps, labels = find_hypotheses(paving, m.facets, scan, opts.outliers)
     return RangeLocalization(paving, hyps, labels, opts, time.perf_counter() - t0)
+
+
+def _canonical(paving: Paving) -> Paving:
+    """The paving with its boxes in sorted order (by ``x_lo``, then ``x_hi``, ...).
+
+    The solver's order follows its batches, whose sizes follow the memory
+    budget; sorted, the boxes (and every sum over them in the summary) do not
+    depend on how the work was cut.
+    """
+    order = np.lexsort(paving.boxes.T[::-1]) if len(paving.boxes) else np.zeros(0, dtype=np.int64)
+    return replace(paving, boxes=paving.boxes[order], inside=paving.inside[order])

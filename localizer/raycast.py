@@ -43,7 +43,7 @@ def cast_rays(
     ao = a - o[:, None, :]
     ex, ey = e[:, None, 0], e[:, None, 1]
     denom = ex * ab[..., 1] - ey * ab[..., 0]
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         t = (ao[..., 0] * ab[..., 1] - ao[..., 1] * ab[..., 0]) / denom
         s = (ao[..., 0] * ey - ao[..., 1] * ex) / denom
     hit = (np.abs(denom) > 1e-15) & (t > 0) & (s >= 0) & (s <= 1)
@@ -88,7 +88,7 @@ def nearest_in_cone(
     for edge in (phi - gam, phi + gam):
         ex, ey = np.cos(edge)[:, None], np.sin(edge)[:, None]
         denom = ex * ab[..., 1] - ey * ab[..., 0]
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             s = (a[..., 0] * ey - a[..., 1] * ex) / denom
         candidates.append(np.where(np.isfinite(s), np.clip(s, 0.0, 1.0), 0.0))
     best = np.full((n, m), np.inf)

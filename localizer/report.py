@@ -20,6 +20,9 @@ from localizer.outputs import clean_json, to_json
 from localizer.rangeloc import RangeLocalization
 from localizer.scans import Scan
 
+# The summary lists the first warnings only; ``readings_dropped`` counts them all.
+_WARNINGS_LISTED = 20
+
 
 def _pose(p: np.ndarray) -> dict[str, float]:
     return {"x": float(p[0]), "y": float(p[1]), "theta": wrap_turn_float(p[2])}
@@ -104,7 +107,8 @@ def summary(
             "beams": len(scan),
             "beams_used": int(scan.has_return.sum()),
             "no_return": int((~scan.has_return).sum()),
-            "warnings": list(scan.warnings),
+            "readings_dropped": len(scan.warnings),
+            "warnings": list(scan.warnings[:_WARNINGS_LISTED]),
             "domain": {"x": [d[0], d[1]], "y": [d[2], d[3]], "theta": [d[4], d[5]]},
             "eps": result.options.eps,
             "eps_theta": result.options.eps_theta,

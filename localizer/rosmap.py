@@ -37,8 +37,13 @@ from localizer.maps import Map, load_map, load_yaml, read_text
 _REQUIRED_KEYS = ("image", "resolution", "origin", "occupied_thresh", "free_thresh")
 _MODES = ("trinary", "scale", "raw")
 _WHITESPACE = b" \t\r\n\x0b\x0c"
-_MAX_CELLS = 400_000_000  # far above any building map; guards against absurd headers
+# 10,000 x 10,000 cells (500 m at 5 cm): above building maps, and an import stays within a few GB.
+_MAX_CELLS = 100_000_000
 _MAX_COORD = 1e7
+# Cell sizes (m) beyond these are not a map of a building: a grid of them would
+# trace facets shorter than a micron, or larger than the coordinate range.
+_MIN_RESOLUTION = 1e-4
+_MAX_RESOLUTION = 100.0
 
 
 @dataclass(frozen=True)
@@ -142,9 +147,21 @@ class ImportReport:
 
 
 def _finite(value: Any, source: str, item: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise InputError(f"{value!r} is not a finite number", source, item)
-    return float(value)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(f"{_short(value)} is not a finite number", source, item)
+    try:
+        v = float(value)
+    except OverflowError:  # an integer beyond the float range
+        v = math.inf
+    if not math.isfinite(v):
+        raise InputError(f"{_short(value)} is not a finite number", source, item)
+    return v
+
+
+def _short(value: Any, limit: int = 40) -> str:
+    """``repr(value)``, cut to ``limit`` characters for a one-line message."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def is_ros_map_document(doc: Any) -> bool:
@@ -197,7 +214,13 @@ def parse_ros_map_yaml(doc: Any, source: str, base_dir: str | Path) -> RosMapInf
         raise InputError("must be the image file name", source, "image")
     resolution = _finite(doc["resolution"], source, "resolution")
     if resolution <= 0:
-        raise InputError(f"{doc['resolution']!r} must be positive", source, "resolution")
+        raise InputError(f"{_short(doc['resolution'])} must be positive", source, "resolution")
+    if not _MIN_RESOLUTION <= resolution <= _MAX_RESOLUTION:
+        raise InputError(
+            f"{resolution:g} m per cell is out of range ({_MIN_RESOLUTION:g} to {_MAX_RESOLUTION:g})",
+            source,
+            "resolution",
+        )
     origin = doc["origin"]
     if not isinstance(origin, list) or len(origin) != 3:
         raise InputError("must be [x, y, yaw]", source, "origin")
@@ -208,19 +231,19 @@ def parse_ros_map_yaml(doc: Any, source: str, base_dir: str | Path) -> RosMapInf
     for key in ("occupied_thresh", "free_thresh"):
         thresholds[key] = _finite(doc[key], source, key)
         if not 0.0 <= thresholds[key] <= 1.0:
-            raise InputError(f"{doc[key]!r} is not in [0, 1]", source, key)
+            raise InputError(f"{_short(doc[key])} is not in [0, 1]", source, key)
     if thresholds["free_thresh"] > thresholds["occupied_thresh"]:
         raise InputError(
-            f"{doc['free_thresh']!r} is above occupied_thresh {doc['occupied_thresh']!r}",
+            f"{_short(doc['free_thresh'])} is above occupied_thresh {_short(doc['occupied_thresh'])}",
             source,
             "free_thresh",
         )
     negate = doc.get("negate", 0)
     if negate not in (0, 1):
-        raise InputError(f"{negate!r} is not 0 or 1", source, "negate")
+        raise InputError(f"{_short(negate)} is not 0 or 1", source, "negate")
     mode = doc.get("mode", "trinary")
     if mode not in _MODES:
-        raise InputError(f"{mode!r} is not one of {', '.join(_MODES)}", source, "mode")
+        raise InputError(f"{_short(mode)} is not one of {', '.join(_MODES)}", source, "mode")
     path = Path(image)
     if not path.is_absolute():
         path = Path(base_dir) / path
@@ -310,6 +333,8 @@ def read_pnm(data: bytes, source: str) -> tuple[np.ndarray, int]:
             values = np.array(tokens[:count]).astype(np.int64)
         except ValueError:
             raise InputError("image data holds a value that is not a whole number", source) from None
+        except OverflowError:
+            raise InputError(f"image holds a value above maxval {maxval}", source) from None
     if values.size and (values.max() > maxval or values.min() < 0):
         raise InputError(f"image holds a value above maxval {maxval}", source)
     pixels = values.reshape(height, width, channels).mean(axis=2)
@@ -334,8 +359,15 @@ def read_grid_image(path: Path, source: str) -> tuple[np.ndarray, float]:
         raise InputError(f"image {name!r} is a directory", source, "image") from None
     except OSError as exc:
         raise InputError(f"image {name!r} cannot be read ({exc.strerror})", source, "image") from None
-    if data[:1] == b"P" and data[1:2] in (b"2", b"3", b"5", b"6"):
+    except ValueError:  # a NUL byte in the name
+        raise InputError(f"{name!r} is not a file name", source, "image") from None
+    if data[:1] == b"P" and data[1:2].isdigit():
         return read_pnm(data, name)
+    if data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) >= 24:
+        # The size is in the header: refuse a huge image before decoding it.
+        width, height = int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+        if width < 1 or height < 1 or width * height > _MAX_CELLS:
+            raise InputError(f"unusable image size {width}x{height}", name)
     import io
 
     import matplotlib.image
@@ -343,7 +375,9 @@ def read_grid_image(path: Path, source: str) -> tuple[np.ndarray, float]:
     try:
         img = np.asarray(matplotlib.image.imread(io.BytesIO(data), format=path.suffix.lstrip(".") or None))
     except Exception as exc:  # matplotlib/Pillow raise many types for a bad file
-        raise InputError(f"cannot decode image ({type(exc).__name__}: {exc})", name) from None
+        # Drop object reprs (<_io.BytesIO object at 0x...>): the message stays the same run to run.
+        detail = " ".join(re.sub(r"<[^<>]*>", "data", str(exc)).split())[:120]
+        raise InputError(f"cannot decode image ({type(exc).__name__}: {detail})", name) from None
     if img.ndim == 3:
         colour = img[..., : 3 if img.shape[2] >= 3 else 1]
         img = colour.mean(axis=2)

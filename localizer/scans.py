@@ -31,7 +31,13 @@ _CSV_COLUMNS = {
     "range_error",
     "sensor",
 }
-_MAX_RANGE = 1e6
+#: Largest range reading accepted (m).
+MAX_RANGE = 1e6
+#: Most beams in one scan: ten times a dense 3-D lidar ring, and a bound on the solver's memory.
+MAX_BEAMS = 100_000
+#: Largest sensor mount offset from the robot's centre (m).
+MAX_MOUNT = 1e3
+_MAX_ANGLE = 1e4  # rad: beyond this an angle has no precision left worth the name
 
 
 @dataclass(frozen=True)
@@ -166,8 +172,10 @@ def _field_number(text: Any, source: str, item: str, name: str, allow_missing: b
         raise InputError(f"{name} {text!r} is not a number", source, item)
     try:
         value = float(text)
+    except OverflowError:  # an integer beyond the float range
+        value = math.inf if text > 0 else -math.inf
     except (TypeError, ValueError):
-        raise InputError(f"{name} {text!r} is not a number", source, item) from None
+        raise InputError(f"{name} {_short(text)} is not a number", source, item) from None
     return value
 
 
@@ -178,23 +186,26 @@ def _check_beam(raw: dict[str, Any], source: str, item: str) -> _RawBeam:
     rng = _field_number(raw.get("range"), source, item, "range", allow_missing=True)
     rng = math.inf if rng is None or math.isnan(rng) else rng
     if rng < 0:
-        raise InputError(f"range {raw['range']!r} is negative", source, item)
-    if math.isfinite(rng) and rng > _MAX_RANGE:
-        raise InputError(f"range {raw['range']!r} is too large", source, item)
+        raise InputError(f"range {_short(raw['range'])} is negative", source, item)
+    if math.isfinite(rng) and rng > MAX_RANGE:
+        raise InputError(f"range {_short(raw['range'])} is too large", source, item)
     has_deg, has_rad = raw.get("angle_deg") is not None, raw.get("angle_rad") is not None
     if has_deg == has_rad:
         raise InputError("give exactly one of angle_deg and angle_rad", source, item)
     key = "angle_deg" if has_deg else "angle_rad"
     angle = _field_number(raw[key], source, item, key, allow_missing=False)
     assert angle is not None
-    if not math.isfinite(angle) or abs(angle) > 1e4:
-        raise InputError(f"{key} {raw[key]!r} is not a finite angle", source, item)
+    if not math.isfinite(angle) or abs(angle) > _MAX_ANGLE:
+        raise InputError(f"{key} {_short(raw[key])} is not a finite angle", source, item)
     angle = math.radians(angle) if has_deg else angle
     values: dict[str, float | None] = {}
     for name in ("x", "y", "range_error", "beam_width_deg", "beam_width_rad"):
         v = _field_number(raw.get(name), source, item, name, allow_missing=True)
-        if v is not None and (not math.isfinite(v) or abs(v) > _MAX_RANGE):
-            raise InputError(f"{name} {raw[name]!r} is not a finite number", source, item)
+        if v is not None and not math.isfinite(v):
+            raise InputError(f"{name} {_short(raw[name])} is not a finite number", source, item)
+        limit = MAX_MOUNT if name in ("x", "y") else MAX_RANGE
+        if v is not None and abs(v) > limit:
+            raise InputError(f"{name} {_short(raw[name])} is out of range (at most {limit:g})", source, item)
         values[name] = v
     if values["beam_width_deg"] is not None and values["beam_width_rad"] is not None:
         raise InputError("give at most one of beam_width_deg and beam_width_rad", source, item)
@@ -204,7 +215,7 @@ def _check_beam(raw: dict[str, Any], source: str, item: str) -> _RawBeam:
     if width is not None and not 0 <= width < math.pi:
         raise InputError("beam width must be in [0, 180) degrees", source, item)
     if values["range_error"] is not None and values["range_error"] < 0:
-        raise InputError(f"range_error {raw['range_error']!r} is negative", source, item)
+        raise InputError(f"range_error {_short(raw['range_error'])} is negative", source, item)
     sensor = raw.get("sensor")
     if isinstance(sensor, (dict, list)):
         raise InputError("sensor must be a name", source, item)
@@ -219,8 +230,11 @@ def _check_beam(raw: dict[str, Any], source: str, item: str) -> _RawBeam:
     )
 
 
-def read_csv_rows(text: str, source: str) -> list[tuple[int, list[str]]]:
+def read_csv_rows(text: str, source: str, max_rows: int | None = None) -> list[tuple[int, list[str]]]:
     """Non-blank CSV records with their physical line numbers; ``#`` lines are comments.
+
+    With ``max_rows``, a file of more records (header included) is refused as
+    soon as that is known.
 
     Examples
     --------
@@ -234,6 +248,8 @@ def read_csv_rows(text: str, source: str) -> list[tuple[int, list[str]]]:
         for row in reader:
             if row and any(c.strip() for c in row) and not row[0].lstrip().startswith("#"):
                 rows.append((start, row))
+                if max_rows is not None and len(rows) > max_rows:
+                    raise InputError(f"more than {max_rows - 1} beams", source, f"line {start}")
             start = reader.line_num + 1
     except csv.Error as exc:
         raise InputError(f"not valid CSV ({exc})", source, f"line {reader.line_num}") from None
@@ -253,7 +269,7 @@ def parse_scan_csv(text: str, source: str, defaults: BeamDefaults) -> Scan:
     ...
     localizer.errors.InputError: s.csv: line 1: unknown column 'angle' (known: angle_deg, ...)
     """
-    rows = read_csv_rows(text, source)
+    rows = read_csv_rows(text, source, max_rows=MAX_BEAMS + 1)
     if not rows:
         raise InputError("file is empty", source)
     header_line, header = rows[0][0], [h.strip() for h in rows[0][1]]
@@ -287,16 +303,26 @@ def _laserscan(doc: dict[str, Any], source: str, defaults: BeamDefaults) -> Scan
     ranges = doc["ranges"]
     if not isinstance(ranges, list) or not ranges:
         raise InputError("'ranges' must be a non-empty list", source, "ranges")
+    if len(ranges) > MAX_BEAMS:
+        raise InputError(f"{len(ranges)} readings: at most {MAX_BEAMS}", source, "ranges")
     range_min = _json_number(doc, "range_min", source) if "range_min" in doc else 0.0
     range_max = _json_number(doc, "range_max", source) if "range_max" in doc else None
+    if range_min < 0:
+        raise InputError(f"{range_min!r} is negative", source, "range_min")
     if range_max is not None and range_max <= range_min:
         raise InputError("range_max must exceed range_min", source, "range_max")
     if inc == 0:
         raise InputError("angle_increment is zero", source, "angle_increment")
+    if abs(inc) > 2 * math.pi:
+        raise InputError(f"{inc!r} rad is more than a turn", source, "angle_increment")
+    last = angle_min + (len(ranges) - 1) * inc
+    if max(abs(angle_min), abs(last)) > _MAX_ANGLE:
+        raise InputError(f"beam angles reach {max(abs(angle_min), abs(last)):.3g} rad", source, "angle_min")
     if "angle_max" in doc:
         angle_max = _json_number(doc, "angle_max", source)
-        expected = round((angle_max - angle_min) / inc) + 1
-        if abs(expected - len(ranges)) > 1:
+        count = (angle_max - angle_min) / inc + 1
+        expected = round(count) if abs(count) <= 2 * MAX_BEAMS else f"{count:.3g}"
+        if isinstance(expected, str) or abs(expected - len(ranges)) > 1:
             raise InputError(
                 f"{len(ranges)} ranges, but angle_min/angle_max/angle_increment give {expected}",
                 source,
@@ -310,7 +336,9 @@ def _laserscan(doc: dict[str, Any], source: str, defaults: BeamDefaults) -> Scan
         if isinstance(r, str) and r.strip().lower() in ("inf", "+inf", "infinity", "-inf", "nan"):
             r = float(r)
         if isinstance(r, bool) or not isinstance(r, (int, float)):
-            raise InputError(f"{r!r} is not a number", source, item)
+            raise InputError(f"{_short(r)} is not a number", source, item)
+        if isinstance(r, int) and abs(r) > MAX_RANGE:  # an integer reading, maybe beyond floats
+            r = 2 * MAX_RANGE if r > 0 else -2 * MAX_RANGE
         r = float(r)
         if math.isnan(r):
             warnings.append(f"{source}: {item}: NaN reading dropped (REP 117: erroneous)")
@@ -318,6 +346,8 @@ def _laserscan(doc: dict[str, Any], source: str, defaults: BeamDefaults) -> Scan
         if r == -math.inf or (math.isfinite(r) and r < range_min):
             warnings.append(f"{source}: {item}: reading below range_min dropped")
             continue
+        if math.isfinite(r) and r > MAX_RANGE and (range_max is None or r < range_max):
+            raise InputError(f"{_short(ranges[k])} is too large for a range in metres", source, item)
         beam = _RawBeam(range=r, angle=angle_min + k * inc)
         beams.append(beam)
     if not beams:
@@ -327,9 +357,29 @@ def _laserscan(doc: dict[str, Any], source: str, defaults: BeamDefaults) -> Scan
 
 def _json_number(doc: dict[str, Any], key: str, source: str) -> float:
     v = doc[key]
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
-        raise InputError(f"{v!r} is not a finite number", source, key)
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(_as_float(v)):
+        raise InputError(f"{_short(v)} is not a finite number", source, key)
     return float(v)
+
+
+def _as_float(v: int | float) -> float:
+    """``float(v)``, infinite for an integer beyond the float range."""
+    try:
+        return float(v)
+    except OverflowError:
+        return math.inf
+
+
+def _short(value: Any, limit: int = 40) -> str:
+    """``repr(value)``, cut to ``limit`` characters for a one-line message."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _json_kind(doc: Any) -> str:
+    """What a JSON value is, for messages: ``a list``, ``a number``, ..."""
+    kinds = {list: "a list", str: "a string", bool: "true or false", type(None): "null"}
+    return kinds.get(type(doc), "a number")
 
 
 def parse_scan_json(text: str, source: str, defaults: BeamDefaults) -> Scan:
@@ -346,13 +396,24 @@ def parse_scan_json(text: str, source: str, defaults: BeamDefaults) -> Scan:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
         raise InputError(f"invalid JSON: {exc.msg}", source, f"line {exc.lineno}") from None
-    if isinstance(doc, dict) and "ranges" in doc:
+    except ValueError as exc:  # e.g. an integer of thousands of digits
+        raise InputError(f"invalid JSON: {' '.join(str(exc).split())[:100]}", source) from None
+    except RecursionError:
+        raise InputError("invalid JSON: nested too deeply", source) from None
+    if not isinstance(doc, dict):
+        raise InputError(
+            f"a JSON scan must be an object ({{\"beams\": [...]}} or a LaserScan), not {_json_kind(doc)}",
+            source,
+        )
+    if "ranges" in doc or ("beams" not in doc and {"angle_min", "angle_increment"} & set(doc)):
         return _laserscan(doc, source, defaults)
-    if not isinstance(doc, dict) or "beams" not in doc:
+    if "beams" not in doc:
         raise InputError("expected {\"beams\": [...]} or a LaserScan with 'ranges'", source)
     beams_raw = doc["beams"]
     if not isinstance(beams_raw, list) or not beams_raw:
         raise InputError("'beams' must be a non-empty list", source, "beams")
+    if len(beams_raw) > MAX_BEAMS:
+        raise InputError(f"{len(beams_raw)} beams: at most {MAX_BEAMS}", source, "beams")
     beams = []
     for k, b in enumerate(beams_raw):
         item = f"beams[{k}]"
@@ -400,7 +461,7 @@ def parse_scan(
         return parse_carmen(text, source, defaults, index=index, time=time)[0]
     if index is not None or time is not None:
         raise InputError("a record index or time only selects a scan in a CARMEN log", source)
-    if text.lstrip().startswith("{"):
+    if text.lstrip().startswith(("{", "[")):
         return parse_scan_json(text, source, defaults)
     return parse_scan_csv(text, source, defaults)
 
@@ -438,18 +499,20 @@ def scan_to_csv(scan: Scan) -> str:
     """Write a scan as the CSV of SPEC.md, every per-beam value explicit."""
     out = io.StringIO()
     w = csv.writer(out, lineterminator="\n")
-    w.writerow(["sensor", "x", "y", "angle_deg", "beam_width_deg", "range", "range_error"])
+    # The sensor name comes last: a row then always starts with a number, never
+    # with a '#' that would make a reader take it for a comment.
+    w.writerow(["x", "y", "angle_deg", "beam_width_deg", "range", "range_error", "sensor"])
     for k in range(len(scan)):
         r = scan.ranges[k]
         w.writerow(
             [
-                scan.sensors[k],
                 _fmt(scan.mounts[k, 0]),
                 _fmt(scan.mounts[k, 1]),
                 _fmt(round(math.degrees(scan.angles[k]), 10)),
                 _fmt(round(math.degrees(2 * scan.half_widths[k]), 10)),
                 _fmt(r) if math.isfinite(r) else "inf",
                 _fmt(scan.range_errors[k]) if math.isfinite(r) else "",
+                scan.sensors[k],
             ]
         )
     return out.getvalue()

@@ -111,11 +111,20 @@ def map_from_segments_csv(text: str, source: str = "<segments>", name: str = "se
     need = max(cols) + 1
     segments: list[tuple[float, float, float, float]] = []
     labels: list[str] = []
+    numbers = [n for n, _ in lines[1:]]
+    reader = csv.reader(line for _, line in lines[1:])
+    rows: list[tuple[int, list[str]]] = []
+    first = 0  # where the next record starts, as an index into `numbers`
     try:
-        rows = list(csv.reader(line for _, line in lines[1:]))
+        for row in reader:
+            if reader.line_num - first > 1:  # numbers do not hold line breaks
+                raise InputError("a quoted field runs over several lines", source, f"line {numbers[first]}")
+            rows.append((numbers[first], row))
+            first = reader.line_num
     except csv.Error as exc:
-        raise InputError(f"not valid CSV ({exc})", source) from None
-    for (lineno, _), row in zip(lines[1:], rows, strict=True):
+        at = numbers[min(first, len(numbers) - 1)]
+        raise InputError(f"not valid CSV ({exc})", source, f"line {at}") from None
+    for lineno, row in rows:
         item = f"line {lineno}"
         if len(row) < need:
             raise InputError(f"{len(row)} fields, need at least {need}", source, item)

@@ -117,7 +117,8 @@ def simulate_scan(
     rng
         Random generator (seeded by the caller for reproducible output).
     max_range
-        Readings beyond this are reported as no return (``inf``).
+        Beams whose true range is at or beyond this are no return (``inf``); every
+        reading with a return is below it (noise is clipped, within the bound).
     model
         ``"sector"`` (central ray) or ``"cone"`` (first echo in the cone).
     noise
@@ -139,13 +140,17 @@ def simulate_scan(
     n = len(true)
     has_return = np.isfinite(true) & (true < max_range)
     rel, ab = range_error.relative, range_error.absolute
-    # |d - true| <= ab + rel*d holds for every d in [true - span_lo, true + span_hi].
-    span_hi = (ab + rel * true) / (1 - rel)
-    span_lo = (ab + rel * true) / (1 + rel)
     u = rng.uniform(-1.0, 1.0, n) * noise
+    # Beams without a return make inf and 0·inf here; they are replaced below.
     with np.errstate(invalid="ignore"):
+        # |d - true| <= ab + rel*d holds for every d in [true - span_lo, true + span_hi].
+        span_hi = (ab + rel * true) / (1 - rel)
+        span_lo = (ab + rel * true) / (1 + rel)
         meas = np.where(u >= 0, true + u * span_hi, true + u * span_lo)
-    meas = np.where(has_return, np.maximum(meas, 0.0), np.inf)
+    # A reading pushed to max_range or beyond by the noise is held just below it: it
+    # is still a return, and still within its bound, since it moved towards the truth.
+    below_max = np.nextafter(max_range, 0.0)
+    meas = np.where(has_return, np.clip(meas, 0.0, below_max), np.inf)
     corrupted = np.zeros(n, dtype=bool)
     if outliers:
         pool = np.flatnonzero(has_return)
@@ -158,7 +163,8 @@ def simulate_scan(
         )
         short = rng.uniform(0.1, 0.7, outliers) * meas[chosen]
         meas[chosen] = np.where(kinds, max_range * 0.999, short)
-    errors = np.where(np.isfinite(meas), ab + rel * meas, np.nan)
+    with np.errstate(invalid="ignore"):
+        errors = np.where(np.isfinite(meas), ab + rel * meas, np.nan)
     scan = Scan(
         ranges=meas,
         angles=layout.angles.copy(),

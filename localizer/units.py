@@ -14,6 +14,8 @@ from localizer.errors import InputError
 
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 _ANGLE_RE = re.compile(rf"^\s*({_NUMBER})\s*(deg|rad|°)?\s*$")
+# Positions (m) beyond this are no place in a building map (maps have the same bound).
+_MAX_POSITION = 1e7
 
 
 def parse_number(text: str, what: str = "value") -> float:
@@ -103,6 +105,8 @@ def parse_range_error(text: str, what: str = "--range-error") -> RangeErrorModel
     RangeErrorModel(absolute=0.05, relative=0.0)
     >>> parse_range_error("0.03+1%")
     RangeErrorModel(absolute=0.03, relative=0.01)
+    >>> parse_range_error("0.03m+1%")
+    RangeErrorModel(absolute=0.03, relative=0.01)
     >>> parse_range_error("-2%")
     Traceback (most recent call last):
     ...
@@ -112,7 +116,9 @@ def parse_range_error(text: str, what: str = "--range-error") -> RangeErrorModel
     s = str(text).strip().replace(" ", "")
     if not s:
         raise InputError("empty value", source=what)
-    terms = re.split(r"(?<=[\d.%])\+", s)
+    # Split on a '+' that ends a term (after a digit, '.', '%' or the unit 'm'), not on
+    # the sign of an exponent: 0.03m+1%, 3e-2+1%.
+    terms = re.split(r"(?<=[\d.%m])\+", s)
     for term in terms:
         if term.endswith("%"):
             relative += parse_number(term[:-1], what) / 100.0
@@ -213,6 +219,8 @@ def parse_pose(text: str, what: str = "--pose") -> tuple[float, float, float]:
         raise InputError(f"{text!r} is not X,Y,THETA", source=what)
     x = parse_number(parts[0].strip().removesuffix("m"), what)
     y = parse_number(parts[1].strip().removesuffix("m"), what)
+    if max(abs(x), abs(y)) > _MAX_POSITION:
+        raise InputError(f"{text!r} is out of range (|x|, |y| at most {_MAX_POSITION:g} m)", source=what)
     theta = parse_angle(parts[2], what, default_unit="rad")
     return x, y, theta
 

@@ -286,12 +286,6 @@ def test_sivia_bad_output_folder_exits_2(tmp_path: Path, scan_file: Path) -> Non
     assert len(lines) == 1 and "no-such-folder" in lines[0]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="output folders are checked only when each file is written: with a bad --plot path the "
-    "--boxes file is already written when sivia exits 2 (and the bad path is found after the solve)",
-)
 def test_sivia_bad_plot_folder_writes_nothing(tmp_path: Path, scan_file: Path) -> None:
     boxes = tmp_path / "boxes.csv"
     res = run(
@@ -301,12 +295,6 @@ def test_sivia_bad_plot_folder_writes_nothing(tmp_path: Path, scan_file: Path) -
     assert not boxes.exists()
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="click usage errors (unknown option, missing argument) print a 4-line Usage/Try/Error "
-    "block; SPEC asks for a one-line message for bad usage too",
-)
 @pytest.mark.parametrize("args", [["--bogus"], []], ids=["unknown option", "missing argument"])
 def test_sivia_usage_errors_are_one_line(scan_file: Path, args: list[str]) -> None:
     extra = [str(scan_file)] if args else []

@@ -172,12 +172,6 @@ def test_touching_pairs_with_boxes_straddling_the_seam(seed: int) -> None:
     )
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="touching_pairs(periodic=True) misses pairs when headings span more than one turn from the "
-    "lowest theta_lo: heading cells are wrapped with `mod nt`, which is a 2π period only if nt·gt == 2π",
-)
 def test_touching_pairs_periodic_beyond_one_turn() -> None:
     theta = [[0.4, 1.1], [-0.2, 2.0], [6.8, 6.9]]  # 6.8 − 2π = 0.517 lies inside [0.4, 1.1]
     boxes = np.array([[0.0, 1.0, 0.0, 1.0, *t] for t in theta])
@@ -333,13 +327,6 @@ def test_heading_arc_is_a_minimal_cover(h: tuple[np.ndarray, np.ndarray]) -> Non
     assert width <= brute_min_arc(lo, hi) + 1e-9
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="heading_arc ignores the part of an interval that wraps past 2π after `mod`: with headings "
-    "from a full-turn domain not starting at 0 (boxes straddling θ = 0) the arc misses headings "
-    "of the component",
-)
 def test_heading_arc_covers_intervals_that_cross_zero() -> None:
     lo, hi = np.array([-0.1, 0.05]), np.array([0.1, 0.08])
     start, width = heading_arc(lo, hi, periodic=True)
@@ -427,12 +414,6 @@ def test_circular_mean_across_the_seam_and_equivariance() -> None:
     assert circ_dist(heavy, 1.0) < circ_dist(heavy, 0.0)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="circular_mean returns 2π (not in [0, 2π)) for a mean just below 0: "
-    "np.mod(-1e-17, 2π) rounds to 2π; the pose's theta in the summary then reads 6.283185307179586",
-)
 def test_circular_mean_is_below_two_pi() -> None:
     got = circular_mean(np.array([-1e-17]), np.array([1.0]))
     assert 0.0 <= got < TWO_PI

@@ -459,13 +459,6 @@ def test_reduce_angle_vectorised_with_array_centres() -> None:
             assert_encloses(r, [mpf(lo[j]) - shift, mpf(hi[j]) - shift], j)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="outward rounding keeps an overflowed bound infinite: a finite exact result above the "
-    "largest float gets lo = +inf (and one below -max gets hi = -inf); _down(+inf) must give the "
-    "largest float, as nextafter did",
-)
 @pytest.mark.parametrize(
     ("case", "exact"),
     [
@@ -487,13 +480,6 @@ def test_overflow_keeps_an_enclosure(case, exact) -> None:
 # --- known defect at huge angles --------------------------------------------------------------------
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="interval sin/cos miss an interior maximum for |angle| >~ 1e9: _contains_shifted tests "
-    "(lo - phase)/TWO_PI in float64 with a fixed 1e-9 slack, smaller than the quotient's rounding "
-    "error there",
-)
 def test_sin_keeps_an_interior_maximum_at_huge_angles() -> None:
     lo, hi = 13709852259752.803, 13709852259752.846
     with mp.workdps(DPS + 20):

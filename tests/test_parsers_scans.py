@@ -163,12 +163,6 @@ def test_load_scan_from_file_and_stdin(tmp_path: Path) -> None:
         load_scan(str(tmp_path / "missing.csv"), DEFAULTS)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=InputError,
-    reason="a CSV saved with a UTF-8 byte-order mark (spreadsheet export) is rejected: "
-    "\"unknown column '\\ufeffrange'\" (read_text decodes utf-8, not utf-8-sig)",
-)
 def test_csv_with_byte_order_mark(tmp_path: Path) -> None:
     p = tmp_path / "s.csv"
     p.write_bytes("range,angle_deg\n1,0\n".encode("utf-8-sig"))
@@ -224,12 +218,6 @@ def test_malformed_json(text: str, expected: list[str]) -> None:
         assert part in message, f"{part!r} not in {message!r}"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="a JSON document that is not an object (e.g. a list of beams) is parsed as CSV: "
-    'the message reads "unknown column \'[{\\"range\\": 1\'" instead of saying the JSON must be an object',
-)
 def test_json_list_is_reported_as_json() -> None:
     with pytest.raises(InputError) as info:
         parse('[{"range": 1, "angle_deg": 0}]', "scan.json")
@@ -328,12 +316,6 @@ def test_scan_to_csv_round_trip(scan: Scan) -> None:
     assert np.allclose(back.half_widths, scan.half_widths, rtol=0, atol=1e-11)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="scan_to_csv writes the sensor name first and unquoted: a name starting with '#' "
-    "makes the row a comment, so the beam silently disappears on reading back",
-)
 def test_scan_to_csv_round_trip_sensor_starting_with_hash() -> None:
     scan = Scan(
         np.array([1.0, 2.0]),
@@ -415,12 +397,6 @@ def test_parse_range_error_rejects(text: str) -> None:
     assert str(info.value).startswith("--range-error: ")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=InputError,
-    reason="'0.05m' and '0.03+1%' are accepted but '0.03m+1%' is not: the term split needs a digit "
-    "before '+', so 'm+' is never split",
-)
 def test_parse_range_error_metres_suffix_with_relative_term() -> None:
     assert parse_range_error("0.03m+1%") == RangeErrorModel(0.03, 0.01)
 

@@ -389,7 +389,7 @@ def test_bad_yaml_is_rejected_naming_file_and_key(tmp_path, changes, message):
         (b"P2\n2 1\n255\n0 x\n", "not a whole number"),
         (b"P2\n2 1\n100\n0 101\n", "above maxval 100"),
         (b"P5\n2 1\n0\n\x00\x00", "maxval 0 is not in 1..65535"),
-        (b"P7\n", "cannot decode image"),
+        (b"P7\n", "not a PGM/PPM image"),
         (b"GIF89a-not-really", "cannot decode image"),
     ],
 )

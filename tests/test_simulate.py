@@ -347,13 +347,6 @@ def test_sonar_ring_and_layout_from_scan() -> None:
     assert np.array_equal(back.mounts, ring.mounts) and np.array_equal(back.angles, ring.angles)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=RuntimeWarning,
-    reason="with an absolute-only bound (relative 0) and a beam without return, simulate_scan computes "
-    "0 * inf and numpy prints 'RuntimeWarning: invalid value encountered in multiply' (three times on "
-    "stderr of `localize simulate maps/hall.yaml --pose 1,1,0 --range-error 0.05`)",
-)
 def test_absolute_bound_with_no_return_is_silent() -> None:
     m = load_map(MAPS / "hall.yaml")
     with warnings.catch_warnings():

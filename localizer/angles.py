@@ -1,0 +1,35 @@
+"""Headings modulo a full turn, as every output writes them: in ``[0, 2π)``."""
+
+from __future__ import annotations
+
+import numpy as np
+
+TWO_PI = 2.0 * np.pi
+
+
+def wrap_turn(theta: np.ndarray | float) -> np.ndarray:
+    """``theta`` modulo ``2π``, in ``[0, 2π)``.
+
+    ``numpy.mod`` of a tiny negative angle rounds to ``2π`` itself (the exact
+    result lies within half an ulp of it); that case maps to ``0``.
+
+    Examples
+    --------
+    >>> float(np.mod(-1e-17, TWO_PI)) == TWO_PI, float(wrap_turn(-1e-17))
+    (True, 0.0)
+    >>> round(float(wrap_turn(-np.pi / 2)), 12) == round(1.5 * np.pi, 12)
+    True
+    """
+    r = np.mod(theta, TWO_PI)
+    return np.where(r >= TWO_PI, 0.0, r)
+
+
+def wrap_turn_float(theta: float) -> float:
+    """:func:`wrap_turn` of one angle, as a Python float.
+
+    Examples
+    --------
+    >>> wrap_turn_float(2 * np.pi), wrap_turn_float(-0.0)
+    (0.0, 0.0)
+    """
+    return float(wrap_turn(theta)) + 0.0  # + 0.0: never -0.0

@@ -1,0 +1,175 @@
+"""Memory bounds of a range localization, settled before the solver starts.
+
+The solver holds, per batch of boxes, one record per (box, beam) pair and one
+per (box, beam, facet) test still open; with the distance field it also holds
+a grid over the map. :func:`plan` picks batch sizes that keep the first two
+within :data:`MEMORY_BUDGET` whatever the scan, and refuses (one line, exit
+2) the few problems whose first box or distance field alone would not fit,
+after leaving out the facets that no beam can reach from the search domain.
+
+The per-item figures are peak resident bytes measured on the solver (see
+``tests/test_resources.py``, which checks the bound on worst cases).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from localizer.errors import InputError
+from localizer.scans import Scan
+from localizer.sivia import SiviaOptions
+
+#: Peak memory a run may use (bytes), all included.
+MEMORY_BUDGET = 3 * 2**30
+# Measured peaks, with margin: bytes per open (box, beam, facet) test in a
+# batch, per (box, beam) pair, per point of the distance field.
+_BYTES_PER_TEST = 1800
+_BYTES_PER_PAIR = 400
+_BYTES_PER_FIELD_POINT = 100
+# Bytes a box waiting in the frontier holds per open test (its facet, beam, box and
+# kind indices) and per beam (its decisions).
+_BYTES_PER_OPEN_TEST = 25
+_BYTES_PER_DECISION = 4
+# Parts of the budget for the batch evaluated and for the frontier waiting (the
+# rest: kept boxes, components, outputs, the map).
+_BATCH_SHARE = 0.4
+_STACK_SHARE = 0.3
+# The solver's own thresholds (SiviaOptions: distance field from 32 facets, lazy from 65).
+_FIELD_FROM, _LAZY_FROM = 32, 65
+
+
+@dataclass(frozen=True)
+class SolvePlan:
+    """What the solver gets: the facets it needs and options that fit the budget.
+
+    Attributes
+    ----------
+    facet_index
+        ``(m',)`` rows of the map's facets passed to the solver (all, unless
+        some cannot matter from the search domain and memory required it).
+    options
+        The options, batch sizes capped.
+    """
+
+    facet_index: np.ndarray
+    options: SiviaOptions
+
+
+def _field_points(facets: np.ndarray) -> float:
+    """Points of the solver's distance field over ``facets`` (its step rule, see ``sivia``)."""
+    dx = float(np.ptp(facets[:, 0::2])) if len(facets) else 0.0
+    dy = float(np.ptp(facets[:, 1::2])) if len(facets) else 0.0
+    step = min(max(max(dx, dy, 1e-3) / 300.0, 0.05), 0.5)
+    return (dx / step + 3) * (dy / step + 3)
+
+
+def _reach(scan: Scan, options: SiviaOptions) -> float:
+    """How far from the robot's centre any beam can see a facet (m)."""
+    ranges = np.where(scan.has_return, scan.ranges + np.nan_to_num(scan.range_errors), 0.0)
+    far = float(ranges.max()) if len(ranges) else 0.0
+    rmax = scan.range_max if scan.range_max is not None else options.range_max
+    if options.model == "cone" and rmax is not None:
+        far = max(far, float(rmax))
+    mount = float(np.hypot(scan.mounts[:, 0], scan.mounts[:, 1]).max()) if len(scan) else 0.0
+    return far + mount + 1e-6
+
+
+def facets_in_reach(facets: np.ndarray, domain: np.ndarray, reach: float) -> np.ndarray:
+    """Rows of the facets whose bounding box comes within ``reach`` of the domain's ``(x, y)`` box.
+
+    A facet farther than that is outside every beam's sector for every pose of
+    the domain: leaving it out changes no decision of the solver.
+
+    Examples
+    --------
+    >>> f = np.array([[0.0, 0, 1, 0], [50, 50, 51, 50]])
+    >>> facets_in_reach(f, np.array([0, 1, 0, 1, 0, 6.3]), 5.0).tolist()
+    [0]
+    """
+    x0, x1, y0, y1 = domain[0] - reach, domain[1] + reach, domain[2] - reach, domain[3] + reach
+    fx0, fx1 = np.minimum(facets[:, 0], facets[:, 2]), np.maximum(facets[:, 0], facets[:, 2])
+    fy0, fy1 = np.minimum(facets[:, 1], facets[:, 3]), np.maximum(facets[:, 1], facets[:, 3])
+    return np.flatnonzero((fx1 >= x0) & (fx0 <= x1) & (fy1 >= y0) & (fy0 <= y1))
+
+
+def _densest_disc(facets: np.ndarray, radius: float) -> int:
+    """An upper bound on the facets a disc of ``radius`` can meet (counted on a grid of 2·radius)."""
+    if not len(facets):
+        return 0
+    cell = 2.0 * radius
+    lo = np.floor(np.minimum(facets[:, :2], facets[:, 2:]) / cell).astype(np.int64)
+    hi = np.floor(np.maximum(facets[:, :2], facets[:, 2:]) / cell).astype(np.int64)
+    # A disc meets at most 2 x 2 cells; a facet is counted in every cell of its bounding box.
+    spans = (hi - lo + 1).prod(axis=1)
+    if spans.max() > 64:  # long facets: count each everywhere, a coarse but safe bound
+        return len(facets)
+    rows = np.repeat(np.arange(len(facets)), spans)
+    local = np.arange(len(rows)) - np.repeat(np.cumsum(spans) - spans, spans)
+    w = (hi - lo + 1)[rows, 0]
+    cx, cy = lo[rows, 0] + local % w, lo[rows, 1] + local // w
+    _, counts = np.unique(np.stack([cx, cy], axis=1), axis=0, return_counts=True)
+    return int(min(len(facets), 4 * counts.max()))
+
+
+def plan(facets: np.ndarray, scan: Scan, domain: np.ndarray, options: SiviaOptions) -> SolvePlan:
+    """Batch sizes within :data:`MEMORY_BUDGET`, and the facets to solve with.
+
+    Raises
+    ------
+    InputError
+        If even one box, or the map's distance field, would not fit: too many
+        beams for the map, or a map too wide (give a smaller ``--domain``).
+    """
+    n = max(int(scan.has_return.sum()) if options.model == "sector" else len(scan), 1)
+    batch_bytes = _BATCH_SHARE * MEMORY_BUDGET
+    index = np.arange(len(facets))
+    use_field = options.distance_field if options.distance_field is not None else len(facets) >= _FIELD_FROM
+    if use_field and _field_points(facets) * _BYTES_PER_FIELD_POINT > MEMORY_BUDGET / 2:
+        # Only the facets a beam can reach from the domain: the field then spans less.
+        index = facets_in_reach(facets, domain, _reach(scan, options))
+        if _field_points(facets[index]) * _BYTES_PER_FIELD_POINT > MEMORY_BUDGET / 2:
+            dx, dy = np.ptp(facets[index, 0::2]), np.ptp(facets[index, 1::2])
+            raise InputError(
+                f"the map spans {dx:.0f} m x {dy:.0f} m within reach of the search domain: too wide for "
+                f"the solver's memory budget ({MEMORY_BUDGET / 2**30:g} GiB); give a smaller --domain "
+                "or crop the map",
+                "--domain",
+            )
+    m = len(index)
+    lazy = use_field and (options.lazy if options.lazy is not None else m >= _LAZY_FROM)
+    # The tests of one box are evaluated together: the first box holds n x m of them, or, when
+    # candidates are listed lazily, n x the facets of the densest disc.
+    per_box = n * (_densest_disc(facets[index], options.enum_radius) if lazy else m)
+    if per_box * _BYTES_PER_TEST > batch_bytes:
+        raise InputError(
+            f"{n} readings x {m if not lazy else 'up to ' + str(per_box // n)} facets = {per_box} tests "
+            f"for one box: more than the memory budget allows ({int(batch_bytes / _BYTES_PER_TEST)}); "
+            "use fewer readings (subsample the scan)",
+        )
+    # The frontier keeps about one batch per bisection level, each box with its open tests.
+    depth = _depth(domain, options)
+    per_frontier_box = n * (_BYTES_PER_OPEN_TEST * (per_box // n) + _BYTES_PER_DECISION)
+    opts = replace(
+        options,
+        batch_boxes=int(
+            max(
+                16,
+                min(
+                    options.batch_boxes,
+                    batch_bytes / (_BYTES_PER_PAIR * n),
+                    _STACK_SHARE * MEMORY_BUDGET / (depth * per_frontier_box),
+                ),
+            )
+        ),
+        batch_triples=int(min(options.batch_triples, batch_bytes / _BYTES_PER_TEST)),
+    )
+    return SolvePlan(index, opts)
+
+
+def _depth(domain: np.ndarray, options: SiviaOptions) -> int:
+    """Bisection levels from the domain down to the precision (the frontier's depth)."""
+    widths = np.asarray(domain[1::2], dtype=float) - np.asarray(domain[0::2], dtype=float)
+    eps = np.array([options.eps, options.eps, options.eps_theta])
+    return int(np.sum(np.ceil(np.log2(np.maximum(widths / eps, 1.0))))) + 1
