@@ -17,7 +17,7 @@ import math
 import numpy as np
 import pytest
 from bruteforce import Checker
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from randmaps import random_pose, random_room
 
@@ -58,7 +58,13 @@ def _problem(seed: int, corrupt: bool, model: str = "sector", generous: bool = F
         model=model,
     )
     n_used = int(np.isfinite(scan.ranges).sum()) if model == "sector" else len(scan.ranges)
-    outliers = min(n_bad + int(rng.integers(0, 2)), n_used - 1)
+    # The allowance always covers the corrupted readings (the guarantee's premise),
+    # and leaves at least one reading to trust.
+    outliers = n_bad + int(rng.integers(0, 2))
+    if n_bad:
+        assume(outliers < n_used)
+    else:
+        outliers = min(outliers, n_used - 1)
     x, y, t = pose
     half = float(rng.uniform(0.3, 1.0))
     if rng.uniform() < 0.5:
