@@ -10,12 +10,13 @@ from localize_cli import options
 from localize_cli.errors import state
 
 from localizer.angles import wrap_turn_float
+from localizer.budget import TooManyTestsError
 from localizer.errors import InconsistentDataError, InputError
 from localizer.maps import load_map
 from localizer.outputs import OutputBatch, check_destinations
 from localizer.rangeloc import localize_ranges
 from localizer.report import boxes_csv_chunks, boxes_json_chunks, summary, summary_json, summary_text
-from localizer.scans import load_scan
+from localizer.scans import MAX_RANGE, load_scan
 from localizer.sivia import Progress, SiviaOptions
 from localizer.units import parse_angle, parse_count, parse_domain, parse_number, parse_pose, parse_positive
 
@@ -39,6 +40,13 @@ class _ProgressPrinter:
                 f"localize: {p.elapsed_s:6.1f} s  {p.boxes_processed} boxes processed, "
                 f"{p.frontier} to go, {p.inside} inside, {p.boundary} boundary\n"
             )
+
+
+def _range_max(text: str) -> float:
+    value = parse_positive(text, "--range-max")
+    if value > MAX_RANGE:
+        raise InputError(f"{text!r} is out of range (at most {MAX_RANGE:g} m)", "--range-max")
+    return value
 
 
 def sivia_command(
@@ -96,7 +104,7 @@ def sivia_command(
         if time_limit is None
         else parse_positive(time_limit.removesuffix("s"), "--time-limit"),
         model=model,
-        range_max=None if range_max is None else parse_positive(range_max, "--range-max"),
+        range_max=None if range_max is None else _range_max(range_max),
     )
     if opts.eps_theta <= 0:
         raise InputError(f"{eps_theta!r} must be positive", "--eps-theta")
@@ -115,7 +123,10 @@ def sivia_command(
         log.warning(w)
     if len(scan.warnings) > _WARNINGS_SHOWN:
         log.warning("... and %d more readings dropped", len(scan.warnings) - _WARNINGS_SHOWN)
-    result = localize_ranges(m, scan, search, opts, _ProgressPrinter(not state.get("quiet", False)))
+    try:
+        result = localize_ranges(m, scan, search, opts, _ProgressPrinter(not state.get("quiet", False)))
+    except TooManyTestsError as exc:
+        raise exc.located("<stdin>" if scan_file == "-" else scan_file) from None
     if not result.paving.complete:
         log.warning(
             "stopped early (%s): the paving is a valid outer approximation, not refined to --eps",

@@ -2,10 +2,11 @@
 
 The solver holds, per batch of boxes, one record per (box, beam) pair and one
 per (box, beam, facet) test still open; with the distance field it also holds
-a grid over the map. :func:`plan` picks batch sizes that keep the first two
-within :data:`MEMORY_BUDGET` whatever the scan, and refuses (one line, exit
-2) the few problems whose first box or distance field alone would not fit,
-after leaving out the facets that no beam can reach from the search domain.
+a grid over the map; the boxes waiting to be bisected keep their open tests.
+:func:`plan` picks batch sizes that keep all of these within
+:data:`MEMORY_BUDGET` whatever the scan, and refuses (one line, exit 2) the
+few problems whose first box or distance field alone would not fit, after
+leaving out the facets that no beam can reach from the search domain.
 
 The per-item figures are peak resident bytes measured on the solver (see
 ``tests/test_resources.py``, which checks the bound on worst cases).
@@ -38,6 +39,10 @@ _BATCH_SHARE = 0.4
 _STACK_SHARE = 0.3
 # The solver's own thresholds (SiviaOptions: distance field from 32 facets, lazy from 65).
 _FIELD_FROM, _LAZY_FROM = 32, 65
+
+
+class TooManyTestsError(InputError):
+    """A scan too large for the map within the budget (the caller names the scan file)."""
 
 
 @dataclass(frozen=True)
@@ -118,9 +123,11 @@ def plan(facets: np.ndarray, scan: Scan, domain: np.ndarray, options: SiviaOptio
 
     Raises
     ------
+    TooManyTestsError
+        If even one box would not fit: too many readings for the map.
     InputError
-        If even one box, or the map's distance field, would not fit: too many
-        beams for the map, or a map too wide (give a smaller ``--domain``).
+        If the map's distance field would not fit: a map too wide within reach
+        of the domain (give a smaller ``--domain``).
     """
     n = max(int(scan.has_return.sum()) if options.model == "sector" else len(scan), 1)
     batch_bytes = _BATCH_SHARE * MEMORY_BUDGET
@@ -143,7 +150,7 @@ def plan(facets: np.ndarray, scan: Scan, domain: np.ndarray, options: SiviaOptio
     # candidates are listed lazily, n x the facets of the densest disc.
     per_box = n * (_densest_disc(facets[index], options.enum_radius) if lazy else m)
     if per_box * _BYTES_PER_TEST > batch_bytes:
-        raise InputError(
+        raise TooManyTestsError(
             f"{n} readings x {m if not lazy else 'up to ' + str(per_box // n)} facets = {per_box} tests "
             f"for one box: more than the memory budget allows ({int(batch_bytes / _BYTES_PER_TEST)}); "
             "use fewer readings (subsample the scan)",

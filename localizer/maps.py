@@ -346,8 +346,7 @@ def load_map(path: str | Path, stdin_text: str | None = None) -> Map:
     data = load_yaml(text, source)
     if isinstance(data, dict) and "image" in data and not set(data) & {"free_space", "facets", "walls"}:
         raise InputError(
-            "this is a ROS map_server grid (key 'image'): turn it into facets first "
-            "(localize map import)",
+            "this is a ROS map_server grid (key 'image'): turn it into facets first (localize map import)",
             source,
         )
     return map_from_dict(data, source, default_name=stem)

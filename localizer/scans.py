@@ -402,7 +402,7 @@ def parse_scan_json(text: str, source: str, defaults: BeamDefaults) -> Scan:
         raise InputError("invalid JSON: nested too deeply", source) from None
     if not isinstance(doc, dict):
         raise InputError(
-            f"a JSON scan must be an object ({{\"beams\": [...]}} or a LaserScan), not {_json_kind(doc)}",
+            f'a JSON scan must be an object ({{"beams": [...]}} or a LaserScan), not {_json_kind(doc)}',
             source,
         )
     if "ranges" in doc or ("beams" not in doc and {"angle_min", "angle_increment"} & set(doc)):

@@ -27,9 +27,18 @@ def sivia_outputs(folder: Path, invoke) -> dict[str, bytes]:
     """Run one sivia with every output; return the bytes of each."""
     folder.mkdir()
     args = [
-        "sivia", ROOM, SCAN, "--no-timings", "--truth", "1,1.2,20deg",
-        "--boxes", str(folder / "boxes.csv"), "--plot", str(folder / "plot.svg"),
-        "-o", str(folder / "out.json"),
+        "sivia",
+        ROOM,
+        SCAN,
+        "--no-timings",
+        "--truth",
+        "1,1.2,20deg",
+        "--boxes",
+        str(folder / "boxes.csv"),
+        "--plot",
+        str(folder / "plot.svg"),
+        "-o",
+        str(folder / "out.json"),
     ]
     invoke(args)
     json_args = ["sivia", ROOM, SCAN, "--no-timings", "--boxes", str(folder / "boxes.json"), "-o", "-"]

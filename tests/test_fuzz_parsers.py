@@ -139,17 +139,92 @@ def room(tmp_path_factory: pytest.TempPathFactory) -> Path:
 # --- mutations ----------------------------------------------------------------------------------------
 
 TOKENS = [
-    "nan", "NaN", "inf", "-inf", "Infinity", "-1", "0", "-0", "1e308", "1e309", "-1e400", "9" * 400,
-    "1e-320", ",", ",,", ";", ":", "\n", "\r\n", "\t", " ", "#", '"', "'", "[", "]", "{", "}", "null",
-    "true", "- ", ": ", "&a ", "*a", "!!python/object:os.system", "\ufeff", "\x00", "é", "°", "deg",
-    "rad", "%", "m", "x1", "range", "angle_deg", "FLASER", "ROBOTLASER1", "PARAM", "P5", "P2",
-    "image:", "<<: ", "? ", "|", ">", "...", "---",
+    "nan",
+    "NaN",
+    "inf",
+    "-inf",
+    "Infinity",
+    "-1",
+    "0",
+    "-0",
+    "1e308",
+    "1e309",
+    "-1e400",
+    "9" * 400,
+    "1e-320",
+    ",",
+    ",,",
+    ";",
+    ":",
+    "\n",
+    "\r\n",
+    "\t",
+    " ",
+    "#",
+    '"',
+    "'",
+    "[",
+    "]",
+    "{",
+    "}",
+    "null",
+    "true",
+    "- ",
+    ": ",
+    "&a ",
+    "*a",
+    "!!python/object:os.system",
+    "\ufeff",
+    "\x00",
+    "é",
+    "°",
+    "deg",
+    "rad",
+    "%",
+    "m",
+    "x1",
+    "range",
+    "angle_deg",
+    "FLASER",
+    "ROBOTLASER1",
+    "PARAM",
+    "P5",
+    "P2",
+    "image:",
+    "<<: ",
+    "? ",
+    "|",
+    ">",
+    "...",
+    "---",
 ]
 
 
 NUMBERS = [
-    "-1", "-0.5", "0", "0.0", "-0", "1e-300", "5e-324", "1e-9", "3.5", "360", "1e4", "1e6", "1e7", "2e7",
-    "1e300", "-1e300", "1e309", "nan", "inf", "-inf", "9" * 400, "-" + "9" * 30, "1.5.2", "0x10",
+    "-1",
+    "-0.5",
+    "0",
+    "0.0",
+    "-0",
+    "1e-300",
+    "5e-324",
+    "1e-9",
+    "3.5",
+    "360",
+    "1e4",
+    "1e6",
+    "1e7",
+    "2e7",
+    "1e300",
+    "-1e300",
+    "1e309",
+    "nan",
+    "inf",
+    "-inf",
+    "9" * 400,
+    "-" + "9" * 30,
+    "1.5.2",
+    "0x10",
 ]
 NUMBER_RE = re.compile(r"-?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 
@@ -337,8 +412,36 @@ def test_bearings_with_a_huge_integer_bearing_are_refused(room: Path) -> None:
 # --- option values -------------------------------------------------------------------------------------
 
 OPTION_ATOMS = st.sampled_from(
-    ["0", "1", "-1", "0.5", "2", "1e9", "1e400", "nan", "inf", "deg", "rad", "°", "%", "m", "s", ":", ",",
-     "+", "-", " ", "e", "x", "", "360deg", "10deg", "0.03", "2%", "9" * 30]
+    [
+        "0",
+        "1",
+        "-1",
+        "0.5",
+        "2",
+        "1e9",
+        "1e400",
+        "nan",
+        "inf",
+        "deg",
+        "rad",
+        "°",
+        "%",
+        "m",
+        "s",
+        ":",
+        ",",
+        "+",
+        "-",
+        " ",
+        "e",
+        "x",
+        "",
+        "360deg",
+        "10deg",
+        "0.03",
+        "2%",
+        "9" * 30,
+    ]
 )
 OPTION_TEXT = st.lists(OPTION_ATOMS, max_size=7).map("".join) | st.text(max_size=12)
 
@@ -346,8 +449,21 @@ OPTION_TEXT = st.lists(OPTION_ATOMS, max_size=7).map("".join) | st.text(max_size
 @FUZZ
 @given(
     name=st.sampled_from(
-        ["--range-error", "--beam-width", "--angle-error", "--outliers", "--domain", "--eps", "--eps-theta",
-         "--max-boxes", "--time-limit", "--truth", "--model", "--format", "--range-max"]
+        [
+            "--range-error",
+            "--beam-width",
+            "--angle-error",
+            "--outliers",
+            "--domain",
+            "--eps",
+            "--eps-theta",
+            "--max-boxes",
+            "--time-limit",
+            "--truth",
+            "--model",
+            "--format",
+            "--range-max",
+        ]
     ),
     value=OPTION_TEXT,
 )
@@ -359,8 +475,19 @@ def test_fuzz_sivia_option_values(name: str, value: str, room: Path) -> None:
 @FUZZ
 @given(
     name=st.sampled_from(
-        ["--pose", "--sensors", "--ring-radius", "--range-error", "--beam-width", "--max-range", "--noise",
-         "--outliers", "--outlier-kind", "--model", "--seed"]
+        [
+            "--pose",
+            "--sensors",
+            "--ring-radius",
+            "--range-error",
+            "--beam-width",
+            "--max-range",
+            "--noise",
+            "--outliers",
+            "--outlier-kind",
+            "--model",
+            "--seed",
+        ]
     ),
     value=OPTION_TEXT,
 )
@@ -444,14 +571,18 @@ SCAN_CASES = [
     ('{"angle_min": 0, "angle_increment": 0.1, "ranges": ["x"]}', "ranges[0]: 'x' is not a number"),
     ('{"angle_min": "a", "angle_increment": 0.1, "ranges": [1]}', "angle_min: 'a' is not a finite number"),
     ('{"angle_min": 0, "angle_increment": 0.1, "ranges": [NaN]}', "ranges: no valid readings"),
-    ('{"angle_min": 0, "angle_increment": 0.1, "range_min": 2, "range_max": 1, "ranges": [1]}',
-     "range_max: range_max must exceed range_min"),
+    (
+        '{"angle_min": 0, "angle_increment": 0.1, "range_min": 2, "range_max": 1, "ranges": [1]}',
+        "range_max: range_max must exceed range_min",
+    ),
     ("FLASER 3 1.0 2.0 0 0 0 0 0 0 1 h 1\n", "line 1: FLASER with 3 readings needs 14 fields"),
     ("FLASER x 1.0\n", "line 1: number of readings 'x' is not a whole number"),
     ("FLASER 2 1.0 abc 0 0 0 0 0 0 1 h 1\n", "line 1: reading 'abc' is not a number"),
     ("FLASER 2 1.0 2.0 nan 0 0 0 0 0 1 h 1\n", "line 1: the pose must be finite numbers"),
-    ("PARAM robot_front_laser_max -1 h 0\nFLASER 1 1 0 0 0 0 0 0 1 h 1\n",
-     "line 1: robot_front_laser_max '-1' is not a positive number"),
+    (
+        "PARAM robot_front_laser_max -1 h 0\nFLASER 1 1 0 0 0 0 0 0 1 h 1\n",
+        "line 1: robot_front_laser_max '-1' is not a positive number",
+    ),
     ("ODOM 0 0 0 0 0 0 1 h 1\n", "no FLASER or ROBOTLASER1 record"),
 ]
 
@@ -544,6 +675,43 @@ def test_malformed_option_corpus(args: list[str], expected: str, room: Path) -> 
     res = run(["-q", "sivia", str(room), "-", *QUICK, *args], input=SCAN_CSV)
     assert_clean_outcome(res, allowed=(2,))
     assert expected in res.stderr, res.stderr
+
+
+BEARINGS_CASES = [
+    ("", "file is empty"),
+    ("landmark,bearing_deg\n", "no bearings (only a header)"),
+    ("landmark,bearing_deg\nL9,10\n", "line 2: unknown landmark 'L9'"),
+    ("landmark,bearing_deg\nL1,\n", "line 2: give exactly one of bearing_deg and bearing_rad"),
+    ("landmark,bearing_deg,bearing_rad\nL1,10,0.1\n", "line 2: give exactly one of bearing_deg and"),
+    ("landmark,bearing_deg,sigma_deg\nL1,10,-1\n", "line 2: sigma must be positive"),
+    ("landmark,bearing_deg\nL1,10\nL1,20\n", "line 3: landmark 'L1' appears twice (first at line 2)"),
+    ("landmark,bearing,x\nL1,10,1\n", "line 1: unknown column 'bearing'"),
+    ("landmark,bearing_deg\nL1,nan\n", "line 2: bearing_deg 'nan' is not a finite number"),
+    ('{"bearings": 3}', "bearings: 'bearings' must be a non-empty list"),
+    ('{"bearings": [{"landmark": "L1"}]}', "bearings[0]: give exactly one of bearing_deg and bearing_rad"),
+]
+
+
+@pytest.mark.parametrize(("text", "expected"), BEARINGS_CASES, ids=[c[1][:40] for c in BEARINGS_CASES])
+def test_malformed_bearings_corpus(text: str, expected: str, room: Path, tmp_path: Path) -> None:
+    p = tmp_path / "b.txt"
+    p.write_text(text)
+    res = run(["bearings", str(room), str(p)])
+    assert_clean_outcome(res, allowed=(2,))
+    assert res.stderr.startswith(f"localize: error: {p}: ")
+    assert expected in res.stderr, res.stderr
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=AssertionError,
+    reason="bearing_io reads a JSON document that is a list as CSV: \"unknown column '[1]'\" instead of "
+    "saying the JSON must be an object",
+)
+def test_bearings_json_list_is_reported_as_json(room: Path) -> None:
+    res = run(["bearings", str(room), "-"], input='[{"landmark": "L1", "bearing_deg": 10}]')
+    assert res.exit_code == 2
+    assert "object" in res.stderr or "JSON" in res.stderr
 
 
 def test_seeds_are_valid(room: Path, tmp_path: Path) -> None:

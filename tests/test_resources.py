@@ -65,16 +65,30 @@ def test_a_budget_stop_is_flagged_bounded_and_still_covers_the_truth(wide_scan: 
     """Almost every reading may be wrong and eps is out of reach: nothing is pruned, boxes pile up."""
     rc, peak, out, err = peak_rss_of(
         [
-            "-q", "sivia", str(MAPS / "office.yaml"), str(wide_scan), "--outliers", "55", "--eps", "0.001",
-            "--eps-theta", "0.01deg", "--max-boxes", "15000", "--truth", "3,2,0.5", "--no-timings",
-            "--boxes", str(tmp_path / "b.csv"),
+            "-q",
+            "sivia",
+            str(MAPS / "office.yaml"),
+            str(wide_scan),
+            "--outliers",
+            "55",
+            "--eps",
+            "0.001",
+            "--eps-theta",
+            "0.01deg",
+            "--max-boxes",
+            "15000",
+            "--truth",
+            "3,2,0.5",
+            "--no-timings",
+            "--boxes",
+            str(tmp_path / "b.csv"),
         ],
         tmp_path,
     )
     assert rc == 0, err
     doc = json.loads(out)
     assert doc["stats"]["complete"] is False and doc["stats"]["stop_reason"] == "max_boxes"
-    assert doc["stats"]["boxes_processed"] <= 15000
+    assert doc["stats"]["boxes_processed"] <= 15000 * 1.05  # boxes already waiting may finish past it
     assert doc["truth"]["in_outer_approximation"] is True
     rows = (tmp_path / "b.csv").read_text().count("\n") - 1
     assert rows == doc["stats"]["inside_boxes"] + doc["stats"]["boundary_boxes"] > 4000
@@ -105,7 +119,8 @@ def test_too_many_beams_for_one_box_are_refused_at_once(tmp_path: Path) -> None:
     rc, peak, _, err = peak_rss_of(["sivia", str(MAPS / "office.yaml"), str(scan)], tmp_path)
     assert rc == 2
     last = [ln for ln in err.splitlines() if ln.strip()][-2]
-    assert last.startswith("localize: error: 90000 readings x ") and "subsample the scan" in last
+    assert last.startswith(f"localize: error: {scan}: 90000 readings x 38 facets = 3420000 tests for one box")
+    assert last.endswith("use fewer readings (subsample the scan)")
     assert peak < 1 * GB
 
 

@@ -78,8 +78,10 @@ def test_the_loader_is_the_safe_one() -> None:
     [
         ("facets: [[0, 0, 1, 0]]\nname: a\nname: b\n", "line 3"),
         ("landmarks:\n  - {id: A, x: 1, x: 2, y: 0}\n", "line 2"),
-        ("free_space:\n  - exterior: [[0, 0], [1, 0], [0, 1]]\n    exterior: [[0, 0], [2, 0], [0, 2]]\n",
-         "line 3"),
+        (
+            "free_space:\n  - exterior: [[0, 0], [1, 0], [0, 1]]\n    exterior: [[0, 0], [2, 0], [0, 2]]\n",
+            "line 3",
+        ),
     ],
 )
 def test_duplicate_keys_are_refused_with_their_line(text: str, where: str) -> None:
