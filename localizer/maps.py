@@ -7,13 +7,12 @@ A map is reduced to what the solvers need: an array of oriented facets
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import shapely
 from shapely.geometry import LinearRing, Polygon
 from shapely.validation import explain_validity
 
@@ -363,14 +362,3 @@ def map_to_dict(m: Map) -> dict[str, Any]:
             for lid, p in zip(m.landmark_ids, m.landmarks, strict=True)
         ]
     return doc
-
-
-def segments_polygon_union(facets: np.ndarray) -> shapely.Geometry:
-    """The facets as one shapely geometry (for plotting and distance checks)."""
-    return shapely.union_all(shapely.linestrings(facets.reshape(-1, 2, 2)))
-
-
-def iter_facets(m: Map) -> Iterable[tuple[int, np.ndarray, str]]:
-    """Yield ``(index, facet, label)`` for each facet of ``m``."""
-    for k, f in enumerate(m.facets):
-        yield k, f, m.facet_labels[k] if k < len(m.facet_labels) else f"facet {k}"

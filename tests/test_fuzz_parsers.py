@@ -29,7 +29,7 @@ from localize_cli.app import app
 from typer.testing import CliRunner
 
 MAPS = Path(__file__).resolve().parents[1] / "maps"
-EXAMPLES = int(os.environ.get("LOCALIZE_FUZZ_EXAMPLES", "60"))
+EXAMPLES = int(os.environ.get("LOCALIZE_FUZZ_EXAMPLES", "100"))
 FUZZ = settings(
     max_examples=EXAMPLES,
     deadline=None,
