@@ -110,6 +110,8 @@ def _number(text: Any, source: str, item: str, name: str) -> float | None:
         value = float(text)
     except ValueError:
         raise InputError(f"{name} {text!r} is not a number", source, item) from None
+    except OverflowError:  # a JSON integer of hundreds of digits
+        raise InputError(f"{name} {str(text)[:20]}... is too large", source, item) from None
     if not math.isfinite(value):
         raise InputError(f"{name} {text!r} is not a finite number", source, item)
     return value
@@ -153,6 +155,9 @@ def _observation(
     sigma = math.radians(sdeg) if sdeg is not None else srad
     if sigma is not None and not 0 < sigma < math.pi:
         raise InputError("sigma must be positive and below 180 degrees", source, item)
+    # No sensor is that good, and 1/σ² would overflow in the solver.
+    if sigma is not None and sigma < 1e-9:
+        raise InputError("sigma below 1e-9 rad is not a usable bound", source, item)
     scan = None
     if "scan" in raw:
         value = raw["scan"]
@@ -297,7 +302,10 @@ def parse_bearings(text: str, source: str, landmark_ids: Sequence[str]) -> Beari
         raise InputError("file is empty", source)
     if not landmark_ids:
         raise InputError("the map has no landmarks to take bearings to", source)
-    if text.lstrip("\ufeff \t\r\n").startswith("{"):
+    head = text.lstrip("\ufeff \t\r\n")
+    if head.startswith("["):
+        raise InputError('a JSON bearings file must be an object: {"bearings": [...]}', source)
+    if head.startswith("{"):
         return parse_bearings_json(text, source, landmark_ids)
     return parse_bearings_csv(text, source, landmark_ids)
 

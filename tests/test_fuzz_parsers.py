@@ -381,13 +381,6 @@ def test_fuzz_bearings(text: str, room: Path) -> None:
     assert_clean_outcome(res, allowed=(0, 1, 2), check_warnings=False)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="bearing_io accepts sigma_deg=1e-200 (only 0 < sigma < 180deg is checked): 1/sigma^2 "
-    "overflows in bearings.py, numpy warns 'divide by zero', and the result says status ok with a "
-    "covariance of nulls",
-)
 def test_bearings_with_a_tiny_sigma_are_refused_or_solved_cleanly(room: Path) -> None:
     text = "landmark,bearing_deg,sigma_deg\nL1,150,1e-200\nL2,-60,1e-200\nL3,20,1e-200\n"
     res = run(["bearings", str(room), "-"], input=text)
@@ -397,12 +390,6 @@ def test_bearings_with_a_tiny_sigma_are_refused_or_solved_cleanly(room: Path) ->
         assert all(isinstance(v, float) for row in cov for v in row)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="bearing_io._number calls float() on a JSON integer of hundreds of digits: OverflowError, "
-    "an internal error (exit 3) instead of a one-line message (exit 2)",
-)
 def test_bearings_with_a_huge_integer_bearing_are_refused(room: Path) -> None:
     text = json.dumps({"bearings": [{"landmark": "L1", "bearing_deg": 10**400}]})
     res = run(["bearings", str(room), "-"], input=text)
@@ -702,12 +689,6 @@ def test_malformed_bearings_corpus(text: str, expected: str, room: Path, tmp_pat
     assert expected in res.stderr, res.stderr
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="bearing_io reads a JSON document that is a list as CSV: \"unknown column '[1]'\" instead of "
-    "saying the JSON must be an object",
-)
 def test_bearings_json_list_is_reported_as_json(room: Path) -> None:
     res = run(["bearings", str(room), "-"], input='[{"landmark": "L1", "bearing_deg": 10}]')
     assert res.exit_code == 2
