@@ -88,7 +88,8 @@ class LocalizeGroup(TyperGroup):
     def main(self, *args: Any, standalone_mode: bool = True, **kwargs: Any) -> Any:
         if not standalone_mode:
             return super().main(*args, standalone_mode=False, **kwargs)
-        kwargs.setdefault("prog_name", "localize")
+        if len(args) < 2:  # main(args, prog_name, ...): name the program unless the caller did
+            kwargs.setdefault("prog_name", "localize")
         code = 0
         try:
             rv = super().main(*args, standalone_mode=False, **kwargs)

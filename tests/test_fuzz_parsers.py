@@ -111,7 +111,7 @@ def run(args: list[str], input: str | bytes | None = None):
     return res
 
 
-def assert_clean_outcome(res, allowed: tuple[int, ...] = (0, 2), check_warnings: bool = True) -> None:
+def assert_clean_outcome(res, allowed: tuple[int, ...] = (0, 2)) -> None:
     """Exit in ``allowed``; on 2, exactly one line on stderr, a located message; never a traceback.
 
     No floating-point warning either: a NaN or an infinity that reaches the
@@ -119,8 +119,7 @@ def assert_clean_outcome(res, allowed: tuple[int, ...] = (0, 2), check_warnings:
     """
     text = res.stdout + res.stderr
     assert "Traceback" not in text, text
-    if check_warnings:
-        assert not res.caught, [str(w.message) + f" ({w.filename}:{w.lineno})" for w in res.caught]
+    assert not res.caught, [str(w.message) + f" ({w.filename}:{w.lineno})" for w in res.caught]
     assert res.exception is None or isinstance(res.exception, SystemExit), repr(res.exception)
     assert res.exit_code in allowed, (res.exit_code, res.stderr)
     if res.exit_code == 2:
@@ -376,9 +375,8 @@ def test_fuzz_sensor_layout(text: str, room: Path, tmp_path: Path) -> None:
 @given(text=mutated(BEARINGS_CSV) | mutated(BEARINGS_JSON))
 def test_fuzz_bearings(text: str, room: Path) -> None:
     data = text.encode("utf-8", "surrogatepass")
-    # Exit 1: parsed, but no pose explains the bearings. Warnings: see the next test.
-    res = run(["bearings", str(room), "-"], input=data)
-    assert_clean_outcome(res, allowed=(0, 1, 2), check_warnings=False)
+    # Exit 1: parsed, but no pose explains the bearings.
+    assert_clean_outcome(run(["bearings", str(room), "-"], input=data), allowed=(0, 1, 2))
 
 
 def test_bearings_with_a_tiny_sigma_are_refused_or_solved_cleanly(room: Path) -> None:
