@@ -29,7 +29,7 @@ from localizer.bearings import CHI2_ALPHA, BearingSolution, wrap_angle
 from localizer.errors import InputError
 from localizer.maps import Map
 from localizer.outputs import to_json
-from localizer.scans import read_csv_rows
+from localizer.scans import check_csv_header, read_csv_rows
 
 COLUMNS = ("landmark", "bearing_deg", "bearing_rad", "sigma_deg", "sigma_rad", "scan")
 _MAX_DEG = 1e6
@@ -228,16 +228,8 @@ def parse_bearings_csv(text: str, source: str, landmark_ids: Sequence[str]) -> B
         raise InputError("file is empty", source)
     header_line, header_row = numbered[0]
     header = [h.strip() for h in header_row]
-    at_header = f"line {header_line}"
-    for h in header:
-        if h not in COLUMNS:
-            raise InputError(f"unknown column {h!r} (known: {', '.join(COLUMNS)})", source, at_header)
-    if len(set(header)) != len(header):
-        raise InputError("a column name is repeated", source, at_header)
-    if "landmark" not in header:
-        raise InputError("column 'landmark' is required", source, at_header)
-    if "bearing_deg" not in header and "bearing_rad" not in header:
-        raise InputError("column bearing_deg or bearing_rad is required", source, at_header)
+    where = f"line {header_line}"
+    check_csv_header(header, COLUMNS, "landmark", ("bearing_deg", "bearing_rad"), source, where)
     known = {lid: k for k, lid in enumerate(landmark_ids)}
     rows, wheres = [], []
     for lineno, row in numbered[1:]:

@@ -256,6 +256,34 @@ def read_csv_rows(text: str, source: str, max_rows: int | None = None) -> list[t
     return rows
 
 
+def check_csv_header(
+    header: list[str], known: Sequence[str], required: str, one_of: tuple[str, str], source: str, where: str
+) -> None:
+    """Refuse a CSV header with an unknown or repeated column, or without the columns it needs.
+
+    ``known`` is listed in messages in the order given; ``required`` must be
+    present, and at least one of ``one_of``.
+
+    Examples
+    --------
+    >>> angles = ("angle_deg", "angle_rad")
+    >>> check_csv_header(["range", "angle_deg"], ["angle_deg", "range"], "range", angles, "s", "line 1")
+    >>> check_csv_header(["range"], ["range"], "range", angles, "s", "line 1")
+    Traceback (most recent call last):
+    ...
+    localizer.errors.InputError: s: line 1: column angle_deg or angle_rad is required
+    """
+    for h in header:
+        if h not in known:
+            raise InputError(f"unknown column {h!r} (known: {', '.join(known)})", source, where)
+    if len(set(header)) != len(header):
+        raise InputError("a column name is repeated", source, where)
+    if required not in header:
+        raise InputError(f"column {required!r} is required", source, where)
+    if one_of[0] not in header and one_of[1] not in header:
+        raise InputError(f"column {one_of[0]} or {one_of[1]} is required", source, where)
+
+
 def parse_scan_csv(text: str, source: str, defaults: BeamDefaults) -> Scan:
     """Parse the CSV beam list of SPEC.md.
 
@@ -273,16 +301,9 @@ def parse_scan_csv(text: str, source: str, defaults: BeamDefaults) -> Scan:
     if not rows:
         raise InputError("file is empty", source)
     header_line, header = rows[0][0], [h.strip() for h in rows[0][1]]
-    head = f"line {header_line}"
-    for h in header:
-        if h not in _CSV_COLUMNS:
-            raise InputError(f"unknown column {h!r} (known: {', '.join(sorted(_CSV_COLUMNS))})", source, head)
-    if len(set(header)) != len(header):
-        raise InputError("a column name is repeated", source, head)
-    if "range" not in header:
-        raise InputError("column 'range' is required", source, head)
-    if "angle_deg" not in header and "angle_rad" not in header:
-        raise InputError("column angle_deg or angle_rad is required", source, head)
+    check_csv_header(
+        header, sorted(_CSV_COLUMNS), "range", ("angle_deg", "angle_rad"), source, f"line {header_line}"
+    )
     beams = []
     for lineno, row in rows[1:]:
         item = f"line {lineno}"
