@@ -36,6 +36,12 @@ def _samples(facets: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray
     return np.concatenate(pts), np.concatenate(owner)
 
 
+def _sensor(x: float, y: float, th: float, mount: np.ndarray) -> tuple[float, float]:
+    """World position of a sensor mounted at ``mount`` on a robot at ``(x, y, th)``."""
+    mx, my = mount
+    return x + math.cos(th) * mx - math.sin(th) * my, y + math.sin(th) * mx + math.cos(th) * my
+
+
 class Checker:
     """Brute-force sector-model checker for one map.
 
@@ -70,9 +76,7 @@ class Checker:
         slack = 0.5 * self.spacing + 1e-9 if mode == "loose" else 0.0
         out = np.zeros(len(angles), dtype=bool)
         for i in range(len(angles)):
-            mx, my = mounts[i]
-            tx = x + math.cos(th) * mx - math.sin(th) * my
-            ty = y + math.sin(th) * mx + math.cos(th) * my
+            tx, ty = _sensor(x, y, th, mounts[i])
             rel = self.points - (tx, ty)
             dist = np.hypot(rel[:, 0], rel[:, 1])
             # Reflecting side: det(A - T, B - T) >= 0, i.e. T on the left of A -> B.
@@ -106,9 +110,7 @@ class Checker:
         slack = 0.5 * self.spacing + 1e-9 if mode == "strict" else -1e-12
         out = np.zeros(len(angles), dtype=bool)
         for i in range(len(angles)):
-            mx, my = mounts[i]
-            tx = x + math.cos(th) * mx - math.sin(th) * my
-            ty = y + math.sin(th) * mx + math.cos(th) * my
+            tx, ty = _sensor(x, y, th, mounts[i])
             rel = self.points - (tx, ty)
             dist = np.hypot(rel[:, 0], rel[:, 1])
             bearing = np.arctan2(rel[:, 1], rel[:, 0]) - (th + angles[i])
