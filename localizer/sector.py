@@ -26,6 +26,8 @@ from localizer.interval import Interval
 
 # Geometric slack (m) covering float representation of facets and witnesses.
 ETA = 1e-9
+# Angular slack (rad) covering libm's arccos/arcsin and shifts by the float 2π.
+_ANGLE_SLACK = 1e-12
 
 
 @dataclass(frozen=True)
@@ -342,6 +344,72 @@ def contract_xy(
     x = Interval(np.where(empty, np.inf, x.lo), np.where(empty, -np.inf, x.hi))
     y = Interval(np.where(empty, np.inf, y.lo), np.where(empty, -np.inf, y.hi))
     return x, y
+
+
+def contract_theta(
+    frame: TripleFrame, beams: BeamTable, facets: FacetTable, i: np.ndarray, j: np.ndarray, rho: Interval
+) -> Interval:
+    """Headings of the box at which beam ``i`` can meet facet ``j`` (their hull, possibly empty).
+
+    In the facet's frame the beam meets the facet where ``v + ρ sin ψ = 0`` and
+    ``u + ρ cos ψ ∈ [0, L]``. From strictly the reflecting side (``v > 0``),
+    ``sin ψ < 0``: ``ψ ∈ (−π, 0)``, where ``ψ = −arccos(cos ψ)`` increases with
+    ``cos ψ``, so ``cos ψ ∈ ([0, L] − u) / ρ`` bounds ``ψ``, and so does
+    ``|sin ψ| ≥ v_lo / ρ_hi``; the sensor may lie up to ``η`` behind the line,
+    which widens ``ψ`` by ``4η/ρ``. The heading follows as ``θ = ψ − α + at ∓ γ``.
+    Triples whose crown starts within a micrometre of the sensor keep their
+    whole heading interval.
+
+    Examples
+    --------
+    A sensor 1 m in front of a 2 m facet along the x axis, range 1 m ± 1 cm:
+    the beam must point nearly straight down (``|sin ψ| ≥ 0.98``), so of 1.6 rad
+    of headings around it less than 0.5 rad remains.
+
+    >>> facets = FacetTable.from_facets(np.array([[-1.0, 0.0, 1.0, 0.0]]))
+    >>> beams = BeamTable.from_arrays(np.zeros((1, 2)), np.zeros(1), np.full(1, 0.01),
+    ...                               np.array([0.99]), np.array([1.01]))
+    >>> box = np.array([[-0.01, 0.01, 0.99, 1.01, -np.pi / 2 - 0.8, -np.pi / 2 + 0.8]])
+    >>> idx = np.zeros(1, dtype=np.int64)
+    >>> frame = triple_frame(box, beams, facets, idx, idx, idx)
+    >>> t = contract_theta(frame, beams, facets, idx, idx, Interval(beams.rho_lo, beams.rho_hi))
+    >>> bool(t.lo[0] <= -np.pi / 2 <= t.hi[0]), bool(t.hi[0] - t.lo[0] < 0.5)
+    (True, True)
+    """
+    u, v = frame.u, frame.v
+    k = len(i)
+    reach = Interval(np.full(k, -ETA), facets.length[j] + ETA) - u
+    c = iv.divide_positive(reach, rho)
+    empty = (c.lo > 1.0) | (c.hi < -1.0)
+    # The sensor may be up to η behind the line: sin ψ ≤ η/ρ, ψ ∈ [−π − ε, ε] with
+    # ε ≤ 2η/ρ, where −arccos(cos ψ) is within 2ε of ψ.
+    whole = rho.lo < 1e-6
+    eps = 4 * ETA / np.where(whole, 1.0, rho.lo) + _ANGLE_SLACK
+    p_lo = -np.arccos(np.clip(c.lo, -1.0, 1.0)) - eps
+    p_hi = -np.arccos(np.clip(c.hi, -1.0, 1.0)) + eps
+    with np.errstate(divide="ignore", invalid="ignore"):
+        m = np.where(rho.hi > 0, np.maximum(v.lo, 0.0) / rho.hi, 0.0)
+    m = np.clip(m * (1 - 2.0**-50), 0.0, 1.0)
+    a = np.arcsin(m) - _ANGLE_SLACK
+    p_lo = np.maximum(p_lo, -np.pi + a - eps)
+    p_hi = np.minimum(p_hi, -a + eps)
+    empty |= p_lo > p_hi
+    # Bring the feasible directions next to the box's: the hull of its copies
+    # shifted by whole turns that meet psi (erring towards more copies).
+    psi = frame.psi
+    k_lo = np.ceil((psi.lo - p_hi) / iv.TWO_PI - 1e-9)
+    k_hi = np.floor((psi.hi - p_lo) / iv.TWO_PI + 1e-9)
+    empty |= k_lo > k_hi
+    h_lo = np.maximum(psi.lo, p_lo + k_lo * iv.TWO_PI - _ANGLE_SLACK)
+    h_hi = np.minimum(psi.hi, p_hi + k_hi * iv.TWO_PI + _ANGLE_SLACK)
+    empty |= h_lo > h_hi
+    gamma = beams.gamma[i]
+    shift = Interval.point(facets.angle[j]) - Interval.point(beams.alpha[i])
+    theta = Interval(np.where(empty, 0.0, h_lo), np.where(empty, 0.0, h_hi)) + shift + Interval(-gamma, gamma)
+    theta = theta.intersect(frame.theta)
+    lo = np.where(whole, frame.theta.lo, np.where(empty, np.inf, theta.lo))
+    hi = np.where(whole, frame.theta.hi, np.where(empty, -np.inf, theta.hi))
+    return Interval(lo, hi)
 
 
 def pair_discs(

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from localizer import cellgrid
 from localizer.distfield import DistanceField, FacetGrid, point_segment_distance
 from localizer.errors import InputError
 from localizer.interval import Interval
@@ -26,6 +27,7 @@ from localizer.sector import (
     BeamTable,
     FacetTable,
     always,
+    contract_theta,
     contract_xy,
     never,
     pair_discs,
@@ -84,6 +86,11 @@ class SiviaOptions:
         65 facets. Needs the distance field.
     enum_radius
         Disc radius (m) below which candidates are listed, in lazy mode.
+    cells
+        Count the beams that can hold in each cell of a 4 × 4 × 4 grid over
+        each box, drop the cells short of ``n − n_o``, and split boxes into
+        the halves that keep cells, each with the candidates that reach it
+        (off: plain bisection). Needs ``contract``.
     """
 
     eps: float = 0.02
@@ -101,6 +108,7 @@ class SiviaOptions:
     distance_field: bool | None = None
     lazy: bool | None = None
     enum_radius: float = 4.0
+    cells: bool = True
 
 
 @dataclass(frozen=True)
@@ -128,6 +136,10 @@ class _Batch:
     # sector are listed as triples. Unlisted pairs wait for a small enough disc.
     echo_listed: np.ndarray | None = None
     block_listed: np.ndarray | None = None
+    # After an evaluation with the cell grid: per box the cells still holding
+    # solutions, per triple the cells it reaches (cellgrid).
+    cells: np.ndarray | None = None
+    tm: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -250,25 +262,38 @@ def sivia(
         small = np.all((batch.boxes[:, 1::2] - batch.boxes[:, 0::2]) <= scale, axis=1)
         final = undecided & small
         split = undecided & ~small
+        if batch.cells is not None:
+            # Undecided boxes shrink to the hull of their cells that may hold solutions.
+            batch.boxes[final] = cellgrid.cells_hull(batch.boxes[final], batch.cells[final])
         kept_boxes += [batch.boxes[inside], batch.boxes[final]]
         kept_inside += [np.ones(int(inside.sum()), bool), np.zeros(int(final.sum()), bool)]
         n_inside += int(inside.sum())
         n_boundary += int(final.sum())
         elapsed = time.perf_counter() - start
         n_split = int(split.sum())
-        over_budget = processed + 2 * n_split > opt.max_boxes
+        children = None
+        if n_split:
+            reset = None if opt.inherit else (bt, m, lazy)
+            if batch.cells is not None:
+                children = _split_cells(batch, split, scale, reset)
+            else:
+                children = _bisect(batch, split, scale, reset)
+        over_budget = children is not None and processed + len(children.boxes) > opt.max_boxes
         over_time = opt.time_limit is not None and elapsed > opt.time_limit
         if n_split and (over_budget or over_time):
             stop = "max_boxes" if over_budget else "time_limit"
-            kept_boxes.append(batch.boxes[split])
+            parents = batch.boxes[split]
+            if batch.cells is not None:
+                parents = cellgrid.cells_hull(parents, batch.cells[split])
+            kept_boxes.append(parents)
             kept_inside.append(np.zeros(n_split, bool))
             for rest in stack:
                 kept_boxes.append(rest.boxes)
                 kept_inside.append(np.zeros(len(rest.boxes), bool))
             stack.clear()
             break
-        if n_split:
-            stack.append(_bisect(batch, split, scale, None if opt.inherit else (bt, m, lazy)))
+        if children is not None:
+            stack.append(children)
         if progress is not None:
             frontier = sum(len(b.boxes) for b in stack)
             progress(Progress(processed, frontier, n_inside, n_boundary, elapsed))
@@ -399,6 +424,7 @@ def _evaluate(
 
     Returns the inside and undecided masks, and the number of beam × facet tests run.
     """
+    batch.cells = batch.tm = None
     if field is not None:
         _disc_prune(batch, bt, field)
     boxes, echo, block = batch.boxes, batch.echo, batch.block
@@ -446,12 +472,32 @@ def _evaluate(
         still = np.where(k == ECHO, echo[b, i] == OPEN, block[b, i] == OPEN) & ~outside[b]
         if opt.contract:
             sel = still & (k == ECHO)
-            cx, cy = contract_xy(_select(frame, sel), beams, table, i[sel], j[sel], rho[sel])
+            sub = _select(frame, sel)
+            cx, cy = contract_xy(sub, beams, table, i[sel], j[sel], rho[sel])
+            ct = contract_theta(sub, beams, table, i[sel], j[sel], rho[sel])
+            # A triple with no feasible pose left in its box is no candidate any more.
+            impossible = (cx.lo > cx.hi) | (cy.lo > cy.hi) | (ct.lo > ct.hi)
+            if impossible.any():
+                still[np.flatnonzero(sel)[impossible]] = False
+                has = np.zeros(echo.shape, dtype=bool)
+                has[b[still & (k == ECHO)], i[still & (k == ECHO)]] = True
+                echo[(echo == OPEN) & batch.echo_listed & ~has] = NO
+                outside |= _inconsistent_count(echo, block) > n_o
             outside |= _q_relaxed_contract(
-                boxes, echo, block, batch.echo_listed, b[sel], i[sel], cx, cy, n - n_o
+                boxes, echo, block, batch.echo_listed, b[sel], i[sel], (cx, cy, ct), n - n_o
             )
+            if opt.cells:
+                masks = cellgrid.triple_cells(boxes, b[sel], (cx, cy, ct))
+                full = ((echo == YES) | ((echo == OPEN) & ~batch.echo_listed)) & (block != YES)
+                cells = cellgrid.surviving_cells(len(boxes), n, b[sel], i[sel], masks, full, n - n_o)
+                outside |= cells == 0
+                batch.cells = cells
+                tm = np.full(len(b), cellgrid.ALL, dtype=np.uint64)
+                tm[sel] = masks
             still &= ~outside[b]
         b, i, j, k = b[still], i[still], j[still], k[still]
+        if batch.cells is not None:
+            batch.tm = tm[still]
     batch.tb, batch.ti, batch.tj, batch.tk = b, i, j, k
     consistent = ((echo == YES) & (block == NO)).sum(axis=1)
     inside = ~outside & (consistent >= n - n_o)
@@ -469,11 +515,12 @@ def _q_relaxed_contract(
     echo_listed: np.ndarray,
     b: np.ndarray,
     i: np.ndarray,
-    cx: Interval,
-    cy: Interval,
+    enclosures: tuple[Interval, ...],
     q: int,
 ) -> np.ndarray:
-    """Shrink x and y of each box to where at least ``q`` beams can hold; in place.
+    """Shrink each box to where at least ``q`` beams can hold; in place.
+
+    ``enclosures`` are the per-triple enclosures of ``x``, ``y`` (and ``θ``).
 
     Per beam the enclosure is the hull over its candidate facets (the box itself
     for a beam already proven consistent, nothing for one proven inconsistent).
@@ -490,7 +537,7 @@ def _q_relaxed_contract(
     # A beam whose echo is proven holds anywhere in the box unless it is blocked.
     # So does one whose candidates are not listed yet: nothing is known of it.
     full = ((echo == YES) | ((echo == OPEN) & ~echo_listed)) & (block != YES)
-    for dim, c in ((0, cx), (1, cy)):
+    for dim, c in enumerate(enclosures):
         lo = np.full((N, n), np.inf)
         hi = np.full((N, n), -np.inf)
         np.minimum.at(lo, (b, i), c.lo)
@@ -535,6 +582,57 @@ def _split_batch(batch: _Batch) -> list[_Batch]:
             )
         )
     return parts
+
+
+def _split_cells(
+    batch: _Batch, split: np.ndarray, scale: np.ndarray, reset: tuple[_Beams, int, bool] | None = None
+) -> _Batch:
+    """Children of the boxes selected by ``split``: the halves that keep cells (cellgrid).
+
+    Each box is halved in its widest dimension (relative to the precision), as
+    by :func:`_bisect`; each half that keeps cells becomes the hull of them and
+    inherits its parent's decisions and the triples that reach its cells. With
+    ``reset``, children inherit nothing.
+    """
+    rows = np.flatnonzero(split)
+    frames = batch.boxes[rows]
+    # Halving every wide dimension at once (up to eight children) evaluated 1.8×
+    # more boxes on real scans than halving the widest one, as bisection does.
+    widths = (frames[:, 1::2] - frames[:, 0::2]) / scale
+    splittable = np.zeros(widths.shape, dtype=bool)
+    splittable[np.arange(len(widths)), np.argmax(widths, axis=1)] = True
+    parent, octant, cells = cellgrid.halves(frames, batch.cells[rows], splittable)
+    children = cellgrid.cells_hull(frames[parent], cells)
+    if reset is not None:
+        child = _root_batch(children[0], reset[0], reset[1], boxes=children, lazy=reset[2])
+        child.depth = batch.depth + 1
+        return child
+    # child_of[box, octant]: the child's index in the new batch, or -1.
+    child_of = np.full((len(batch.boxes), 8), -1, dtype=np.int64)
+    child_of[rows[parent], octant] = np.arange(len(parent))
+    tm = batch.tm if batch.tm is not None else np.full(len(batch.tb), cellgrid.ALL, dtype=np.uint64)
+    tb, ti, tj, tk = [], [], [], []
+    for o in range(8):
+        c = child_of[batch.tb, o]
+        ok = c >= 0
+        ok[ok] = (tm[ok] & cells[c[ok]]) != 0
+        tb.append(c[ok])
+        ti.append(batch.ti[ok])
+        tj.append(batch.tj[ok])
+        tk.append(batch.tk[ok])
+    src = rows[parent]
+    return _Batch(
+        boxes=children,
+        echo=batch.echo[src],
+        block=batch.block[src],
+        tb=np.concatenate(tb),
+        ti=np.concatenate(ti),
+        tj=np.concatenate(tj),
+        tk=np.concatenate(tk).astype(np.int8),
+        depth=batch.depth + 1,
+        echo_listed=batch.echo_listed[src],
+        block_listed=batch.block_listed[src],
+    )
 
 
 def _bisect(
