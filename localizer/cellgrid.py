@@ -128,9 +128,10 @@ def cells_hull(frames: np.ndarray, cells: np.ndarray) -> np.ndarray:
         w = hi - lo
         new_lo = lo + w * (k0 / G)
         new_hi = lo + w * ((k1 + 1) / G)
-        # Outwards by far more than the rounding of the two operations above.
-        new_lo = new_lo - (w * 1e-9 + np.abs(new_lo) * 2.0**-50)
-        new_hi = new_hi + (w * 1e-9 + np.abs(new_hi) * 2.0**-50)
+        # Outwards by far more than the rounding of the two operations above
+        # (and by one float more, for subnormal widths where that step vanishes).
+        new_lo = np.nextafter(new_lo - (w * 1e-9 + np.abs(new_lo) * 2.0**-50), -np.inf)
+        new_hi = np.nextafter(new_hi + (w * 1e-9 + np.abs(new_hi) * 2.0**-50), np.inf)
         out[:, 2 * d] = np.where(k0 <= 0, lo, np.maximum(lo, new_lo))
         out[:, 2 * d + 1] = np.where(k1 >= G - 1, hi, np.minimum(hi, new_hi))
     return out

@@ -173,6 +173,16 @@ def never(
 ) -> np.ndarray:
     """Mask of triples for which no pose's sector of radii ``rho`` meets the facet.
 
+    As :func:`never_radius`, without the radii.
+    """
+    return never_radius(frame, rho, length, two_sided)[0]
+
+
+def never_radius(
+    frame: TripleFrame, rho: Interval, length: np.ndarray, two_sided: np.ndarray | bool = False
+) -> tuple[np.ndarray, Interval]:
+    """Mask of triples for which no pose's sector of radii ``rho`` meets the facet, and the radii that can.
+
     Parameters
     ----------
     frame
@@ -185,6 +195,14 @@ def never(
         Per triple (or for all): the facet counts from both sides (a blocking
         facet of the cone model); otherwise the sensor must be on its reflecting
         side (the sector model's echo).
+
+    Returns
+    -------
+    never
+        ``(K,)`` bool.
+    radius
+        The part of ``rho`` at which a beam of the box can meet the facet's
+        line from the allowed side (``rho`` itself where that is not bounded).
     """
     v, s = frame.v, frame.sin_psi
     two = np.broadcast_to(np.asarray(two_sided, dtype=bool), v.lo.shape)
@@ -218,7 +236,7 @@ def never(
     rho_c = Interval(np.minimum(rho_c.lo, rho_c.hi), rho_c.hi)
     abscissa = frame.u + rho_c * frame.cos_psi
     out |= (abscissa.hi < -ETA) | (abscissa.lo > length + ETA)
-    return out
+    return out, rho_c
 
 
 def witness_points(
@@ -337,47 +355,30 @@ def contract_xy(
     tx = u_new * ct - v_new * st + facets.a[j, 0]
     ty = u_new * st + v_new * ct + facets.a[j, 1]
     tx, ty = tx.intersect(frame.tx), ty.intersect(frame.ty)
-    w = frame.theta + Interval.point(beams.mount_phi[i])
     r = beams.mount_r[i]
-    x = tx - iv.cos(w).scale(r)
-    y = ty - iv.sin(w).scale(r)
+    if np.any(r):
+        w = frame.theta + Interval.point(beams.mount_phi[i])
+        x, y = tx - iv.cos(w).scale(r), ty - iv.sin(w).scale(r)
+    else:
+        x, y = tx, ty
     x = Interval(np.where(empty, np.inf, x.lo), np.where(empty, -np.inf, x.hi))
     y = Interval(np.where(empty, np.inf, y.lo), np.where(empty, -np.inf, y.hi))
     return x, y
 
 
-def contract_theta(
-    frame: TripleFrame, beams: BeamTable, facets: FacetTable, i: np.ndarray, j: np.ndarray, rho: Interval
-) -> Interval:
-    """Headings of the box at which beam ``i`` can meet facet ``j`` (their hull, possibly empty).
+def ray_directions(frame: TripleFrame, facets: FacetTable, j: np.ndarray, rho: Interval) -> Interval:
+    """Directions ``ψ`` (in the facet's frame, within ``frame.psi``) of the rays that can meet facet ``j``.
 
-    In the facet's frame the beam meets the facet where ``v + ρ sin ψ = 0`` and
-    ``u + ρ cos ψ ∈ [0, L]``. From strictly the reflecting side (``v > 0``),
-    ``sin ψ < 0``: ``ψ ∈ (−π, 0)``, where ``ψ = −arccos(cos ψ)`` increases with
-    ``cos ψ``, so ``cos ψ ∈ ([0, L] − u) / ρ`` bounds ``ψ``, and so does
-    ``|sin ψ| ≥ v_lo / ρ_hi``; the sensor may lie up to ``η`` behind the line,
-    which widens ``ψ`` by ``4η/ρ``. The heading follows as ``θ = ψ − α + at ∓ γ``.
-    Triples whose crown starts within a micrometre of the sensor keep their
-    whole heading interval.
-
-    Examples
-    --------
-    A sensor 1 m in front of a 2 m facet along the x axis, range 1 m ± 1 cm:
-    the beam must point nearly straight down (``|sin ψ| ≥ 0.98``), so of 1.6 rad
-    of headings around it less than 0.5 rad remains.
-
-    >>> facets = FacetTable.from_facets(np.array([[-1.0, 0.0, 1.0, 0.0]]))
-    >>> beams = BeamTable.from_arrays(np.zeros((1, 2)), np.zeros(1), np.full(1, 0.01),
-    ...                               np.array([0.99]), np.array([1.01]))
-    >>> box = np.array([[-0.01, 0.01, 0.99, 1.01, -np.pi / 2 - 0.8, -np.pi / 2 + 0.8]])
-    >>> idx = np.zeros(1, dtype=np.int64)
-    >>> frame = triple_frame(box, beams, facets, idx, idx, idx)
-    >>> t = contract_theta(frame, beams, facets, idx, idx, Interval(beams.rho_lo, beams.rho_hi))
-    >>> bool(t.lo[0] <= -np.pi / 2 <= t.hi[0]), bool(t.hi[0] - t.lo[0] < 0.5)
-    (True, True)
+    The hull, possibly empty (``lo > hi``). In the facet's frame the beam meets
+    the facet where ``v + ρ sin ψ = 0`` and ``u + ρ cos ψ ∈ [0, L]``. From the
+    reflecting side (``v ≥ 0``), ``sin ψ ≤ 0``: ``ψ ∈ [−π, 0]``, where
+    ``ψ = −arccos(cos ψ)`` increases with ``cos ψ``, so ``cos ψ ∈ ([0, L] − u) / ρ``
+    bounds ``ψ``, and so does ``|sin ψ| ≥ v_lo / ρ_hi``; the sensor may lie up
+    to ``η`` behind the line, which widens ``ψ`` by ``4η/ρ``. Triples whose
+    crown starts within a micrometre of the sensor keep the whole ``frame.psi``.
     """
     u, v = frame.u, frame.v
-    k = len(i)
+    k = len(j)
     reach = Interval(np.full(k, -ETA), facets.length[j] + ETA) - u
     c = iv.divide_positive(reach, rho)
     empty = (c.lo > 1.0) | (c.hi < -1.0)
@@ -403,13 +404,48 @@ def contract_theta(
     h_lo = np.maximum(psi.lo, p_lo + k_lo * iv.TWO_PI - _ANGLE_SLACK)
     h_hi = np.minimum(psi.hi, p_hi + k_hi * iv.TWO_PI + _ANGLE_SLACK)
     empty |= h_lo > h_hi
+    lo = np.where(whole, psi.lo, np.where(empty, np.inf, h_lo))
+    hi = np.where(whole, psi.hi, np.where(empty, -np.inf, h_hi))
+    return Interval(lo, hi)
+
+
+def contract_theta(
+    frame: TripleFrame,
+    beams: BeamTable,
+    facets: FacetTable,
+    i: np.ndarray,
+    j: np.ndarray,
+    rho: Interval,
+    rays: Interval | None = None,
+) -> Interval:
+    """Headings of the box at which beam ``i`` can meet facet ``j`` (their hull, possibly empty).
+
+    ``θ = ψ − α + at ∓ γ`` over the ray directions ``ψ`` of :func:`ray_directions`
+    (passed as ``rays`` when already computed).
+
+    Examples
+    --------
+    A sensor 1 m in front of a 2 m facet along the x axis, range 1 m ± 1 cm:
+    the beam must point nearly straight down (``|sin ψ| ≥ 0.98``), so of 1.6 rad
+    of headings around it less than 0.5 rad remains.
+
+    >>> facets = FacetTable.from_facets(np.array([[-1.0, 0.0, 1.0, 0.0]]))
+    >>> beams = BeamTable.from_arrays(np.zeros((1, 2)), np.zeros(1), np.full(1, 0.01),
+    ...                               np.array([0.99]), np.array([1.01]))
+    >>> box = np.array([[-0.01, 0.01, 0.99, 1.01, -np.pi / 2 - 0.8, -np.pi / 2 + 0.8]])
+    >>> idx = np.zeros(1, dtype=np.int64)
+    >>> frame = triple_frame(box, beams, facets, idx, idx, idx)
+    >>> t = contract_theta(frame, beams, facets, idx, idx, Interval(beams.rho_lo, beams.rho_hi))
+    >>> bool(t.lo[0] <= -np.pi / 2 <= t.hi[0]), bool(t.hi[0] - t.lo[0] < 0.5)
+    (True, True)
+    """
+    h = ray_directions(frame, facets, j, rho) if rays is None else rays
+    empty = h.lo > h.hi
     gamma = beams.gamma[i]
     shift = Interval.point(facets.angle[j]) - Interval.point(beams.alpha[i])
-    theta = Interval(np.where(empty, 0.0, h_lo), np.where(empty, 0.0, h_hi)) + shift + Interval(-gamma, gamma)
+    theta = Interval(np.where(empty, 0.0, h.lo), np.where(empty, 0.0, h.hi)) + shift + Interval(-gamma, gamma)
     theta = theta.intersect(frame.theta)
-    lo = np.where(whole, frame.theta.lo, np.where(empty, np.inf, theta.lo))
-    hi = np.where(whole, frame.theta.hi, np.where(empty, -np.inf, theta.hi))
-    return Interval(lo, hi)
+    return Interval(np.where(empty, np.inf, theta.lo), np.where(empty, -np.inf, theta.hi))
 
 
 def pair_discs(

@@ -13,11 +13,12 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from localizer import cellgrid
+from localizer import interval as iv
 from localizer.distfield import DistanceField, FacetGrid, point_segment_distance
 from localizer.errors import InputError
 from localizer.interval import Interval
@@ -29,8 +30,9 @@ from localizer.sector import (
     always,
     contract_theta,
     contract_xy,
-    never,
+    never_radius,
     pair_discs,
+    ray_directions,
     triple_frame,
     witness_points,
 )
@@ -440,9 +442,10 @@ def _evaluate(
         rho = Interval(
             np.where(is_block, 0.0, beams.rho_lo[i]), np.where(is_block, bt.free_hi[i], beams.rho_hi[i])
         )
-        keep = ~never(frame, rho, table.length[j], two_sided=is_block)
+        out, rho_c = never_radius(frame, rho, table.length[j], two_sided=is_block)
+        keep = ~out
         b, i, j, k = b[keep], i[keep], j[keep], k[keep]
-        frame, rho = _select(frame, keep), rho[keep]
+        frame, rho, rho_c = _select(frame, keep), rho[keep], rho_c[keep]
     # No candidate facet left: no echo is possible / the inner sector is free.
     for kind, decision, listed in ((ECHO, echo, batch.echo_listed), (BLOCK, block, batch.block_listed)):
         has = np.zeros(decision.shape, dtype=bool)
@@ -452,7 +455,7 @@ def _evaluate(
     outside = _inconsistent_count(echo, block) > n_o
     if len(b):
         live = ~outside[b]
-        b, i, j, k, rho = b[live], i[live], j[live], k[live], rho[live]
+        b, i, j, k, rho, rho_c = b[live], i[live], j[live], k[live], rho[live], rho_c[live]
         frame = _select(frame, live)
         if opt.inside_test:
             # The bearing of any witness varies at least as much as the heading: a box
@@ -473,8 +476,13 @@ def _evaluate(
         if opt.contract:
             sel = still & (k == ECHO)
             sub = _select(frame, sel)
-            cx, cy = contract_xy(sub, beams, table, i[sel], j[sel], rho[sel])
-            ct = contract_theta(sub, beams, table, i[sel], j[sel], rho[sel])
+            # Headings first: the ray directions they leave also narrow the positions.
+            rays = ray_directions(sub, table, j[sel], rho_c[sel])
+            ct = contract_theta(sub, beams, table, i[sel], j[sel], rho_c[sel], rays=rays)
+            ok = rays.lo <= rays.hi
+            rays = Interval(np.where(ok, rays.lo, sub.psi.lo), np.where(ok, rays.hi, sub.psi.hi))
+            sub = replace(sub, psi=rays, sin_psi=iv.sin(rays), cos_psi=iv.cos(rays))
+            cx, cy = contract_xy(sub, beams, table, i[sel], j[sel], rho_c[sel])
             # A triple with no feasible pose left in its box is no candidate any more.
             impossible = (cx.lo > cx.hi) | (cy.lo > cy.hi) | (ct.lo > ct.hi)
             if impossible.any():
