@@ -3,9 +3,9 @@
 Prints, per example: solver time, whole-command time (a real subprocess,
 Python start-up included), boxes processed, inside/boundary counts, outer and
 inside volumes, hypotheses, whether the true pose is covered; and, in the same
-process, the same problem solved by reference configurations (no contraction,
-no inherited decisions, no inside test, and a plain outer-only SIVIA with none
-of the three), with time ratios. Then a table of solver time against the
+process, the same problem solved by reference configurations (no cell grid,
+no contraction at all, no inherited decisions, no inside test, and a plain
+outer-only SIVIA with none of these), with time ratios. Then a table of solver time against the
 number of facets and beams.
 
 Run:  python benchmarks/bench_sivia.py [--quick] [--reference-limit 60]
@@ -42,6 +42,7 @@ EXAMPLES = [
 
 REFERENCES = [
     ("full", {}),
+    ("no cell grid", {"cells": False}),
     ("no contraction", {"contract": False}),
     ("no inheritance", {"inherit": False}),
     ("no inside test", {"inside_test": False}),

@@ -5,11 +5,17 @@ map's bounding box, against the segment map extracted from the other scans,
 with bounds justified by the data (see `--help` and the README):
 
 - beam direction known to ±0.5° (the data's stated angular uncertainty): ``γ = 0.5°``;
-- range error ``0.1 m + 1 %`` (segment extraction rms of 2–3 cm, SLAM pose error of a
-  few cm, 1 cm range steps, and the growth of angular error with range);
-- outliers: a fraction of the readings with a return (default 50 %), since
+- range error ``0.2 m + 1 %`` by default: the segments are fitted to occupied cells of
+  0.05 m with an rms of 2–3 cm (so a wall's surface can lie a cell or more from its
+  line, and wall thickness is not modelled), the corrected pose is off by a few cm,
+  ranges come in 1 cm steps, and the pose's half-degree heading error moves a hit by
+  0.9 % of its range;
+- outliers: a fraction of the readings with a return (default 45 %), since
   10–25 % of beams are blocked by people and clutter and more miss the extracted
   segments; the per-scan fraction actually needed at the corrected pose is printed.
+  With these bounds they hold at the corrected pose in 49 of the 50 ACES scans and
+  all 50 Freiburg ones. ``--outliers 0.3 --range-abs 0.1`` is the faster, less
+  tolerant setting.
 
 Prints per scan: time, boxes processed, paving size, hypotheses, whether the
 corrected pose is inside the outer approximation, the distance from it to the
@@ -149,8 +155,8 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--env", choices=["aces", "freiburg-101", "both"], default="both")
     p.add_argument("--scans", type=int, default=50, help="how many of the 50 test scans")
-    p.add_argument("--outliers", type=float, default=0.5, help="outlier allowance, fraction of readings")
-    p.add_argument("--range-abs", type=float, default=0.1)
+    p.add_argument("--outliers", type=float, default=0.45, help="outlier allowance, fraction of readings")
+    p.add_argument("--range-abs", type=float, default=0.2)
     p.add_argument("--range-rel", type=float, default=0.01)
     p.add_argument("--eps", type=float, default=0.1)
     p.add_argument("--eps-theta-deg", type=float, default=2.0)

@@ -46,27 +46,40 @@ def sector_hits(facets: np.ndarray, scan: Scan, pose: np.ndarray) -> tuple[np.nd
     c, s = np.cos(th), np.sin(th)
     mx, my = scan.mounts[:, 0], scan.mounts[:, 1]
     T = np.stack([x + c * mx - s * my, y + s * mx + c * my], axis=1)[:, None, :]  # (n, 1, 2)
-    phi = (th + scan.angles)[:, None]
-    gam = scan.half_widths[:, None]
     d = scan.ranges[:, None]
     delta = np.nan_to_num(scan.range_errors, nan=0.0)[:, None]
     lo_r, hi_r = np.maximum(d - delta, 0.0), d + delta
-    A = facets[None, :, :2] - T
-    D = facets[None, :, 2:] - facets[None, :, :2]
+    A = facets[None, :, :2] - T  # (n, m, 2)
+    D = np.broadcast_to(facets[None, :, 2:] - facets[None, :, :2], A.shape)
     # Reflecting side: det(A - T, B - T) >= 0.
     side = A[..., 0] * D[..., 1] - A[..., 1] * D[..., 0] >= 0
-    s_lo = np.zeros(side.shape)
-    s_hi = np.ones(side.shape)
-    for edge, sign in ((phi - gam, 1.0), (phi + gam, -1.0)):
-        e = np.stack([np.cos(edge) + 0 * A[..., 0], np.sin(edge) + 0 * A[..., 0]], axis=-1)
-        # cross(e, P) * sign >= 0 with P = A + s D, linear in s: c0 + c1 s >= 0.
-        c0 = sign * (e[..., 0] * A[..., 1] - e[..., 1] * A[..., 0])
-        c1 = sign * (e[..., 0] * D[..., 1] - e[..., 1] * D[..., 0])
-        s_lo, s_hi = _linear_ge(c0, c1, s_lo, s_hi)
-    # Annulus: |A + s D|^2 = a s^2 + b s + c.
     qa = (D**2).sum(-1)
     qb = 2 * (A * D).sum(-1)
     qc = (A**2).sum(-1)
+    # Only pairs whose facet reaches the annulus at all go through the exact test.
+    s_near = np.clip(-0.5 * qb / np.maximum(qa, 1e-300), 0.0, 1.0)
+    near2 = qa * s_near**2 + qb * s_near + qc
+    far2 = np.maximum(qc, qa + qb + qc)
+    with np.errstate(invalid="ignore"):
+        reach = (near2 <= hi_r**2 * (1 + 1e-9) + 1e-12) & (far2 >= lo_r**2 * (1 - 1e-9) - 1e-12)
+    rows, cols = np.nonzero(side & reach & np.isfinite(d))
+    hit = np.zeros(side.shape, dtype=bool)
+    gap = np.full(side.shape, np.inf)
+    if len(rows) == 0:
+        return hit, gap
+    A, D = A[rows, cols], D[rows, cols]
+    qa, qb, qc = qa[rows, cols], qb[rows, cols], qc[rows, cols]
+    phi, gam, d = (th + scan.angles)[rows], scan.half_widths[rows], scan.ranges[rows]
+    lo_r, hi_r = lo_r[rows, 0], hi_r[rows, 0]
+    s_lo = np.zeros(len(rows))
+    s_hi = np.ones(len(rows))
+    for edge, sign in ((phi - gam, 1.0), (phi + gam, -1.0)):
+        # cross(e, P) * sign >= 0 with P = A + s D, linear in s: c0 + c1 s >= 0.
+        ex, ey = np.cos(edge), np.sin(edge)
+        c0 = sign * (ex * A[:, 1] - ey * A[:, 0])
+        c1 = sign * (ex * D[:, 1] - ey * D[:, 0])
+        s_lo, s_hi = _linear_ge(c0, c1, s_lo, s_hi)
+    # Annulus: |A + s D|^2 = a s^2 + b s + c.
     out_lo, out_hi = _quadratic_le(qa, qb, qc - hi_r**2)
     s_lo, s_hi = np.maximum(s_lo, out_lo), np.minimum(s_hi, out_hi)
     in_lo, in_hi = _quadratic_le(qa, qb, qc - lo_r**2)  # inside the inner circle: excluded
@@ -75,15 +88,15 @@ def sector_hits(facets: np.ndarray, scan: Scan, pose: np.ndarray) -> tuple[np.nd
     no_inner = in_lo > in_hi  # the facet line misses the inner disc
     ok1 = no_inner & (s_lo <= s_hi) | (piece1[0] <= piece1[1])
     ok2 = ~no_inner & (piece2[0] <= piece2[1])
-    hit = side & (ok1 | ok2) & np.isfinite(d)
+    ok = ok1 | ok2
     # Rank: the sector point closest to the axis, then its range error.
     s_mid = np.clip(-(A * D).sum(-1) / np.maximum(qa, 1e-300), 0, 1)
     lo_all = np.where(no_inner, s_lo, np.where(piece1[0] <= piece1[1], piece1[0], piece2[0]))
     hi_all = np.where(no_inner, s_hi, np.where(piece2[0] <= piece2[1], piece2[1], piece1[1]))
     s_star = np.clip(s_mid, lo_all, hi_all)
-    P = A + s_star[..., None] * D
-    with np.errstate(invalid="ignore"):  # no-return readings: inf - inf, masked out below
-        gap = np.where(hit, np.abs(np.sqrt((P**2).sum(-1)) - d), np.inf)
+    P = A + s_star[:, None] * D
+    hit[rows, cols] = ok
+    gap[rows, cols] = np.where(ok, np.abs(np.sqrt((P**2).sum(-1)) - d), np.inf)
     return hit, gap
 
 

@@ -72,7 +72,9 @@ class SiviaOptions:
     batch_triples
         Beam × facet tests held at once.
     contract
-        Shrink boxes in ``x, y`` to where enough beams can hold before bisecting.
+        Shrink each triple's headings and positions to where its facet can
+        answer, drop triples left with none, and shrink boxes in ``x, y, θ`` to
+        where enough beams can hold before bisecting.
     inherit
         Children start from their parent's beam decisions and candidate facets
         (off: every child re-tests every beam against every facet).
