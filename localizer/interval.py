@@ -246,6 +246,43 @@ def cos(a: Interval) -> Interval:
     return _trig(a, np.cos, 0.0, np.pi)
 
 
+def cos_sin(a: Interval) -> tuple[Interval, Interval]:
+    """``(cos(a), sin(a))`` together: one pass finds the extrema inside each interval.
+
+    The same enclosures as :func:`cos` and :func:`sin`. The extrema of both lie
+    at multiples of ``π/2``: ``k π/2`` is a maximum of cos for ``k ≡ 0``, of sin
+    for ``k ≡ 1``, a minimum of cos for ``k ≡ 2`` and of sin for ``k ≡ 3 (mod 4)``.
+
+    Examples
+    --------
+    >>> c, s = cos_sin(Interval(np.array([0.1, 3.0, -1.0]), np.array([1.5, 3.5, 7.0])))
+    >>> c.lo.round(3).tolist(), c.hi.round(3).tolist(), s.lo.round(3).tolist(), s.hi.round(3).tolist()
+    ([0.071, -1.0, -1.0], [0.995, -0.936, 1.0], [0.1, -0.351, -1.0], [0.997, 0.141, 1.0])
+    """
+    with np.errstate(invalid="ignore"):
+        c1, c2 = np.cos(a.lo), np.cos(a.hi)
+        s1, s2 = np.sin(a.lo), np.sin(a.hi)
+    full = ~(a.width < TWO_PI) | ~np.isfinite(a.lo) | ~np.isfinite(a.hi)
+    quarter = 0.5 * np.pi
+    with np.errstate(invalid="ignore"):
+        q_lo = a.lo / quarter
+        q_hi = a.hi / quarter
+        k_lo = np.ceil(q_lo - (_EXTREMUM_SLACK + _TURN_REL * np.abs(q_lo)))
+        k_hi = np.floor(q_hi + (_EXTREMUM_SLACK + _TURN_REL * np.abs(q_hi)))
+        count = np.where(full, 4.0, np.clip(k_hi - k_lo + 1, 0.0, 4.0))
+        first = np.where(full, 0.0, np.mod(k_lo, 4.0))
+
+    def has(phase: float) -> np.ndarray:
+        return np.mod(phase - first, 4.0) < count
+
+    def bound(v1: np.ndarray, v2: np.ndarray, top: float, bottom: float) -> Interval:
+        lo = np.where(has(bottom), -1.0, np.minimum(v1, v2) - _TRIG_SLACK)
+        hi = np.where(has(top), 1.0, np.maximum(v1, v2) + _TRIG_SLACK)
+        return Interval(np.clip(lo, -1.0, 1.0), np.clip(hi, -1.0, 1.0))
+
+    return bound(c1, c2, 0.0, 2.0), bound(s1, s2, 1.0, 3.0)
+
+
 def atan(a: Interval) -> Interval:
     """Interval arctangent (monotone)."""
     return Interval(np.arctan(a.lo) - _TRIG_SLACK, np.arctan(a.hi) + _TRIG_SLACK)

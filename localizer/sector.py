@@ -165,7 +165,8 @@ def triple_frame(
     v = dy * ct - dx * st
     gamma = beams.gamma[i]
     psi = theta + Interval.point(beams.alpha[i]) - at + Interval(-gamma, gamma)
-    return TripleFrame(u, v, psi, iv.sin(psi), iv.cos(psi), theta, tx, ty)
+    cos_psi, sin_psi = iv.cos_sin(psi)
+    return TripleFrame(u, v, psi, sin_psi, cos_psi, theta, tx, ty)
 
 
 def never(
@@ -462,8 +463,10 @@ def pair_discs(
     theta = Interval(bx[:, 4], bx[:, 5])
     w = theta + Interval.point(beams.mount_phi[i])
     r_m = beams.mount_r[i]
-    tx = Interval(bx[:, 0], bx[:, 1]) + iv.cos(w).scale(r_m)
-    ty = Interval(bx[:, 2], bx[:, 3]) + iv.sin(w).scale(r_m)
+    tx, ty = Interval(bx[:, 0], bx[:, 1]), Interval(bx[:, 2], bx[:, 3])
+    if np.any(r_m):
+        cos_w, sin_w = iv.cos_sin(w)
+        tx, ty = tx + cos_w.scale(r_m), ty + sin_w.scale(r_m)
     half = 0.5 * (theta.hi - theta.lo) + beams.gamma[i]
     phi_m = 0.5 * (theta.lo + theta.hi) + beams.alpha[i]
     rho_m = 0.5 * (rho_lo + rho_hi)

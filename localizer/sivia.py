@@ -483,7 +483,8 @@ def _evaluate(
             ct = contract_theta(sub, beams, table, i[sel], j[sel], rho_c[sel], rays=rays)
             ok = rays.lo <= rays.hi
             rays = Interval(np.where(ok, rays.lo, sub.psi.lo), np.where(ok, rays.hi, sub.psi.hi))
-            sub = replace(sub, psi=rays, sin_psi=iv.sin(rays), cos_psi=iv.cos(rays))
+            cos_r, sin_r = iv.cos_sin(rays)
+            sub = replace(sub, psi=rays, sin_psi=sin_r, cos_psi=cos_r)
             cx, cy = contract_xy(sub, beams, table, i[sel], j[sel], rho_c[sel])
             # A triple with no feasible pose left in its box is no candidate any more.
             impossible = (cx.lo > cx.hi) | (cy.lo > cy.hi) | (ct.lo > ct.hi)

@@ -318,6 +318,8 @@ def test_scalar_operands_and_helpers() -> None:
 TRIG = [
     pytest.param(iv.sin, mp.sin, mp.pi / 2, id="sin"),  # extrema at π/2 + kπ
     pytest.param(iv.cos, mp.cos, mp.mpf(0), id="cos"),  # extrema at kπ
+    pytest.param(lambda a: iv.cos_sin(a)[1], mp.sin, mp.pi / 2, id="cos_sin-sin"),
+    pytest.param(lambda a: iv.cos_sin(a)[0], mp.cos, mp.mpf(0), id="cos_sin-cos"),
 ]
 
 
@@ -488,3 +490,4 @@ def test_sin_keeps_an_interior_maximum_at_huge_angles() -> None:
         assert mpf(lo) < peak < mpf(hi)  # the maximum 1 is inside
     r = iv.sin(one(lo, hi))
     assert r.hi[0] == 1.0
+    assert iv.cos_sin(one(lo, hi))[1].hi[0] == 1.0
