@@ -8,9 +8,14 @@ import numpy as np
 
 from localizer.angles import wrap_turn, wrap_turn_float
 from localizer.components import label_touching
+from localizer.distfield import FacetGrid
 from localizer.paving import Paving
 from localizer.pointcheck import explain
 from localizer.scans import Scan
+
+# Maps of more than this many facets are bucketed into cells of this size (m) for the point checks.
+_GRID_FROM = 64
+_GRID_CELL = 2.0
 
 TWO_PI = 2 * np.pi
 
@@ -118,13 +123,14 @@ def _representative(
     centres: np.ndarray,
     ins_first: np.ndarray,
     need: int,
+    grid: FacetGrid | None = None,
     tries: int = 32,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A feasible pose near the weighted centre: box centres tried nearest first, inside boxes first.
 
     Returns the pose and its matching (facet per reading, consistency per reading).
     """
-    facet, ok = explain(facets, scan, mean_pose)
+    facet, ok = explain(facets, scan, mean_pose, grid)
     if ok.sum() >= need:
         return mean_pose, facet, ok
     d_theta = np.abs((centres[:, 2] - mean_pose[2] + np.pi) % TWO_PI - np.pi)
@@ -133,7 +139,7 @@ def _representative(
     for k in order:
         q = centres[k].copy()
         q[2] = np.mod(q[2], TWO_PI)
-        f, o = explain(facets, scan, q)
+        f, o = explain(facets, scan, q, grid)
         if o.sum() >= need:
             return q, f, o
     return mean_pose, facet, ok
@@ -166,6 +172,8 @@ def find_hypotheses(
     used = scan.has_return
     used_scan = scan.subset(used)
     need = int(used.sum()) - outliers
+    # On large maps each reading looks only at the facets near its sector.
+    grid = FacetGrid.build(facets, _GRID_CELL) if len(facets) > _GRID_FROM else None
     hyps = []
     by_label = np.argsort(labels, kind="stable")
     cuts = np.searchsorted(labels[by_label], np.arange(n_comp + 1))
@@ -179,7 +187,7 @@ def find_hypotheses(
         th = circular_mean(centre[:, 2], w_safe)
         mean_pose = np.array([x, y, th])
         pose, facet_used, ok_used = _representative(
-            facets, used_scan, mean_pose, centre, ins_first=paving.inside[sel], need=need
+            facets, used_scan, mean_pose, centre, ins_first=paving.inside[sel], need=need, grid=grid
         )
         facet = np.full(len(scan), -1)
         consistent = np.zeros(len(scan), dtype=bool)

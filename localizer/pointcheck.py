@@ -8,10 +8,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from localizer.distfield import FacetGrid
 from localizer.scans import Scan
 
 
-def sector_hits(facets: np.ndarray, scan: Scan, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def sector_hits(
+    facets: np.ndarray, scan: Scan, pose: np.ndarray, grid: FacetGrid | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Which facets meet each reading's crown sector at ``pose`` (sector model).
 
     The part of facet ``A + s (B − A)``, ``s ∈ [0, 1]``, inside the sector is
@@ -26,6 +29,9 @@ def sector_hits(facets: np.ndarray, scan: Scan, pose: np.ndarray) -> tuple[np.nd
         The readings; beams without a return match nothing.
     pose
         ``(3,)`` pose ``x, y, theta``.
+    grid
+        The facets bucketed (``grid.facets`` must be ``facets``): each reading
+        then tests only the facets near its sector, not the whole map.
 
     Returns
     -------
@@ -49,26 +55,23 @@ def sector_hits(facets: np.ndarray, scan: Scan, pose: np.ndarray) -> tuple[np.nd
     d = scan.ranges[:, None]
     delta = np.nan_to_num(scan.range_errors, nan=0.0)[:, None]
     lo_r, hi_r = np.maximum(d - delta, 0.0), d + delta
-    A = facets[None, :, :2] - T  # (n, m, 2)
-    D = np.broadcast_to(facets[None, :, 2:] - facets[None, :, :2], A.shape)
-    # Reflecting side: det(A - T, B - T) >= 0.
-    side = A[..., 0] * D[..., 1] - A[..., 1] * D[..., 0] >= 0
+    if grid is None:
+        rows, cols = _reaching_pairs(facets, T, lo_r, hi_r)
+    else:
+        rows, cols = _pairs_near(grid, T[:, 0, :], th + scan.angles, scan.half_widths, lo_r[:, 0], hi_r[:, 0])
+    hit = np.zeros((len(scan), len(facets)), dtype=bool)
+    gap = np.full(hit.shape, np.inf)
+    finite = np.isfinite(d[rows, 0])
+    rows, cols = rows[finite], cols[finite]
+    A = facets[cols, :2] - T[rows, 0, :]
+    D = facets[cols, 2:] - facets[cols, :2]
+    side = A[:, 0] * D[:, 1] - A[:, 1] * D[:, 0] >= 0
+    rows, cols, A, D = rows[side], cols[side], A[side], D[side]
+    if len(rows) == 0:
+        return hit, gap
     qa = (D**2).sum(-1)
     qb = 2 * (A * D).sum(-1)
     qc = (A**2).sum(-1)
-    # Only pairs whose facet reaches the annulus at all go through the exact test.
-    s_near = np.clip(-0.5 * qb / np.maximum(qa, 1e-300), 0.0, 1.0)
-    near2 = qa * s_near**2 + qb * s_near + qc
-    far2 = np.maximum(qc, qa + qb + qc)
-    with np.errstate(invalid="ignore"):
-        reach = (near2 <= hi_r**2 * (1 + 1e-9) + 1e-12) & (far2 >= lo_r**2 * (1 - 1e-9) - 1e-12)
-    rows, cols = np.nonzero(side & reach & np.isfinite(d))
-    hit = np.zeros(side.shape, dtype=bool)
-    gap = np.full(side.shape, np.inf)
-    if len(rows) == 0:
-        return hit, gap
-    A, D = A[rows, cols], D[rows, cols]
-    qa, qb, qc = qa[rows, cols], qb[rows, cols], qc[rows, cols]
     phi, gam, d = (th + scan.angles)[rows], scan.half_widths[rows], scan.ranges[rows]
     lo_r, hi_r = lo_r[rows, 0], hi_r[rows, 0]
     s_lo = np.zeros(len(rows))
@@ -112,6 +115,43 @@ def _linear_ge(
     return np.where(never, 1.0, lo), np.where(never, 0.0, hi)
 
 
+def _reaching_pairs(
+    facets: np.ndarray, T: np.ndarray, lo_r: np.ndarray, hi_r: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(reading, facet) pairs whose facet comes within ``[lo_r, hi_r]`` of the sensor (a float prefilter)."""
+    A = facets[None, :, :2] - T  # (n, m, 2)
+    D = facets[None, :, 2:] - facets[None, :, :2]
+    qa = (D**2).sum(-1)
+    qb = 2 * (A * D).sum(-1)
+    qc = (A**2).sum(-1)
+    s_near = np.clip(-0.5 * qb / np.maximum(qa, 1e-300), 0.0, 1.0)
+    near2 = qa * s_near**2 + qb * s_near + qc
+    far2 = np.maximum(qc, qa + qb + qc)
+    with np.errstate(invalid="ignore"):
+        reach = (near2 <= hi_r**2 * (1 + 1e-9) + 1e-12) & (far2 >= lo_r**2 * (1 - 1e-9) - 1e-12)
+    return np.nonzero(reach)
+
+
+def _pairs_near(
+    grid: FacetGrid, T: np.ndarray, phi: np.ndarray, gam: np.ndarray, lo_r: np.ndarray, hi_r: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(reading, facet) pairs whose facet meets the disc holding the reading's sector (all facets if wide)."""
+    finite = np.isfinite(lo_r) & np.isfinite(hi_r)
+    lo_r, hi_r = np.where(finite, lo_r, 0.0), np.where(finite, hi_r, 0.0)
+    mid = 0.5 * (lo_r + hi_r)
+    cx, cy = T[:, 0] + mid * np.cos(phi), T[:, 1] + mid * np.sin(phi)
+    # The sector lies within half its radial width plus its chord of the centre (as sector.pair_discs).
+    radius = 0.5 * (hi_r - lo_r) + 2 * mid * np.sin(0.5 * np.minimum(gam, np.pi))
+    radius = np.where(finite, radius * (1 + 1e-9) + 1e-9, np.inf)
+    small = np.flatnonzero(radius <= grid.cell)
+    wide = np.flatnonzero(finite & (radius > grid.cell))
+    q, f = grid.near(cx[small], cy[small], radius[small])
+    m = len(grid.facets)
+    rows = np.concatenate([small[q], np.repeat(wide, m)])
+    cols = np.concatenate([f, np.tile(np.arange(m), len(wide))])
+    return rows, cols
+
+
 def _quadratic_le(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Interval of ``s`` with ``a s² + b s + c ≤ 0`` for ``a > 0`` (empty: lo > hi)."""
     disc = b * b - 4 * a * c
@@ -123,15 +163,19 @@ def _quadratic_le(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarr
     return np.where(empty, 1.0, lo), np.where(empty, 0.0, hi)
 
 
-def explain(facets: np.ndarray, scan: Scan, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def explain(
+    facets: np.ndarray, scan: Scan, pose: np.ndarray, grid: FacetGrid | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """For each reading, the facet that best explains it at ``pose`` (``-1``: none).
+
+    ``grid``, the facets bucketed, only speeds up the search (see :func:`sector_hits`).
 
     Returns
     -------
     facet, consistent
         ``(n,)`` facet index per reading and ``(n,)`` bool.
     """
-    hit, gap = sector_hits(facets, scan, pose)
+    hit, gap = sector_hits(facets, scan, pose, grid)
     best = np.argmin(gap, axis=1) if gap.shape[1] else np.zeros(len(scan), dtype=int)
     consistent = hit.any(axis=1)
     return np.where(consistent, best, -1), consistent

@@ -1,0 +1,104 @@
+"""The exact single-pose check (localizer.pointcheck) against the brute-force checker.
+
+``sector_hits`` decides per reading whether some facet meets its crown sector
+at one pose; the brute-force checker (tests/bruteforce.py, facets sampled every
+2 mm) brackets that answer: a reading it calls consistent in strict mode must be
+hit, and one it calls inconsistent in loose mode must not be. The facet-grid path
+(used for hypotheses on large maps) must give exactly the answers of the full one.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+from bruteforce import Checker
+from randmaps import random_pose, random_room
+
+from localizer.distfield import FacetGrid
+from localizer.pointcheck import explain, sector_hits
+from localizer.scans import Scan
+
+
+def _random_scan(rng: np.random.Generator, n: int, with_mounts: bool) -> Scan:
+    """Readings at random directions, ranges (some with no return), apertures and bounds."""
+    ranges = rng.uniform(0.2, 6.0, n)
+    ranges[rng.uniform(size=n) < 0.1] = np.inf
+    mounts = rng.uniform(-0.3, 0.3, (n, 2)) if with_mounts else np.zeros((n, 2))
+    half = rng.choice([0.002, 0.01, 0.1, 0.4, 1.2], n)
+    err = rng.uniform(0.005, 0.3, n)
+    return Scan(
+        ranges, rng.uniform(-math.pi, math.pi, n), mounts, half, np.where(np.isfinite(ranges), err, np.nan)
+    )
+
+
+def _bounds(scan: Scan) -> tuple[np.ndarray, np.ndarray]:
+    delta = np.nan_to_num(scan.range_errors, nan=0.0)
+    return np.maximum(scan.ranges - delta, 0.0), scan.ranges + delta
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_sector_hits_is_bracketed_by_the_brute_force_checker(seed: int) -> None:
+    """Strictly consistent readings are hit; loosely inconsistent ones are not."""
+    rng = np.random.default_rng(seed)
+    room, free = random_room(rng, offset=25_000.0 if seed % 4 == 3 else 0.0)
+    checker = Checker(room.facets)
+    decided = 0
+    for _ in range(4):
+        pose = random_pose(rng, free)
+        assert pose is not None
+        scan = _random_scan(rng, 16, with_mounts=seed % 2 == 1)
+        hit, gap = sector_hits(room.facets, scan, np.array(pose))
+        finite = np.isfinite(scan.ranges)
+        lo, hi = _bounds(scan)
+        args = (np.array(pose), scan.mounts, scan.angles, scan.half_widths, lo, hi)
+        strict = checker.consistent(*args, mode="strict") & finite
+        loose = checker.consistent(*args, mode="loose") & finite
+        got = hit.any(axis=1)
+        assert np.all(got[strict]), "a reading the checker proves consistent was missed"
+        assert not np.any(got[~loose]), "a reading the checker proves inconsistent was hit"
+        assert not np.any(hit[~finite]), "a reading with no return matched a facet"
+        assert np.all(np.isfinite(gap[hit])) and np.all(np.isinf(gap[~hit]))
+        decided += int(strict.sum() + (~loose & finite).sum())
+    assert decided > 0
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_the_facet_grid_gives_the_same_answers(seed: int) -> None:
+    """With the facets bucketed (narrow and wide sectors, small and large cells), nothing changes."""
+    rng = np.random.default_rng(100 + seed)
+    # Many small facets: several rooms side by side, split into short pieces.
+    pieces = []
+    for k in range(3):
+        room, free = random_room(rng, offset=6.0 * k)
+        for ax, ay, bx, by in room.facets:
+            cuts = np.linspace(0.0, 1.0, int(rng.integers(1, 6)) + 1)
+            for s0, s1 in itertools.pairwise(cuts):
+                pieces.append(
+                    [ax + s0 * (bx - ax), ay + s0 * (by - ay), ax + s1 * (bx - ax), ay + s1 * (by - ay)]
+                )
+    facets = np.array(pieces)
+    grid = FacetGrid.build(facets, float(rng.choice([0.5, 2.0, 4.0])))
+    for _ in range(5):
+        pose = random_pose(rng, free) or (6.0 * 2, 0.0, 0.3)
+        scan = _random_scan(rng, 24, with_mounts=seed % 2 == 0)
+        full_hit, full_gap = sector_hits(facets, scan, np.array(pose))
+        grid_hit, grid_gap = sector_hits(facets, scan, np.array(pose), grid)
+        assert np.array_equal(full_hit, grid_hit)
+        assert np.array_equal(full_gap, grid_gap)
+        assert np.array_equal(
+            explain(facets, scan, np.array(pose))[0], explain(facets, scan, np.array(pose), grid)[0]
+        )
+
+
+def test_no_facet_in_reach_matches_nothing() -> None:
+    """A reading far shorter than every facet's distance is an outlier, with the grid or without."""
+    facets = np.array([[5.0, -1.0, 5.0, 1.0]])
+    scan = Scan(np.array([1.0]), np.zeros(1), np.zeros((1, 2)), np.array([0.05]), np.array([0.05]))
+    for grid in (None, FacetGrid.build(facets, 2.0)):
+        facet, ok = explain(facets, scan, np.zeros(3), grid)
+        assert facet.tolist() == [-1] and ok.tolist() == [False]
+    far = Scan(np.array([5.0]), np.zeros(1), np.zeros((1, 2)), np.array([0.05]), np.array([0.05]))
+    assert explain(facets, far, np.zeros(3), FacetGrid.build(facets, 2.0))[0].tolist() == [0]
