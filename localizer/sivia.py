@@ -5,7 +5,11 @@ consistent with at least ``n − n_o`` readings between the inside boxes and
 inside ∪ boundary (METHOD.md §1.5). The frontier is processed in batches of
 boxes as flat arrays; each box carries, per beam, whether it is already
 proven consistent or inconsistent, and the facets not yet proven out
-("candidates"), so a child only evaluates what its parent left open.
+("candidates"), so a child only evaluates what its parent left open. Open
+triples are contracted (headings, then positions), boxes are contracted to
+where enough beams can hold, and a count over a grid of cells in each box
+(``cellgrid``) drops the cells short of ``n − n_o`` beams and the candidates
+that cannot reach a child.
 """
 
 from __future__ import annotations
@@ -94,7 +98,9 @@ class SiviaOptions:
         Count the beams that can hold in each cell of a 4 × 4 × 4 grid over
         each box, drop the cells short of ``n − n_o``, and split boxes into
         the halves that keep cells, each with the candidates that reach it
-        (off: plain bisection). Needs ``contract``.
+        (off: plain bisection). Needs ``contract``. ``None``: on from 65
+        facets (on the shipped examples of 5–38 facets its count cost more
+        than it saved: 0.8–0.9× the time).
     """
 
     eps: float = 0.02
@@ -112,7 +118,7 @@ class SiviaOptions:
     distance_field: bool | None = None
     lazy: bool | None = None
     enum_radius: float = 4.0
-    cells: bool = True
+    cells: bool | None = None
 
 
 @dataclass(frozen=True)
@@ -246,6 +252,7 @@ def sivia(
     n_o = opt.outliers
     use_field = opt.distance_field if opt.distance_field is not None else m >= 32
     lazy = use_field and (opt.lazy if opt.lazy is not None else m > 64)
+    opt = replace(opt, cells=opt.cells if opt.cells is not None else m > 64)
     field = _build_field(facets, opt.enum_radius) if use_field else None
     root = _root_batch(domain, bt, m, lazy=lazy)
     stack = [root]

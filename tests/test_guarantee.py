@@ -75,7 +75,8 @@ def _problem(seed: int, corrupt: bool, model: str = "sector", generous: bool = F
         tc = t % (2 * math.pi)
         domain = np.array([x - half, x + half, y - half, y + half, tc - 0.6, tc + 0.4])
     eps, eps_theta = (0.02, math.radians(2)) if generous else (0.05, math.radians(3))
-    opts = SiviaOptions(eps=eps, eps_theta=eps_theta, outliers=outliers, model=model)
+    # The cell grid is on by default only on large maps: force it on these small ones.
+    opts = SiviaOptions(eps=eps, eps_theta=eps_theta, outliers=outliers, model=model, cells=True)
     return m, pose, scan, domain, opts, rng
 
 
@@ -171,13 +172,18 @@ def test_checker_modes_bracket_each_other() -> None:
 @MODELS
 @pytest.mark.parametrize(
     "bounds",
-    [{"distance_field": True, "lazy": False}, {"distance_field": True, "lazy": True, "enum_radius": 0.6}],
-    ids=["distance-field", "lazy-candidates"],
+    [
+        {"distance_field": True, "lazy": False},
+        {"distance_field": True, "lazy": True, "enum_radius": 0.6},
+        {"cells": False},
+    ],
+    ids=["distance-field", "lazy-candidates", "plain-bisection"],
 )
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 2**31 - 1))
 def test_large_map_machinery_keeps_the_guarantee(seed: int, model: str, bounds: dict) -> None:
-    """The distance field, disc bounds and lazily listed candidates (used on big maps) lose nothing."""
+    """The distance field, disc bounds and lazily listed candidates (used on big maps) lose nothing; nor
+    does plain bisection without the cell grid (the default on small maps)."""
     m, pose, scan, domain, opts, rng = _problem(seed, bool(seed % 2), model)
     opts = dataclasses.replace(opts, **bounds)
     checker = Checker(m.facets)
