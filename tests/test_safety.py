@@ -219,7 +219,15 @@ def test_ctrl_c_stops_a_long_paving_with_130_and_no_file(tmp_path: Path) -> None
     boxes, out = tmp_path / "boxes.csv", tmp_path / "summary.json"
     cmd = [*localize_command(), "sivia", str(MAPS / "hall.yaml"), str(DATASETS / "hall.csv")]
     cmd += ["--outliers", "16", "--domain=-0.5:5,-0.5:6", "--boxes", str(boxes), "-o", str(out)]
-    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    # A test run started in the background inherits SIGINT ignored, and Python then keeps
+    # ignoring it: give the child the default disposition, as an interactive shell would.
+    proc = subprocess.Popen(
+        cmd,
+        stderr=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     try:
         first = proc.stderr.readline()  # the first progress line: the paving is under way
         assert "boxes processed" in first, first
