@@ -3,11 +3,11 @@
 Prints, per example: solver time, whole-command time (a real subprocess,
 Python start-up included), boxes processed, inside/boundary counts, outer and
 inside volumes, hypotheses, whether the true pose is covered; and, in the same
-process, the same problem solved by reference configurations (with the cell grid,
-which is off by default on maps this small,
-no contraction at all, no inherited decisions, no inside test, and a plain
-outer-only SIVIA with none of these), with time ratios. Then a table of solver time against the
-number of facets and beams.
+process, the same problem solved by reference configurations (with the cell
+grid, which is off by default on maps this small; no contraction at all; no
+inherited decisions; no inside test; and a plain outer-only SIVIA with none of
+these), with time ratios. Then a table of solver time against the number of
+facets and beams.
 
 Run:  python benchmarks/bench_sivia.py [--quick] [--reference-limit 60]
 """
