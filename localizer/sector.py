@@ -139,6 +139,18 @@ class TripleFrame:
     ty: Interval
 
 
+def mount_offset(theta: Interval, beams: BeamTable, i: np.ndarray) -> tuple[Interval, Interval] | None:
+    """The sensor's offset ``r·(cos, sin)(θ + φm)`` from the robot for beams ``i``; ``None`` if all are at it.
+
+    One trigonometric pass, no dependency between the terms.
+    """
+    r = beams.mount_r[i]
+    if not np.any(r):
+        return None
+    cos_w, sin_w = iv.cos_sin(theta + Interval.point(beams.mount_phi[i]))
+    return cos_w.scale(r), sin_w.scale(r)
+
+
 def triple_frame(
     boxes: np.ndarray, beams: BeamTable, facets: FacetTable, b: np.ndarray, i: np.ndarray, j: np.ndarray
 ) -> TripleFrame:
@@ -153,13 +165,9 @@ def triple_frame(
     ax, ay = facets.a[j, 0], facets.a[j, 1]
     ct, st = facets.cos[j], facets.sin[j]
     at = Interval.point(facets.angle[j])
-    r = beams.mount_r[i]
-    if np.any(r):
-        # Mount offset as r·(cos, sin)(θ + φm): one trig call, no dependency between terms.
-        w = theta + Interval.point(beams.mount_phi[i])
-        tx, ty = x + iv.cos(w).scale(r), y + iv.sin(w).scale(r)
-    else:  # sensors at the robot's origin (a laser, usually): T = (x, y)
-        tx, ty = x, y
+    offset = mount_offset(theta, beams, i)
+    # Sensors at the robot's origin (a laser, usually): T = (x, y).
+    tx, ty = (x, y) if offset is None else (x + offset[0], y + offset[1])
     dx, dy = tx - ax, ty - ay
     u = dx * ct + dy * st
     v = dy * ct - dx * st
@@ -356,12 +364,8 @@ def contract_xy(
     tx = u_new * ct - v_new * st + facets.a[j, 0]
     ty = u_new * st + v_new * ct + facets.a[j, 1]
     tx, ty = tx.intersect(frame.tx), ty.intersect(frame.ty)
-    r = beams.mount_r[i]
-    if np.any(r):
-        w = frame.theta + Interval.point(beams.mount_phi[i])
-        x, y = tx - iv.cos(w).scale(r), ty - iv.sin(w).scale(r)
-    else:
-        x, y = tx, ty
+    offset = mount_offset(frame.theta, beams, i)
+    x, y = (tx, ty) if offset is None else (tx - offset[0], ty - offset[1])
     x = Interval(np.where(empty, np.inf, x.lo), np.where(empty, -np.inf, x.hi))
     y = Interval(np.where(empty, np.inf, y.lo), np.where(empty, -np.inf, y.hi))
     return x, y
@@ -461,12 +465,10 @@ def pair_discs(
     """
     bx = boxes[b]
     theta = Interval(bx[:, 4], bx[:, 5])
-    w = theta + Interval.point(beams.mount_phi[i])
-    r_m = beams.mount_r[i]
     tx, ty = Interval(bx[:, 0], bx[:, 1]), Interval(bx[:, 2], bx[:, 3])
-    if np.any(r_m):
-        cos_w, sin_w = iv.cos_sin(w)
-        tx, ty = tx + cos_w.scale(r_m), ty + sin_w.scale(r_m)
+    offset = mount_offset(theta, beams, i)
+    if offset is not None:
+        tx, ty = tx + offset[0], ty + offset[1]
     half = 0.5 * (theta.hi - theta.lo) + beams.gamma[i]
     phi_m = 0.5 * (theta.lo + theta.hi) + beams.alpha[i]
     rho_m = 0.5 * (rho_lo + rho_hi)

@@ -457,10 +457,7 @@ def _evaluate(
         frame, rho, rho_c = _select(frame, keep), rho[keep], rho_c[keep]
     # No candidate facet left: no echo is possible / the inner sector is free.
     for kind, decision, listed in ((ECHO, echo, batch.echo_listed), (BLOCK, block, batch.block_listed)):
-        has = np.zeros(decision.shape, dtype=bool)
-        sel = k == kind
-        has[b[sel], i[sel]] = True
-        decision[(decision == OPEN) & listed & ~has] = NO
+        _refute_without_candidates(decision, listed, b[k == kind], i[k == kind])
     outside = _inconsistent_count(echo, block) > n_o
     if len(b):
         live = ~outside[b]
@@ -497,16 +494,15 @@ def _evaluate(
             impossible = (cx.lo > cx.hi) | (cy.lo > cy.hi) | (ct.lo > ct.hi)
             if impossible.any():
                 still[np.flatnonzero(sel)[impossible]] = False
-                has = np.zeros(echo.shape, dtype=bool)
-                has[b[still & (k == ECHO)], i[still & (k == ECHO)]] = True
-                echo[(echo == OPEN) & batch.echo_listed & ~has] = NO
+                left = still & (k == ECHO)
+                _refute_without_candidates(echo, batch.echo_listed, b[left], i[left])
                 outside |= _inconsistent_count(echo, block) > n_o
             outside |= _q_relaxed_contract(
                 boxes, echo, block, batch.echo_listed, b[sel], i[sel], (cx, cy, ct), n - n_o
             )
             if opt.cells:
                 masks = cellgrid.triple_cells(boxes, b[sel], (cx, cy, ct))
-                full = ((echo == YES) | ((echo == OPEN) & ~batch.echo_listed)) & (block != YES)
+                full = _holds_anywhere(echo, block, batch.echo_listed)
                 cells = cellgrid.surviving_cells(len(boxes), n, b[sel], i[sel], masks, full, n - n_o)
                 outside |= cells == 0
                 batch.cells = cells
@@ -520,6 +516,24 @@ def _evaluate(
     consistent = ((echo == YES) & (block == NO)).sum(axis=1)
     inside = ~outside & (consistent >= n - n_o)
     return inside, ~outside & ~inside, tested
+
+
+def _refute_without_candidates(
+    decision: np.ndarray, listed: np.ndarray, b: np.ndarray, i: np.ndarray
+) -> None:
+    """Set to NO the open, listed pairs that have no triple ``(b, i)`` left; in place."""
+    has = np.zeros(decision.shape, dtype=bool)
+    has[b, i] = True
+    decision[(decision == OPEN) & listed & ~has] = NO
+
+
+def _holds_anywhere(echo: np.ndarray, block: np.ndarray, echo_listed: np.ndarray) -> np.ndarray:
+    """Pairs that may hold anywhere in their box, as far as is known.
+
+    A beam whose echo is proven holds anywhere in the box unless it is blocked.
+    So does one whose candidates are not listed yet: nothing is known of it.
+    """
+    return ((echo == YES) | ((echo == OPEN) & ~echo_listed)) & (block != YES)
 
 
 def _inconsistent_count(echo: np.ndarray, block: np.ndarray) -> np.ndarray:
@@ -552,9 +566,7 @@ def _q_relaxed_contract(
     """
     N, n = echo.shape
     emptied = np.zeros(N, dtype=bool)
-    # A beam whose echo is proven holds anywhere in the box unless it is blocked.
-    # So does one whose candidates are not listed yet: nothing is known of it.
-    full = ((echo == YES) | ((echo == OPEN) & ~echo_listed)) & (block != YES)
+    full = _holds_anywhere(echo, block, echo_listed)
     for dim, c in enumerate(enclosures):
         lo = np.full((N, n), np.inf)
         hi = np.full((N, n), -np.inf)
@@ -630,7 +642,7 @@ def _split_cells(
     child_of[rows[parent], octant] = np.arange(len(parent))
     tm = batch.tm if batch.tm is not None else np.full(len(batch.tb), cellgrid.ALL, dtype=np.uint64)
     tb, ti, tj, tk = [], [], [], []
-    for o in range(8):
+    for o in np.unique(octant):  # only the halves that occur (two octants per split dimension)
         c = child_of[batch.tb, o]
         ok = c >= 0
         ok[ok] = (tm[ok] & cells[c[ok]]) != 0
