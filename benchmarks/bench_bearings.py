@@ -28,9 +28,9 @@ import timeit
 
 import numpy as np
 
-from localizer.bearing_robust import solve_robust_batch
-from localizer.bearings import crb, solve_batch, solve_bearings, wrap_angle
-from localizer.triangulation import total_pose
+from localizer.bearings.robust import solve_robust_batch
+from localizer.bearings.solve import crb, solve_batch, solve_bearings, wrap_angle
+from localizer.bearings.total import total_pose
 
 METHODS = ("linear", "shimshoni", "ml")
 

@@ -24,12 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
-from localizer.maps import load_map, map_from_dict
-from localizer.rangeloc import localize_ranges
-from localizer.scans import BeamDefaults, load_scan
-from localizer.simulate import simulate_scan, sonar_ring
-from localizer.sivia import SiviaOptions, full_domain, sivia
-from localizer.units import Domain, RangeErrorModel
+from localizer.core.bounds import Domain, RangeErrorModel
+from localizer.io.mapfile import load_map, map_from_dict
+from localizer.io.scanfile import BeamDefaults, load_scan
+from localizer.ranges.pipeline import localize_ranges
+from localizer.ranges.solver import SiviaOptions, full_domain, sivia
+from localizer.simulate.ranges import simulate_scan, sonar_ring
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -38,11 +38,11 @@ from pathlib import Path
 
 import numpy as np
 
-from localizer.maps import load_map
-from localizer.pointcheck import sector_hits
-from localizer.rangeloc import localize_ranges
-from localizer.scans import Scan
-from localizer.sivia import SiviaOptions
+from localizer.io.mapfile import load_map
+from localizer.io.scanfile import Scan
+from localizer.ranges.pipeline import localize_ranges
+from localizer.ranges.pointcheck import sector_hits
+from localizer.ranges.solver import SiviaOptions
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "radish"
 RANGE_MAX = {"aces": 50.0, "freiburg-101": 81.91}

@@ -17,7 +17,11 @@ import numpy as np
 import typer
 from localize_cli import options
 
-from localizer.bearing_io import (
+from localizer.bearings.robust import solve_robust_batch
+from localizer.bearings.solve import CHI2_ALPHA, METHODS, BearingSolution, solve_batch
+from localizer.core.bounds import parse_angle, parse_count, parse_pose
+from localizer.errors import InconsistentDataError, InputError
+from localizer.io.bearingsfile import (
     load_bearings,
     records_to_csv,
     records_to_json,
@@ -25,12 +29,8 @@ from localizer.bearing_io import (
     records_to_text,
     solution_record,
 )
-from localizer.bearing_robust import solve_robust_batch
-from localizer.bearings import CHI2_ALPHA, METHODS, BearingSolution, solve_batch
-from localizer.errors import InconsistentDataError, InputError
-from localizer.maps import load_map
-from localizer.outputs import write_text_atomic
-from localizer.units import parse_angle, parse_count, parse_pose
+from localizer.io.mapfile import load_map
+from localizer.io.outputs import write_text_atomic
 
 log = logging.getLogger("localizer")
 
@@ -149,7 +149,7 @@ def bearings_command(
     write_text_atomic(output, text)
 
     if plot is not None:
-        from localizer.plot_bearings import plot_bearings
+        from localizer.plot.bearings import plot_bearings
 
         items = [
             (sol, positions[i][obs.mask[i]], obs.bearings[i][obs.mask[i]]) for i, sol in enumerate(solutions)

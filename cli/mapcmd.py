@@ -10,11 +10,11 @@ import yaml
 from localize_cli import options
 from localize_cli.errors import handles_errors, state
 
+from localizer.core.bounds import parse_count, parse_number
 from localizer.errors import InputError
-from localizer.maps import Map, map_to_dict
-from localizer.outputs import OutputBatch, check_destinations, to_json
-from localizer.rosmap import ImportReport, load_any_map
-from localizer.units import parse_count, parse_number
+from localizer.io.mapfile import Map, map_to_dict
+from localizer.io.outputs import OutputBatch, check_destinations, to_json
+from localizer.io.rosgrid import ImportReport, load_any_map
 
 map_app = typer.Typer(
     name="map",
@@ -46,7 +46,7 @@ def _tolerance(text: str | None) -> float | None:
 
 
 def _grid_options(tolerance: str | None, min_cells: str, inset: str) -> dict[str, Any]:
-    """Keyword arguments of :func:`localizer.rosmap.load_any_map` from the option texts."""
+    """Keyword arguments of :func:`localizer.io.rosgrid.load_any_map` from the option texts."""
     value = parse_number(str(inset).strip().removesuffix("m"), "--inset")
     if value < 0:
         raise InputError(f"{inset!r} must not be negative", "--inset")
@@ -142,7 +142,7 @@ def show_command(
         doc["import"] = report.to_dict()
     with OutputBatch() as out:
         if plot is not None:
-            from localizer.plot_map import map_svg
+            from localizer.plot.map import map_svg
 
             out.add(plot, map_svg(m, normals=normals))
         out.add("-", to_json(doc))

@@ -1,6 +1,6 @@
 """Options shared by several subcommands, defined once.
 
-Unit-bearing values are taken as text and parsed by :mod:`localizer.units`,
+Unit-bearing values are taken as text and parsed by :mod:`localizer.core.bounds`,
 so that a bad value gets the same one-line message as any other bad input.
 """
 
@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import typer
 
-from localizer.scans import BeamDefaults
-from localizer.units import parse_angle, parse_range_error
+from localizer.core.bounds import parse_angle, parse_range_error
+from localizer.io.scanfile import BeamDefaults
 
 RangeError = typer.Option(
     "2%", "--range-error", help="Range error bound where the scan gives none: 2%, 0.05 (m) or 0.03+1%."

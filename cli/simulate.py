@@ -10,12 +10,12 @@ import numpy as np
 import typer
 from localize_cli import options
 
+from localizer.core.bounds import parse_angle, parse_count, parse_pose, parse_positive, parse_range_error
 from localizer.errors import InputError
-from localizer.maps import load_map
-from localizer.outputs import check_destination, write_text_atomic
-from localizer.scans import MAX_BEAMS, MAX_RANGE, load_scan, scan_to_csv
-from localizer.simulate import layout_from_scan, simulate_scan, sonar_ring
-from localizer.units import parse_angle, parse_count, parse_pose, parse_positive, parse_range_error
+from localizer.io.mapfile import load_map
+from localizer.io.outputs import check_destination, write_text_atomic
+from localizer.io.scanfile import MAX_BEAMS, MAX_RANGE, load_scan, scan_to_csv
+from localizer.simulate.ranges import layout_from_scan, simulate_scan, sonar_ring
 
 log = logging.getLogger("localizer")
 
@@ -47,7 +47,7 @@ def simulate_command(
     m = load_map(map_file)
     rng = np.random.default_rng(seed)
     if bearings:
-        from localizer.bearing_sim import simulate_bearings
+        from localizer.simulate.bearings import simulate_bearings
 
         text = simulate_bearings(
             m, (x, y, theta), parse_angle(sigma, "--sigma"), n_out, rng, fov=parse_angle(fov, "--fov")
@@ -72,7 +72,7 @@ def simulate_command(
             raise InputError(f"{ring_radius!r} m is not the radius of a robot", "--ring-radius")
         layout = sonar_ring(count, radius, width)
     else:
-        from localizer.scans import BeamDefaults
+        from localizer.io.scanfile import BeamDefaults
 
         layout = layout_from_scan(load_scan(sensors, BeamDefaults(beam_width=width)))
     scan, corrupted = simulate_scan(
@@ -100,7 +100,7 @@ def _max_range(text: str) -> float:
 
 def parse_number_m(text: str, what: str) -> float:
     """A non-negative number (metres or a fraction)."""
-    from localizer.units import parse_number
+    from localizer.core.bounds import parse_number
 
     value = parse_number(str(text).removesuffix("m"), what)
     if value < 0:

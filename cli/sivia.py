@@ -9,16 +9,23 @@ import typer
 from localize_cli import options
 from localize_cli.errors import state
 
-from localizer.angles import wrap_turn_float
-from localizer.budget import TooManyTestsError
+from localizer.core.angles import wrap_turn_float
+from localizer.core.bounds import (
+    parse_angle,
+    parse_count,
+    parse_domain,
+    parse_number,
+    parse_pose,
+    parse_positive,
+)
 from localizer.errors import InconsistentDataError, InputError
-from localizer.maps import load_map
-from localizer.outputs import OutputBatch, check_destinations
-from localizer.rangeloc import localize_ranges
-from localizer.report import boxes_csv_chunks, boxes_json_chunks, summary, summary_json, summary_text
-from localizer.scans import MAX_RANGE, load_scan
-from localizer.sivia import Progress, SiviaOptions
-from localizer.units import parse_angle, parse_count, parse_domain, parse_number, parse_pose, parse_positive
+from localizer.io.mapfile import load_map
+from localizer.io.outputs import OutputBatch, check_destinations
+from localizer.io.scanfile import MAX_RANGE, load_scan
+from localizer.ranges.budget import TooManyTestsError
+from localizer.ranges.pipeline import localize_ranges
+from localizer.ranges.report import boxes_csv_chunks, boxes_json_chunks, summary, summary_json, summary_text
+from localizer.ranges.solver import Progress, SiviaOptions
 
 log = logging.getLogger("localizer")
 # Readings dropped as invalid are listed one by one up to this many (all are counted).
@@ -153,7 +160,7 @@ def sivia_command(
         if boxes is not None:
             out.add(boxes, boxes_json_chunks(result) if boxes.endswith(".json") else boxes_csv_chunks(result))
         if plot is not None:
-            from localizer.plot_paving import localization_svg
+            from localizer.plot.paving import localization_svg
 
             out.add(plot, localization_svg(result, m, scan, true_pose))
         out.add(output, summary_json(doc) if fmt == "json" else summary_text(doc))

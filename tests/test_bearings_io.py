@@ -10,7 +10,9 @@ import math
 import numpy as np
 import pytest
 
-from localizer.bearing_io import (
+from localizer.bearings.solve import solve_batch, solve_bearings
+from localizer.errors import InputError
+from localizer.io.bearingsfile import (
     CSV_COLUMNS,
     parse_bearings,
     records_to_csv,
@@ -19,10 +21,8 @@ from localizer.bearing_io import (
     solution_record,
     truth_errors,
 )
-from localizer.bearing_sim import simulate_bearings
-from localizer.bearings import solve_batch, solve_bearings
-from localizer.errors import InputError
-from localizer.maps import map_from_dict
+from localizer.io.mapfile import map_from_dict
+from localizer.simulate.bearings import simulate_bearings
 
 IDS = ["L1", "L2", "L3", "L4"]
 

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from localizer.bearing_robust import solve_robust, solve_robust_batch
-from localizer.bearings import (
+from localizer.bearings.robust import solve_robust, solve_robust_batch
+from localizer.bearings.solve import (
     CHI2_ALPHA,
     METHODS,
     _chi2_sf_scalar,
@@ -20,7 +20,7 @@ from localizer.bearings import (
     solve_bearings,
     wrap_angle,
 )
-from localizer.triangulation import total_pose
+from localizer.bearings.total import total_pose
 
 
 def bearings_from(landmarks: np.ndarray, pose: np.ndarray) -> np.ndarray:

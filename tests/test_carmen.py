@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from localizer.carmen import flaser_angles, looks_like_carmen, parse_carmen, read_carmen_log
+from localizer.core.bounds import RangeErrorModel
 from localizer.errors import InputError
-from localizer.scans import BeamDefaults, load_scan, parse_scan
-from localizer.units import RangeErrorModel
+from localizer.io.carmen import flaser_angles, looks_like_carmen, parse_carmen, read_carmen_log
+from localizer.io.scanfile import BeamDefaults, load_scan, parse_scan
 
 RADISH = Path(__file__).resolve().parents[2] / "shared" / "data" / "radish"
 DEFAULTS = BeamDefaults()

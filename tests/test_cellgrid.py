@@ -1,4 +1,4 @@
-"""The cell grid (localizer.cellgrid) and the heading contraction (sector.contract_theta), by brute force.
+"""The cell grid (ranges.cellgrid) and the heading contraction (sector.contract_theta), by brute force.
 
 Every expected value is computed here independently of the code under test:
 cell membership with exact rationals (:class:`fractions.Fraction`), beam counts
@@ -18,9 +18,9 @@ import numpy as np
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from localizer import cellgrid
-from localizer.interval import Interval
-from localizer.sector import BeamTable, FacetTable, contract_theta, triple_frame
+from localizer.geometry.interval import Interval
+from localizer.ranges import cellgrid
+from localizer.ranges.sector import BeamTable, FacetTable, contract_theta, triple_frame
 
 PROPS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 FAST = settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -12,9 +12,9 @@ import pytest
 from localize_cli.app import app
 from typer.testing import CliRunner
 
-from localizer.maps import load_map
-from localizer.scans import BeamDefaults, parse_scan
-from localizer.simulate import sonar_ring, true_ranges
+from localizer.io.mapfile import load_map
+from localizer.io.scanfile import BeamDefaults, parse_scan
+from localizer.simulate.ranges import sonar_ring, true_ranges
 
 MAPS = Path(__file__).resolve().parents[1] / "maps"
 CORRIDORS = str(MAPS / "two-corridors.yaml")

@@ -10,8 +10,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from localizer.components import label_components, touching_pairs
-from localizer.hypotheses import circular_mean, heading_arc
+from localizer.ranges.components import label_components, touching_pairs
+from localizer.ranges.hypotheses import circular_mean, heading_arc
 
 TWO_PI = 2 * math.pi
 FULL_TURN_HI = float(np.nextafter(TWO_PI, np.inf))  # the solver's full-turn domain ends here

@@ -21,9 +21,9 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from randmaps import random_pose, random_room
 
-from localizer.simulate import simulate_scan, sonar_ring
-from localizer.sivia import SiviaOptions, sivia
-from localizer.units import RangeErrorModel
+from localizer.core.bounds import RangeErrorModel
+from localizer.ranges.solver import SiviaOptions, sivia
+from localizer.simulate.ranges import simulate_scan, sonar_ring
 
 SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 

@@ -16,8 +16,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from localizer import interval as iv
-from localizer.interval import Interval
+from localizer.geometry import interval as iv
+from localizer.geometry.interval import Interval
 
 DPS = 50
 # Relative positions of the interior sample points.

@@ -10,8 +10,8 @@ import pytest
 from localize_cli.app import app
 from typer.testing import CliRunner
 
-from localizer.maps import load_map
-from localizer.rosmap import import_ros_map
+from localizer.io.mapfile import load_map
+from localizer.io.rosgrid import import_ros_map
 
 RADISH = Path(__file__).resolve().parents[2] / "shared" / "data" / "radish"
 RES = 0.05

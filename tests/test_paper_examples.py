@@ -15,11 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from localizer.maps import load_map
-from localizer.rangeloc import localize_ranges
-from localizer.scans import BeamDefaults, load_scan
-from localizer.sivia import SiviaOptions
-from localizer.units import Domain
+from localizer.core.bounds import Domain
+from localizer.io.mapfile import load_map
+from localizer.io.scanfile import BeamDefaults, load_scan
+from localizer.ranges.pipeline import localize_ranges
+from localizer.ranges.solver import SiviaOptions
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER_DOMAIN = Domain((-0.5, 4.5), (-0.5, 3.0))

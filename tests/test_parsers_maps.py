@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from shapely.geometry import LineString, Polygon
 
 from localizer.errors import InputError
-from localizer.maps import Map, load_map, map_from_dict, map_to_dict
+from localizer.io.mapfile import Map, load_map, map_from_dict, map_to_dict
 
 MAPS = Path(__file__).resolve().parents[1] / "maps"
 
@@ -329,7 +329,8 @@ def test_python_tags_are_rejected_not_constructed(tmp_path: Path) -> None:
     assert "line 1" in str(info.value)
     assert not marker.exists()
     with pytest.raises(InputError):
-        load_map(write(tmp_path, "name: !!python/object:localizer.maps.Map {}\nfacets: [[0, 0, 1, 1]]\n"))
+        doc = "name: !!python/object:localizer.io.mapfile.Map {}\nfacets: [[0, 0, 1, 1]]\n"
+        load_map(write(tmp_path, doc))
 
 
 def test_map_from_stdin_text() -> None:

@@ -11,9 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from localizer.errors import InputError
-from localizer.scans import BeamDefaults, Scan, load_scan, parse_scan, parse_scan_csv, scan_to_csv
-from localizer.units import (
+from localizer.core.bounds import (
     RangeErrorModel,
     parse_angle,
     parse_count,
@@ -23,6 +21,8 @@ from localizer.units import (
     parse_positive,
     parse_range_error,
 )
+from localizer.errors import InputError
+from localizer.io.scanfile import BeamDefaults, Scan, load_scan, parse_scan, parse_scan_csv, scan_to_csv
 
 DEFAULTS = BeamDefaults(range_error=RangeErrorModel(0.01, 0.02), beam_width=math.radians(10), angle_error=0.0)
 

@@ -1,4 +1,4 @@
-"""The exact single-pose check (localizer.pointcheck) against the brute-force checker.
+"""The exact single-pose check (localizer.ranges.pointcheck) against the brute-force checker.
 
 ``sector_hits`` decides per reading whether some facet meets its crown sector
 at one pose; the brute-force checker (tests/bruteforce.py, facets sampled every
@@ -17,9 +17,9 @@ import pytest
 from bruteforce import Checker
 from randmaps import random_pose, random_room
 
-from localizer.distfield import FacetGrid
-from localizer.pointcheck import explain, sector_hits
-from localizer.scans import Scan
+from localizer.geometry.distfield import FacetGrid
+from localizer.io.scanfile import Scan
+from localizer.ranges.pointcheck import explain, sector_hits
 
 
 def _random_scan(rng: np.random.Generator, n: int, with_mounts: bool) -> Scan:

@@ -23,11 +23,11 @@ from hypothesis import strategies as st
 from localize_cli.app import app
 from typer.testing import CliRunner
 
-import localizer.textio
-from localizer.budget import MEMORY_BUDGET, facets_in_reach, plan
-from localizer.components import label_components, label_touching, touching_pairs
-from localizer.scans import MAX_BEAMS, Scan
-from localizer.sivia import SiviaOptions, full_domain
+import localizer.io.text
+from localizer.io.scanfile import MAX_BEAMS, Scan
+from localizer.ranges.budget import MEMORY_BUDGET, facets_in_reach, plan
+from localizer.ranges.components import label_components, label_touching, touching_pairs
+from localizer.ranges.solver import SiviaOptions, full_domain
 
 MAPS = Path(__file__).resolve().parents[1] / "maps"
 GB = 2**30
@@ -178,7 +178,7 @@ def test_labelling_by_chunks_equals_labelling_all_pairs(seed: int, k: int, perio
 
 
 def test_an_input_over_the_size_limit_is_refused(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(localizer.textio, "MAX_INPUT_BYTES", 1000)
+    monkeypatch.setattr(localizer.io.text, "MAX_INPUT_BYTES", 1000)
     big = tmp_path / "big.csv"
     big.write_text("range,angle_deg\n" + "1,0\n" * 400)
     res = run(["sivia", str(MAPS / "hall.yaml"), str(big)])
@@ -187,7 +187,7 @@ def test_an_input_over_the_size_limit_is_refused(tmp_path: Path, monkeypatch: py
 
 
 def test_a_gzip_bomb_is_refused_without_inflating_it(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(localizer.textio, "MAX_INPUT_BYTES", 2**20)
+    monkeypatch.setattr(localizer.io.text, "MAX_INPUT_BYTES", 2**20)
     bomb = tmp_path / "log.gz"
     bomb.write_bytes(gzip.compress(b"0" * (64 * 2**20), compresslevel=9))
     assert bomb.stat().st_size < 2**20 // 4

@@ -14,9 +14,9 @@ import shapely
 from shapely import affinity
 
 from localizer.errors import InputError
-from localizer.plot_map import facet_normal_ticks
-from localizer.raycast import cast_rays
-from localizer.rosmap import grid_to_facets, import_ros_map, load_any_map, read_pnm
+from localizer.geometry.raycast import cast_rays
+from localizer.io.rosgrid import grid_to_facets, import_ros_map, load_any_map, read_pnm
+from localizer.plot.map import facet_normal_ticks
 
 RADISH = Path(__file__).resolve().parents[2] / "shared" / "data" / "radish"
 RES = 0.05
@@ -476,7 +476,7 @@ def test_real_map_orientation_towards_free_cells():
 @pytest.mark.parametrize(("env", "least"), [("aces", 0.55), ("freiburg-101", 0.65)])
 def test_real_map_explains_held_out_scans(env, least):
     """Beams of the 50 scans left out of the grid, cast from their logged poses, mostly agree."""
-    from localizer.carmen import read_carmen_log, select_record
+    from localizer.io.carmen import read_carmen_log, select_record
 
     m, _ = import_ros_map(str(_radish(f"{env}.yaml")))
     with gzip.open(_radish(f"{env}-corrected.log.gz"), "rt") as fh:

@@ -24,15 +24,15 @@ from hypothesis import strategies as st
 from localize_cli.app import app
 from typer.testing import CliRunner
 
-from localizer.maps import load_map, map_from_dict
-from localizer.outputs import clean_json, to_json
-from localizer.paving import Paving, SolveStats
-from localizer.rangeloc import RangeLocalization
-from localizer.report import BOX_COLUMNS, boxes_csv, boxes_csv_chunks, boxes_json, boxes_json_chunks
-from localizer.scans import BeamDefaults, parse_scan_csv, scan_to_csv
-from localizer.simulate import SensorLayout, simulate_scan, true_ranges
-from localizer.sivia import SiviaOptions
-from localizer.units import RangeErrorModel
+from localizer.core.bounds import RangeErrorModel
+from localizer.io.mapfile import load_map, map_from_dict
+from localizer.io.outputs import clean_json, to_json
+from localizer.io.scanfile import BeamDefaults, parse_scan_csv, scan_to_csv
+from localizer.ranges.paving import Paving, SolveStats
+from localizer.ranges.pipeline import RangeLocalization
+from localizer.ranges.report import BOX_COLUMNS, boxes_csv, boxes_csv_chunks, boxes_json, boxes_json_chunks
+from localizer.ranges.solver import SiviaOptions
+from localizer.simulate.ranges import SensorLayout, simulate_scan, true_ranges
 
 MAPS = Path(__file__).resolve().parents[1] / "maps"
 TWO_PI = 2 * math.pi

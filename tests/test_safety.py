@@ -25,8 +25,8 @@ from localize_cli.app import app
 from typer.testing import CliRunner
 
 from localizer.errors import InputError
-from localizer.outputs import OutputBatch
-from localizer.textio import UniqueKeyLoader, load_yaml
+from localizer.io.outputs import OutputBatch
+from localizer.io.text import UniqueKeyLoader, load_yaml
 
 MAPS = Path(__file__).resolve().parents[1] / "maps"
 DATASETS = Path(__file__).resolve().parents[1] / "datasets"
@@ -162,12 +162,12 @@ def test_clashing_destinations_are_refused(tmp_path: Path, extra: list[str], mes
 
 def test_a_failure_while_rendering_leaves_nothing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """The plot fails after the boxes are rendered: neither file appears, no temporary is left."""
-    import localizer.plot_paving
+    import localizer.plot.paving
 
     def broken(*_args: object, **_kwargs: object) -> str:
         raise RuntimeError("renderer broke")
 
-    monkeypatch.setattr(localizer.plot_paving, "localization_svg", broken)
+    monkeypatch.setattr(localizer.plot.paving, "localization_svg", broken)
     boxes, out = tmp_path / "boxes.csv", tmp_path / "summary.json"
     res = run(["sivia", ROOM, SCAN, "--boxes", str(boxes), "--plot", str(tmp_path / "p.svg"), "-o", str(out)])
     assert res.exit_code == 3

@@ -10,17 +10,17 @@ import numpy as np
 import pytest
 from shapely.geometry import LineString, Point
 
+from localizer.core.bounds import RangeErrorModel
 from localizer.errors import InputError
-from localizer.maps import load_map
-from localizer.raycast import cast_rays, nearest_in_cone
-from localizer.simulate import (
+from localizer.geometry.raycast import cast_rays, nearest_in_cone
+from localizer.io.mapfile import load_map
+from localizer.simulate.ranges import (
     layout_from_scan,
     simulate_scan,
     sonar_ring,
     true_ranges,
     world_beams,
 )
-from localizer.units import RangeErrorModel
 
 MAPS = Path(__file__).resolve().parents[1] / "maps"
 # A closed 4 m × 3 m room with a two-sided corner inside.

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from localizer.distfield import FacetGrid
-from localizer.scans import Scan
+from localizer.geometry.distfield import FacetGrid
+from localizer.io.scanfile import Scan
 
 
 def sector_hits(
@@ -42,7 +42,7 @@ def sector_hits(
 
     Examples
     --------
-    >>> from localizer.scans import Scan
+    >>> from localizer.io.scanfile import Scan
     >>> s = Scan(np.array([1.0]), np.zeros(1), np.zeros((1, 2)), np.array([0.1]), np.array([0.05]))
     >>> hit, gap = sector_hits(np.array([[1.0, -1, 1, 1], [1.0, 1, 1, -1]]), s, np.zeros(3))
     >>> hit.tolist()  # only the facet whose left side faces the sensor

@@ -1,6 +1,6 @@
 """Outliers and misidentified landmarks: hypotheses from landmark triples.
 
-Every triple of bearings fixes a pose exactly (:func:`localizer.triangulation.total_pose`).
+Every triple of bearings fixes a pose exactly (:func:`localizer.bearings.total.total_pose`).
 Each such hypothesis is scored by how many of the other bearings it explains;
 the best one names the inliers, the near-optimal solver is run on them, and
 the inliers are re-read at the refined pose until they no longer change.
@@ -31,8 +31,8 @@ import itertools
 
 import numpy as np
 
-from localizer.bearings import BatchSolution, BearingSolution, solve_batch, wrap_angle
-from localizer.triangulation import triple_poses
+from localizer.bearings.solve import BatchSolution, BearingSolution, solve_batch, wrap_angle
+from localizer.bearings.total import triple_poses
 
 #: Inlier gate in standard deviations when σ is known.
 GATE_SIGMAS = 3.0
@@ -169,12 +169,12 @@ def solve_robust_batch(
     max_outliers: int | None = None,
     passes: int = 1,
 ) -> BatchSolution:
-    """:func:`localizer.bearings.solve_batch` with outlier rejection.
+    """:func:`localizer.bearings.solve.solve_batch` with outlier rejection.
 
     Parameters
     ----------
     landmarks, bearings, mask, sigmas, method, passes
-        As for :func:`localizer.bearings.solve_batch`.
+        As for :func:`localizer.bearings.solve.solve_batch`.
     max_outliers
         At most this many bearings of a scan may be rejected; ``None`` (``auto``)
         lets the data decide, up to about half.

@@ -19,8 +19,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from localizer.errors import InputError
-from localizer.scans import Scan
-from localizer.sivia import SiviaOptions
+from localizer.io.scanfile import Scan
+from localizer.ranges.solver import SiviaOptions
 
 #: Peak memory a run may use (bytes), all included.
 MEMORY_BUDGET = 3 * 2**30

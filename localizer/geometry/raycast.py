@@ -1,7 +1,7 @@
 """Exact geometry of single rays and cones against facets (no intervals).
 
 Used to simulate readings and to explain a reading at one pose; the solver's
-guaranteed tests live in :mod:`localizer.sector`.
+guaranteed tests live in :mod:`localizer.ranges.sector`.
 """
 
 from __future__ import annotations

@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from localizer.errors import InputError
-from localizer.maps import Map, facets_from_segments
+from localizer.io.mapfile import Map, facets_from_segments
 
 SEGMENT_COLUMNS = ("x1", "y1", "x2", "y2")
 _MAX_COORD = 1e7

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from localizer.core.bounds import RangeErrorModel
 from localizer.errors import InputError
-from localizer.raycast import cast_rays, nearest_in_cone
-from localizer.scans import Scan
-from localizer.units import RangeErrorModel
+from localizer.geometry.raycast import cast_rays, nearest_in_cone
+from localizer.io.scanfile import Scan
 
 
 @dataclass(frozen=True)

@@ -12,9 +12,9 @@ import math
 
 import numpy as np
 
-from localizer.bearings import wrap_angle
+from localizer.bearings.solve import wrap_angle
 from localizer.errors import InputError
-from localizer.maps import Map
+from localizer.io.mapfile import Map
 
 #: A simulated outlier lies at least this far from the true bearing (rad), and
 #: at least ten standard deviations, so that it is wrong, not merely noisy.
@@ -26,7 +26,7 @@ def visible_landmarks(m: Map, pose: tuple[float, float, float], fov: float | Non
 
     Examples
     --------
-    >>> from localizer.maps import map_from_dict
+    >>> from localizer.io.mapfile import map_from_dict
     >>> m = map_from_dict({"landmarks": [{"id": "a", "x": 1, "y": 0}, {"id": "b", "x": -1, "y": 0}]})
     >>> visible_landmarks(m, (0.0, 0.0, 0.0), fov=math.pi).tolist()
     [0]
@@ -81,7 +81,7 @@ def simulate_bearings(
 
     Examples
     --------
-    >>> from localizer.maps import map_from_dict
+    >>> from localizer.io.mapfile import map_from_dict
     >>> m = map_from_dict({"landmarks": [{"id": "a", "x": 1, "y": 0}, {"id": "b", "x": 0, "y": 2}]})
     >>> print(simulate_bearings(m, (0.0, 0.0, 0.0), 0.0, 0, np.random.default_rng(0)), end="")
     landmark,bearing_deg,sigma_deg

@@ -6,12 +6,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from localizer.angles import wrap_turn, wrap_turn_float
-from localizer.components import label_touching
-from localizer.distfield import FacetGrid
-from localizer.paving import Paving
-from localizer.pointcheck import explain
-from localizer.scans import Scan
+from localizer.core.angles import wrap_turn, wrap_turn_float
+from localizer.geometry.distfield import FacetGrid
+from localizer.io.scanfile import Scan
+from localizer.ranges.components import label_touching
+from localizer.ranges.paving import Paving
+from localizer.ranges.pointcheck import explain
 
 # Maps of more than this many facets are bucketed into cells of this size (m) for the point checks.
 _GRID_FROM = 64

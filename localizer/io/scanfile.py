@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
+from localizer.core.bounds import RangeErrorModel
 from localizer.errors import InputError
-from localizer.units import RangeErrorModel
 
 _CSV_COLUMNS = {
     "range",
@@ -461,7 +461,7 @@ def parse_scan(
     an upper-case record type followed by a space (``FLASER``, ``ROBOTLASER1``,
     ``PARAM``, ``ODOM``, ...) is a CARMEN log: ``index`` (0-based, among its
     laser records) or ``time`` (the nearest logger timestamp) selects the
-    record, the first by default; see :mod:`localizer.carmen`.
+    record, the first by default; see :mod:`localizer.io.carmen`.
 
     Examples
     --------
@@ -474,7 +474,7 @@ def parse_scan(
     localizer.errors.InputError: s.csv: a record index or time only selects a scan in a CARMEN log
     """
     # Imported here: carmen builds on this module.
-    from localizer.carmen import looks_like_carmen, parse_carmen
+    from localizer.io.carmen import looks_like_carmen, parse_carmen
 
     if not text.strip():
         raise InputError("file is empty", source)
@@ -501,8 +501,8 @@ def load_scan(
     ``.log.gz`` is read as a CARMEN log whatever its first line. ``index`` and
     ``time`` select a record of a CARMEN log (see :func:`parse_scan`).
     """
-    from localizer.carmen import parse_carmen, read_gzip_text
-    from localizer.maps import read_text
+    from localizer.io.carmen import parse_carmen, read_gzip_text
+    from localizer.io.mapfile import read_text
 
     name = str(path)
     if name != "-" and name.endswith(".gz"):

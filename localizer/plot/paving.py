@@ -7,12 +7,12 @@ from typing import Any
 
 import numpy as np
 
-from localizer.maps import Map
-from localizer.outputs import write_text_atomic
-from localizer.plot_common import draw_map, draw_pose, new_figure, svg_text
-from localizer.rangeloc import RangeLocalization
-from localizer.scans import Scan
-from localizer.simulate import SensorLayout, world_beams
+from localizer.io.mapfile import Map
+from localizer.io.outputs import write_text_atomic
+from localizer.io.scanfile import Scan
+from localizer.plot.common import draw_map, draw_pose, new_figure, svg_text
+from localizer.ranges.pipeline import RangeLocalization
+from localizer.simulate.ranges import SensorLayout, world_beams
 
 INSIDE_COLOR = "#2ca02c"
 BOUNDARY_COLOR = "#ffb000"

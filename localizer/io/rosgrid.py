@@ -32,7 +32,7 @@ import numpy as np
 import shapely
 
 from localizer.errors import InputError
-from localizer.maps import Map, load_map, load_yaml, read_text
+from localizer.io.mapfile import Map, load_map, load_yaml, read_text
 
 _REQUIRED_KEYS = ("image", "resolution", "origin", "occupied_thresh", "free_thresh")
 _MODES = ("trinary", "scale", "raw")
@@ -722,7 +722,7 @@ def load_any_map(
         The map, the import report (ROS maps only, else ``None``) and the kind
         of input: ``"yaml"``, ``"segments-csv"`` or ``"ros-map"``.
     """
-    from localizer.segments_io import looks_like_segments_csv
+    from localizer.io.segments import looks_like_segments_csv
 
     text, source = read_text(path)
     stdin_text = text if source == "<stdin>" else None

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from localizer.interval import Interval
+from localizer.geometry.interval import Interval
 
 G = 4
 ALL = np.uint64(0xFFFFFFFFFFFFFFFF)

@@ -36,9 +36,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from localizer import textio
 from localizer.errors import InputError
-from localizer.scans import MAX_BEAMS, MAX_RANGE, BeamDefaults, Scan, _RawBeam, build_scan
+from localizer.io import text as textio
+from localizer.io.scanfile import MAX_BEAMS, MAX_RANGE, BeamDefaults, Scan, _RawBeam, build_scan
 
 LASER_RECORDS = ("FLASER", "ROBOTLASER1")
 _SATURATION_CODES = (8.191, 16.383, 32.767, 81.91)

@@ -21,14 +21,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from localizer import cellgrid
-from localizer import interval as iv
-from localizer.distfield import DistanceField, FacetGrid, point_segment_distance
 from localizer.errors import InputError
-from localizer.interval import Interval
-from localizer.paving import Paving, SolveStats
-from localizer.scans import Scan
-from localizer.sector import (
+from localizer.geometry import interval as iv
+from localizer.geometry.distfield import DistanceField, FacetGrid, point_segment_distance
+from localizer.geometry.interval import Interval
+from localizer.io.scanfile import Scan
+from localizer.ranges import cellgrid
+from localizer.ranges.paving import Paving, SolveStats
+from localizer.ranges.sector import (
     BeamTable,
     FacetTable,
     always,

@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from localizer import interval as iv
-from localizer.interval import Interval
+from localizer.geometry import interval as iv
+from localizer.geometry.interval import Interval
 
 # Geometric slack (m) covering float representation of facets and witnesses.
 ETA = 1e-9

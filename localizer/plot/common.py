@@ -11,8 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from localizer.maps import Map
-from localizer.outputs import write_text_atomic
+from localizer.io.mapfile import Map
+from localizer.io.outputs import write_text_atomic
 
 
 def new_figure(ncols: int = 1, width: float = 7.0, height: float = 6.0) -> tuple[Any, Any]:

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 
-from localizer.maps import Map
-from localizer.outputs import write_text_atomic
-from localizer.plot_common import draw_map, new_figure, svg_text
+from localizer.io.mapfile import Map
+from localizer.io.outputs import write_text_atomic
+from localizer.plot.common import draw_map, new_figure, svg_text
 
 
 def facet_normal_ticks(facets: np.ndarray, length: float) -> np.ndarray:

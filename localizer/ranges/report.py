@@ -14,11 +14,11 @@ from typing import Any
 
 import numpy as np
 
-from localizer.angles import wrap_turn_float
-from localizer.maps import Map
-from localizer.outputs import clean_json, to_json
-from localizer.rangeloc import RangeLocalization
-from localizer.scans import Scan
+from localizer.core.angles import wrap_turn_float
+from localizer.io.mapfile import Map
+from localizer.io.outputs import clean_json, to_json
+from localizer.io.scanfile import Scan
+from localizer.ranges.pipeline import RangeLocalization
 
 # The summary lists the first warnings only; ``readings_dropped`` counts them all.
 _WARNINGS_LISTED = 20

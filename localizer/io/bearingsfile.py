@@ -25,11 +25,11 @@ from typing import Any
 
 import numpy as np
 
-from localizer.bearings import CHI2_ALPHA, BearingSolution, wrap_angle
+from localizer.bearings.solve import CHI2_ALPHA, BearingSolution, wrap_angle
 from localizer.errors import InputError
-from localizer.maps import Map
-from localizer.outputs import to_json
-from localizer.scans import check_csv_header, read_csv_rows
+from localizer.io.mapfile import Map
+from localizer.io.outputs import to_json
+from localizer.io.scanfile import check_csv_header, read_csv_rows
 
 COLUMNS = ("landmark", "bearing_deg", "bearing_rad", "sigma_deg", "sigma_rad", "scan")
 _MAX_DEG = 1e6
@@ -304,7 +304,7 @@ def parse_bearings(text: str, source: str, landmark_ids: Sequence[str]) -> Beari
 
 def load_bearings(path: str, landmark_ids: Sequence[str], stdin_text: str | None = None) -> BearingScans:
     """Read a bearings file (``-`` for standard input)."""
-    from localizer.maps import read_text
+    from localizer.io.mapfile import read_text
 
     text, source = read_text(path, stdin_text)
     return parse_bearings(text, source, landmark_ids)

@@ -17,7 +17,7 @@ from shapely.geometry import LinearRing, Polygon
 from shapely.validation import explain_validity
 
 from localizer.errors import InputError
-from localizer.textio import load_yaml, read_text
+from localizer.io.text import load_yaml, read_text
 
 _MAX_COORD = 1e7
 #: Shortest facet accepted (m): far below any real wall, far above the solver's
@@ -326,7 +326,7 @@ def load_map(path: str | Path, stdin_text: str | None = None) -> Map:
 
     A file named ``*.csv``, or whose first line is a header naming
     ``x1,y1,x2,y2``, is a list of two-sided wall segments
-    (:mod:`localizer.segments_io`); anything else is the map YAML of SPEC.md.
+    (:mod:`localizer.io.segments`); anything else is the map YAML of SPEC.md.
 
     Raises
     ------
@@ -334,7 +334,7 @@ def load_map(path: str | Path, stdin_text: str | None = None) -> Map:
         If the file cannot be read or is not a valid map.
     """
     # Imported here: segments_io builds on this module.
-    from localizer.segments_io import looks_like_segments_csv, map_from_segments_csv
+    from localizer.io.segments import looks_like_segments_csv, map_from_segments_csv
 
     text, source = read_text(path, stdin_text)
     if not text.strip():

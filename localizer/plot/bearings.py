@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from localizer.bearings import BearingSolution
-from localizer.maps import Map
-from localizer.plot_common import draw_map, draw_pose, new_figure, save_svg
+from localizer.bearings.solve import BearingSolution
+from localizer.io.mapfile import Map
+from localizer.plot.common import draw_map, draw_pose, new_figure, save_svg
 
 #: Radius of the 95 % confidence ellipse of a 2-D Gaussian, in standard deviations.
 _CHI2_2D_95 = math.sqrt(5.991464547107979)

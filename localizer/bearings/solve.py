@@ -19,7 +19,7 @@ whose residual is ``r_k sin e_k`` (range times the sine of the angular error).
   Gaussian bearing noise.
 - ``ml`` runs Levenberg–Marquardt on the wrapped angular residuals from the
   ``shimshoni`` solution, accepting only steps that lower the cost.
-- Exactly three bearings are solved in closed form (:mod:`localizer.triangulation`).
+- Exactly three bearings are solved in closed form (:mod:`localizer.bearings.total`).
 
 Everything works on a batch: ``(B, N)`` arrays padded with a mask, solved in a
 few dozen numpy operations whatever ``B``. A batch of one takes a scalar path
@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from localizer.triangulation import total_pose, triple_poses
+from localizer.bearings.total import total_pose, triple_poses
 
 METHODS = ("linear", "shimshoni", "ml")
 STATUSES = ("ok", "inconsistent", "degenerate", "too_few")

@@ -8,13 +8,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from localizer.budget import plan
-from localizer.hypotheses import Hypothesis, find_hypotheses
-from localizer.maps import Map
-from localizer.paving import Paving
-from localizer.scans import Scan
-from localizer.sivia import Progress, SiviaOptions, full_domain, sivia
-from localizer.units import Domain
+from localizer.core.bounds import Domain
+from localizer.io.mapfile import Map
+from localizer.io.scanfile import Scan
+from localizer.ranges.budget import plan
+from localizer.ranges.hypotheses import Hypothesis, find_hypotheses
+from localizer.ranges.paving import Paving
+from localizer.ranges.solver import Progress, SiviaOptions, full_domain, sivia
 
 
 @dataclass(frozen=True)
@@ -61,8 +61,8 @@ def localize_ranges(
 
     Examples
     --------
-    >>> from localizer.maps import map_from_dict
-    >>> from localizer.scans import Scan
+    >>> from localizer.io.mapfile import map_from_dict
+    >>> from localizer.io.scanfile import Scan
     >>> room = map_from_dict({"free_space": [[[0, 0], [2, 0], [2, 2], [0, 2]]]})
     >>> s = Scan(np.array([1.0]), np.zeros(1), np.zeros((1, 2)), np.array([0.2]), np.array([0.02]))
     >>> r = localize_ranges(room, s, Domain((0.5, 1.5), (0.5, 1.5), (-0.1, 0.1)))
