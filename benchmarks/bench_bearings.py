@@ -29,8 +29,9 @@ import timeit
 import numpy as np
 
 from localizer.bearings.robust import solve_robust_batch
-from localizer.bearings.solve import crb, solve_batch, solve_bearings, wrap_angle
+from localizer.bearings.solve import crb, solve_batch, solve_bearings
 from localizer.bearings.total import total_pose
+from localizer.core.angles import wrap_angle
 
 METHODS = ("linear", "shimshoni", "ml")
 

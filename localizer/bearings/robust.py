@@ -31,8 +31,9 @@ import itertools
 
 import numpy as np
 
-from localizer.bearings.solve import BatchSolution, BearingSolution, solve_batch, wrap_angle
+from localizer.bearings.solve import BatchSolution, BearingSolution, solve_batch
 from localizer.bearings.total import triple_poses
+from localizer.core.angles import wrap_angle
 
 #: Inlier gate in standard deviations when σ is known.
 GATE_SIGMAS = 3.0

@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from localizer.bearings.total import total_pose, triple_poses
+from localizer.core.angles import TWO_PI, wrap_angle, wrap_turn
 
 METHODS = ("linear", "shimshoni", "ml")
 STATUSES = ("ok", "inconsistent", "degenerate", "too_few")
@@ -70,36 +71,11 @@ FLAG_NAMES = (
 )
 _BIT = {name: 1 << k for k, name in enumerate(FLAG_NAMES)}
 
-_TWO_PI = 2.0 * math.pi
 #: Bearings per block of a large batch (about 320 kB per array).
 _CHUNK_ELEMENTS = 40_000
 #: Picks the upper triangle, row-major, out of a flattened k×k matrix (the Gram sums).
 _UPPER = {k: itemgetter(*(i * k + j for i in range(k) for j in range(i, k))) for k in (3, 4)}
 _TINY = 1e-300
-
-
-def wrap_angle(a: np.ndarray | float) -> np.ndarray:
-    """Wrap angles to ``(−π, π]``.
-
-    Examples
-    --------
-    >>> wrap_angle(np.array([3 * np.pi, -np.pi, 0.5])).round(6).tolist()
-    [3.141593, 3.141593, 0.5]
-    """
-    w = np.pi - np.mod(np.pi - np.asarray(a, dtype=float), _TWO_PI)
-    return np.where(w <= -np.pi, w + _TWO_PI, w)
-
-
-def wrap_turn(a: np.ndarray | float) -> np.ndarray:
-    """Wrap angles to ``[0, 2π)``.
-
-    Examples
-    --------
-    >>> wrap_turn(np.array([-1e-18, 2 * np.pi, -np.pi / 2])).round(6).tolist()
-    [0.0, 0.0, 4.712389]
-    """
-    w = np.mod(np.asarray(a, dtype=float), _TWO_PI)
-    return np.where(w >= _TWO_PI, 0.0, w)
 
 
 def flag_names(bits: int) -> tuple[str, ...]:
@@ -1048,9 +1024,9 @@ def _solve_one(
         sigmas = np.full(len(beta) if every else int(valid.sum()), v["s_hat"])
         sigma = v["s_hat"]
     tcond = out["total"]
-    theta = v["theta"] % _TWO_PI
+    theta = v["theta"] % TWO_PI
     return BearingSolution(
-        pose=np.array([v["x"], v["y"], 0.0 if theta >= _TWO_PI else theta]),
+        pose=np.array([v["x"], v["y"], 0.0 if theta >= TWO_PI else theta]),
         covariance=cov,
         residuals=out["e"] if every else out["e"][valid],
         inliers=used if every else used[valid],

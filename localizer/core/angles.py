@@ -1,4 +1,4 @@
-"""Headings modulo a full turn, as every output writes them: in ``[0, 2π)``."""
+"""Angles modulo a full turn: headings in ``[0, 2π)``; differences in ``(−π, π]``."""
 
 from __future__ import annotations
 
@@ -33,3 +33,15 @@ def wrap_turn_float(theta: float) -> float:
     (0.0, 0.0)
     """
     return float(wrap_turn(theta)) + 0.0  # + 0.0: never -0.0
+
+
+def wrap_angle(a: np.ndarray | float) -> np.ndarray:
+    """Wrap angles to ``(−π, π]``.
+
+    Examples
+    --------
+    >>> wrap_angle(np.array([3 * np.pi, -np.pi, 0.5])).round(6).tolist()
+    [3.141593, 3.141593, 0.5]
+    """
+    w = np.pi - np.mod(np.pi - np.asarray(a, dtype=float), TWO_PI)
+    return np.where(w <= -np.pi, w + TWO_PI, w)

@@ -25,7 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from localizer.bearings.solve import CHI2_ALPHA, BearingSolution, wrap_angle
+from localizer.bearings.solve import CHI2_ALPHA, BearingSolution
+from localizer.core.angles import wrap_angle
 from localizer.errors import InputError
 from localizer.io.mapfile import Map
 from localizer.io.outputs import to_json

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from localizer.bearings.solve import wrap_angle
+from localizer.core.angles import wrap_angle
 from localizer.errors import InputError
 from localizer.io.mapfile import Map
 
