@@ -25,8 +25,9 @@ from pathlib import Path
 import numpy as np
 
 from localizer.core.bounds import Domain, RangeErrorModel
-from localizer.io.mapfile import load_map, map_from_dict
-from localizer.io.scanfile import BeamDefaults, load_scan
+from localizer.core.scan import BeamDefaults
+from localizer.io.load import load_map, load_scan
+from localizer.io.mapfile import map_from_dict
 from localizer.ranges.pipeline import localize_ranges
 from localizer.ranges.solver import SiviaOptions, full_domain, sivia
 from localizer.simulate.ranges import simulate_scan, sonar_ring

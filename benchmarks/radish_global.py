@@ -38,8 +38,8 @@ from pathlib import Path
 
 import numpy as np
 
-from localizer.io.mapfile import load_map
-from localizer.io.scanfile import Scan
+from localizer.core.scan import Scan
+from localizer.io.load import load_map
 from localizer.ranges.pipeline import localize_ranges
 from localizer.ranges.pointcheck import sector_hits
 from localizer.ranges.solver import SiviaOptions

@@ -16,10 +16,10 @@ from collections import Counter
 import numpy as np
 import typer
 from localize_cli import options
+from localize_cli.values import parse_angle, parse_count, parse_pose
 
 from localizer.bearings.robust import solve_robust_batch
 from localizer.bearings.solve import CHI2_ALPHA, METHODS, BearingSolution, solve_batch
-from localizer.core.bounds import parse_angle, parse_count, parse_pose
 from localizer.errors import InconsistentDataError, InputError
 from localizer.io.bearingsfile import (
     load_bearings,
@@ -29,7 +29,7 @@ from localizer.io.bearingsfile import (
     records_to_text,
     solution_record,
 )
-from localizer.io.mapfile import load_map
+from localizer.io.load import load_map
 from localizer.io.outputs import write_text_atomic
 
 log = logging.getLogger("localizer")

@@ -20,10 +20,19 @@ import typer
 from typer import _click
 from typer.core import TyperGroup
 
-from localizer.errors import LocalizeError, one_line
+from localizer.errors import InconsistentDataError, LocalizeError, one_line
 
 EXIT_INTERRUPTED = 130
 EXIT_INTERNAL = 3
+EXIT_BAD_INPUT = 2
+EXIT_INCONSISTENT = 1
+
+
+def exit_status(exc: LocalizeError) -> int:
+    """The exit status of a library error: bad input 2, data the map cannot explain 1."""
+    if isinstance(exc, InconsistentDataError):
+        return EXIT_INCONSISTENT
+    return EXIT_BAD_INPUT
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -48,7 +57,7 @@ def handles_errors(fn: F) -> F:
         except typer.Exit:
             raise
         except LocalizeError as exc:
-            _fail(f"localize: error: {exc}", exc.exit_code)
+            _fail(f"localize: error: {exc}", exit_status(exc))
         except KeyboardInterrupt:
             _fail("localize: interrupted", EXIT_INTERRUPTED)
         except BrokenPipeError:

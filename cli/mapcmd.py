@@ -3,18 +3,19 @@
 from __future__ import annotations
 
 import sys
-from typing import Any
 
 import typer
 import yaml
 from localize_cli import options
 from localize_cli.errors import handles_errors, state
+from localize_cli.values import parse_count, parse_number
 
-from localizer.core.bounds import parse_count, parse_number
+from localizer.core.map import Map
 from localizer.errors import InputError
-from localizer.io.mapfile import Map, map_to_dict
+from localizer.io.load import GridImport, load_map_report
+from localizer.io.mapfile import map_to_dict
 from localizer.io.outputs import OutputBatch, check_destinations, to_json
-from localizer.io.rosgrid import ImportReport, load_any_map
+from localizer.io.rosgrid import ImportReport
 
 map_app = typer.Typer(
     name="map",
@@ -45,16 +46,12 @@ def _tolerance(text: str | None) -> float | None:
     return value
 
 
-def _grid_options(tolerance: str | None, min_cells: str, inset: str) -> dict[str, Any]:
-    """Keyword arguments of :func:`localizer.io.rosgrid.load_any_map` from the option texts."""
+def _grid_options(tolerance: str | None, min_cells: str, inset: str) -> GridImport:
+    """How to trace a ROS grid, from the option texts."""
     value = parse_number(str(inset).strip().removesuffix("m"), "--inset")
     if value < 0:
         raise InputError(f"{inset!r} must not be negative", "--inset")
-    return {
-        "tolerance": _tolerance(tolerance),
-        "min_cells": parse_count(min_cells, "--min-cells", minimum=1),
-        "inset": value,
-    }
+    return GridImport(_tolerance(tolerance), parse_count(min_cells, "--min-cells", minimum=1), value)
 
 
 def map_yaml(m: Map, comments: list[str]) -> str:
@@ -96,7 +93,7 @@ def import_command(
     grid = _grid_options(tolerance, min_cells, inset)
     # Both destinations are checked first, and both files written together at the end.
     check_destinations({"--output": output, "--report": report_file})
-    m, report, kind = load_any_map(map_file, **grid)
+    m, report, kind = load_map_report(map_file, grid=grid)
     with OutputBatch() as out:
         out.add(output, map_yaml(m, _comments(map_file, report, m)))
         if report_file is not None:
@@ -123,7 +120,7 @@ def show_command(
     """Print a JSON summary of a map (name, facets, landmarks, bounds); --plot draws it."""
     grid = _grid_options(tolerance, min_cells, inset)
     check_destinations({"--plot": plot})
-    m, report, kind = load_any_map(map_file, **grid)
+    m, report, kind = load_map_report(map_file, grid=grid)
     xmin, xmax, ymin, ymax = m.bounds
     doc = {
         "name": m.name,

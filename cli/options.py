@@ -7,9 +7,9 @@ so that a bad value gets the same one-line message as any other bad input.
 from __future__ import annotations
 
 import typer
+from localize_cli.values import parse_angle, parse_range_error
 
-from localizer.core.bounds import parse_angle, parse_range_error
-from localizer.io.scanfile import BeamDefaults
+from localizer.core.scan import BeamDefaults
 
 RangeError = typer.Option(
     "2%", "--range-error", help="Range error bound where the scan gives none: 2%, 0.05 (m) or 0.03+1%."

@@ -9,12 +9,13 @@ import re
 import numpy as np
 import typer
 from localize_cli import options
+from localize_cli.values import parse_angle, parse_count, parse_pose, parse_positive, parse_range_error
 
-from localizer.core.bounds import parse_angle, parse_count, parse_pose, parse_positive, parse_range_error
+from localizer.core.limits import MAX_BEAMS, MAX_RANGE
 from localizer.errors import InputError
-from localizer.io.mapfile import load_map
+from localizer.io.load import load_map, load_scan
 from localizer.io.outputs import check_destination, write_text_atomic
-from localizer.io.scanfile import MAX_BEAMS, MAX_RANGE, load_scan, scan_to_csv
+from localizer.io.scanfile import scan_to_csv
 from localizer.simulate.ranges import layout_from_scan, simulate_scan, sonar_ring
 
 log = logging.getLogger("localizer")
@@ -72,7 +73,7 @@ def simulate_command(
             raise InputError(f"{ring_radius!r} m is not the radius of a robot", "--ring-radius")
         layout = sonar_ring(count, radius, width)
     else:
-        from localizer.io.scanfile import BeamDefaults
+        from localizer.core.scan import BeamDefaults
 
         layout = layout_from_scan(load_scan(sensors, BeamDefaults(beam_width=width)))
     scan, corrupted = simulate_scan(
@@ -100,7 +101,7 @@ def _max_range(text: str) -> float:
 
 def parse_number_m(text: str, what: str) -> float:
     """A non-negative number (metres or a fraction)."""
-    from localizer.core.bounds import parse_number
+    from localize_cli.values import parse_number
 
     value = parse_number(str(text).removesuffix("m"), what)
     if value < 0:

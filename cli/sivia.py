@@ -8,9 +8,7 @@ import sys
 import typer
 from localize_cli import options
 from localize_cli.errors import state
-
-from localizer.core.angles import wrap_turn_float
-from localizer.core.bounds import (
+from localize_cli.values import (
     parse_angle,
     parse_count,
     parse_domain,
@@ -18,10 +16,12 @@ from localizer.core.bounds import (
     parse_pose,
     parse_positive,
 )
+
+from localizer.core.angles import wrap_turn_float
+from localizer.core.limits import MAX_RANGE
 from localizer.errors import InconsistentDataError, InputError
-from localizer.io.mapfile import load_map
+from localizer.io.load import load_map, load_scan
 from localizer.io.outputs import OutputBatch, check_destinations
-from localizer.io.scanfile import MAX_RANGE, load_scan
 from localizer.ranges.budget import TooManyTestsError
 from localizer.ranges.pipeline import localize_ranges
 from localizer.ranges.report import boxes_csv_chunks, boxes_json_chunks, summary, summary_json, summary_text

@@ -1,7 +1,8 @@
-"""Exceptions raised by the library, each with a fixed meaning for the CLI.
+"""Exceptions raised by the library, and the helpers that keep their messages one line.
 
-The command-line layer maps them to exit codes at a single boundary:
-:class:`InputError` → 2, :class:`InconsistentDataError` → 1.
+Each exception type has one meaning (bad input, data the map cannot explain);
+callers decide what that means for them (the command line maps them to exit
+statuses in one place).
 """
 
 from __future__ import annotations
@@ -24,10 +25,20 @@ def one_line(text: str) -> str:
     return "".join(_LINE_BREAKS.get(c, c) for c in text)
 
 
+def short(value: object, limit: int = 40) -> str:
+    """``repr(value)``, cut to ``limit`` characters for a one-line message.
+
+    Examples
+    --------
+    >>> short("x" * 50, limit=10)
+    "'xxxxxx..."
+    """
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 class LocalizeError(Exception):
     """Base class of every error the library raises on purpose."""
-
-    exit_code = 2
 
 
 class InputError(LocalizeError, ValueError):
@@ -50,8 +61,6 @@ class InputError(LocalizeError, ValueError):
     'not a number'
     """
 
-    exit_code = 2
-
     def __init__(self, message: str, source: str | None = None, item: str | None = None):
         self.message = message
         self.source = source
@@ -69,5 +78,3 @@ class InputError(LocalizeError, ValueError):
 
 class InconsistentDataError(LocalizeError):
     """The data cannot be explained by the map (an empty feasible set)."""
-
-    exit_code = 1

@@ -7,7 +7,8 @@ import math
 import numpy as np
 from shapely.geometry import LineString, Point, Polygon
 
-from localizer.io.mapfile import Map, map_from_dict
+from localizer.core.map import Map
+from localizer.io.mapfile import map_from_dict
 
 
 def random_room(rng: np.random.Generator, offset: float = 0.0) -> tuple[Map, Polygon]:

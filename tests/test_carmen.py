@@ -11,9 +11,10 @@ import numpy as np
 import pytest
 
 from localizer.core.bounds import RangeErrorModel
+from localizer.core.scan import BeamDefaults
 from localizer.errors import InputError
 from localizer.io.carmen import flaser_angles, looks_like_carmen, parse_carmen, read_carmen_log
-from localizer.io.scanfile import BeamDefaults, load_scan, parse_scan
+from localizer.io.load import load_scan, parse_scan
 
 RADISH = Path(__file__).resolve().parents[2] / "shared" / "data" / "radish"
 DEFAULTS = BeamDefaults()

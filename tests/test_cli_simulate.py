@@ -12,8 +12,8 @@ import pytest
 from localize_cli.app import app
 from typer.testing import CliRunner
 
-from localizer.io.mapfile import load_map
-from localizer.io.scanfile import BeamDefaults, parse_scan
+from localizer.core.scan import BeamDefaults
+from localizer.io.load import load_map, parse_scan
 from localizer.simulate.ranges import sonar_ring, true_ranges
 
 MAPS = Path(__file__).resolve().parents[1] / "maps"

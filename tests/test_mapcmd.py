@@ -10,7 +10,7 @@ import pytest
 from localize_cli.app import app
 from typer.testing import CliRunner
 
-from localizer.io.mapfile import load_map
+from localizer.io.load import load_map
 from localizer.io.rosgrid import import_ros_map
 
 RADISH = Path(__file__).resolve().parents[2] / "shared" / "data" / "radish"

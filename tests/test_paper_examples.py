@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from localizer.core.bounds import Domain
-from localizer.io.mapfile import load_map
-from localizer.io.scanfile import BeamDefaults, load_scan
+from localizer.core.scan import BeamDefaults
+from localizer.io.load import load_map, load_scan
 from localizer.ranges.pipeline import localize_ranges
 from localizer.ranges.solver import SiviaOptions
 

@@ -12,8 +12,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Polygon
 
+from localizer.core.map import Map
 from localizer.errors import InputError
-from localizer.io.mapfile import Map, load_map, map_from_dict, map_to_dict
+from localizer.io.load import load_map
+from localizer.io.mapfile import map_from_dict, map_to_dict
 
 MAPS = Path(__file__).resolve().parents[1] / "maps"
 

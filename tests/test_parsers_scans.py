@@ -10,9 +10,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from localizer.core.bounds import (
-    RangeErrorModel,
+from localize_cli.values import (
     parse_angle,
     parse_count,
     parse_domain,
@@ -21,8 +19,12 @@ from localizer.core.bounds import (
     parse_positive,
     parse_range_error,
 )
+
+from localizer.core.bounds import RangeErrorModel
+from localizer.core.scan import BeamDefaults, Scan
 from localizer.errors import InputError
-from localizer.io.scanfile import BeamDefaults, Scan, load_scan, parse_scan, parse_scan_csv, scan_to_csv
+from localizer.io.load import load_scan, parse_scan
+from localizer.io.scanfile import parse_scan_csv, scan_to_csv
 
 DEFAULTS = BeamDefaults(range_error=RangeErrorModel(0.01, 0.02), beam_width=math.radians(10), angle_error=0.0)
 

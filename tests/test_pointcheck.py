@@ -17,8 +17,8 @@ import pytest
 from bruteforce import Checker
 from randmaps import random_pose, random_room
 
+from localizer.core.scan import Scan
 from localizer.geometry.distfield import FacetGrid
-from localizer.io.scanfile import Scan
 from localizer.ranges.pointcheck import explain, sector_hits
 
 

@@ -24,7 +24,8 @@ from localize_cli.app import app
 from typer.testing import CliRunner
 
 import localizer.io.text
-from localizer.io.scanfile import MAX_BEAMS, Scan
+from localizer.core.limits import MAX_BEAMS
+from localizer.core.scan import Scan
 from localizer.ranges.budget import MEMORY_BUDGET, facets_in_reach, plan
 from localizer.ranges.components import label_components, label_touching, touching_pairs
 from localizer.ranges.solver import SiviaOptions, full_domain

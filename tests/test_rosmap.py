@@ -15,7 +15,8 @@ from shapely import affinity
 
 from localizer.errors import InputError
 from localizer.geometry.raycast import cast_rays
-from localizer.io.rosgrid import grid_to_facets, import_ros_map, load_any_map, read_pnm
+from localizer.io.load import load_map_report
+from localizer.io.rosgrid import grid_to_facets, import_ros_map, read_pnm
 from localizer.plot.map import facet_normal_ticks
 
 RADISH = Path(__file__).resolve().parents[2] / "shared" / "data" / "radish"
@@ -422,15 +423,15 @@ def test_bad_tolerance_and_inset(tmp_path):
         import_ros_map(path, inset=1.0)
 
 
-def test_load_any_map_tells_the_kinds_apart(tmp_path):
+def test_load_map_report_tells_the_kinds_apart(tmp_path):
     ros = write_map(tmp_path, room_grid())
     seg = tmp_path / "walls.txt"
     seg.write_text("x1,y1,x2,y2\n0,0,1,0\n")
     ours = tmp_path / "ours.yaml"
     ours.write_text("facets:\n  - [0, 0, 1, 0]\n")
-    kinds = [load_any_map(str(p))[2] for p in (ros, seg, ours)]
+    kinds = [load_map_report(str(p))[2] for p in (ros, seg, ours)]
     assert kinds == ["ros-map", "segments-csv", "yaml"]
-    assert load_any_map(str(ros))[1] is not None and load_any_map(str(ours))[1] is None
+    assert load_map_report(str(ros))[1] is not None and load_map_report(str(ours))[1] is None
 
 
 # --- real maps --------------------------------------------------------------------------------

@@ -25,9 +25,11 @@ from localize_cli.app import app
 from typer.testing import CliRunner
 
 from localizer.core.bounds import RangeErrorModel
-from localizer.io.mapfile import load_map, map_from_dict
+from localizer.core.scan import BeamDefaults
+from localizer.io.load import load_map
+from localizer.io.mapfile import map_from_dict
 from localizer.io.outputs import clean_json, to_json
-from localizer.io.scanfile import BeamDefaults, parse_scan_csv, scan_to_csv
+from localizer.io.scanfile import parse_scan_csv, scan_to_csv
 from localizer.ranges.paving import Paving, SolveStats
 from localizer.ranges.pipeline import RangeLocalization
 from localizer.ranges.report import BOX_COLUMNS, boxes_csv, boxes_csv_chunks, boxes_json, boxes_json_chunks

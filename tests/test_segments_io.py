@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from localizer.errors import InputError
-from localizer.io.mapfile import load_map
+from localizer.io.load import load_map
 from localizer.io.segments import looks_like_segments_csv, map_from_segments_csv
 
 RADISH = Path(__file__).resolve().parents[2] / "shared" / "data" / "radish"

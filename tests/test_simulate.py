@@ -13,7 +13,7 @@ from shapely.geometry import LineString, Point
 from localizer.core.bounds import RangeErrorModel
 from localizer.errors import InputError
 from localizer.geometry.raycast import cast_rays, nearest_in_cone
-from localizer.io.mapfile import load_map
+from localizer.io.load import load_map
 from localizer.simulate.ranges import (
     layout_from_scan,
     simulate_scan,

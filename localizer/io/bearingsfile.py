@@ -27,8 +27,8 @@ import numpy as np
 
 from localizer.bearings.solve import CHI2_ALPHA, BearingSolution
 from localizer.core.angles import wrap_angle
+from localizer.core.map import Map
 from localizer.errors import InputError
-from localizer.io.mapfile import Map
 from localizer.io.outputs import to_json
 from localizer.io.scanfile import check_csv_header, read_csv_rows
 
@@ -305,7 +305,7 @@ def parse_bearings(text: str, source: str, landmark_ids: Sequence[str]) -> Beari
 
 def load_bearings(path: str, landmark_ids: Sequence[str], stdin_text: str | None = None) -> BearingScans:
     """Read a bearings file (``-`` for standard input)."""
-    from localizer.io.mapfile import read_text
+    from localizer.io.text import read_text
 
     text, source = read_text(path, stdin_text)
     return parse_bearings(text, source, landmark_ids)

@@ -28,21 +28,18 @@ Readings that are not positive, or ``nan``, are dropped with a warning.
 
 from __future__ import annotations
 
-import gzip
 import math
 import re
-import zlib
 from dataclasses import dataclass
 
 import numpy as np
 
+from localizer.core.limits import MAX_ANGLE, MAX_BEAMS, MAX_RANGE
+from localizer.core.scan import BeamDefaults, RawBeam, Scan, build_scan
 from localizer.errors import InputError
-from localizer.io import text as textio
-from localizer.io.scanfile import MAX_BEAMS, MAX_RANGE, BeamDefaults, Scan, _RawBeam, build_scan
 
 LASER_RECORDS = ("FLASER", "ROBOTLASER1")
 _SATURATION_CODES = (8.191, 16.383, 32.767, 81.91)
-_MAX_ANGLE = 1e4  # rad
 _RECORD_TYPE = re.compile(r"[A-Z][A-Z0-9_]*\s")
 
 
@@ -127,31 +124,6 @@ def looks_like_carmen(text: str) -> bool:
     return False
 
 
-def read_gzip_text(path: str) -> str:
-    """The text of a gzip-compressed UTF-8 file.
-
-    Raises
-    ------
-    InputError
-        If the file is missing, not gzip, truncated, too large, or not UTF-8 text.
-    """
-    try:
-        with gzip.open(path, "rb") as fh:
-            # Bounded: a small file may inflate to gigabytes.
-            data = fh.read(textio.MAX_INPUT_BYTES + 1)
-    except FileNotFoundError:
-        raise InputError("no such file", path) from None
-    except IsADirectoryError:
-        raise InputError("is a directory, not a file", path) from None
-    except (gzip.BadGzipFile, EOFError, zlib.error) as exc:
-        raise InputError(f"not a valid gzip file ({exc or type(exc).__name__})", path) from None
-    except OSError as exc:
-        raise InputError(exc.strerror or "cannot be read", path) from None
-    except ValueError:  # a NUL byte in the name
-        raise InputError("is not a file name", repr(path)) from None
-    return textio.decode_text(data, path)
-
-
 def _numbers(tokens: list[str], source: str, item: str, what: str) -> np.ndarray:
     try:
         return np.array(tokens, dtype=float)
@@ -219,7 +191,7 @@ def _robotlaser(tokens: list[str], lineno: int, source: str) -> LaserRecord:
     head = _numbers(tokens[2:6], source, item, "laser setting")
     _finite(head, source, item, "start angle, field of view, resolution and max range")
     start, _fov, resolution, max_range = (float(v) for v in head)
-    if abs(start) > _MAX_ANGLE or abs(resolution) > 2 * math.pi:
+    if abs(start) > MAX_ANGLE or abs(resolution) > 2 * math.pi:
         raise InputError("start angle or resolution is out of range (radians expected)", source, item)
     n = _count(tokens[8], source, item, "number of readings")
     if len(tokens) < 10 + n:
@@ -342,7 +314,7 @@ def record_to_scan(
     range_max: float | None,
 ) -> Scan:
     """Build a :class:`Scan` of one record; readings at or above ``range_max`` are no return."""
-    beams: list[_RawBeam] = []
+    beams: list[RawBeam] = []
     warnings: list[str] = []
     for k in range(len(record.ranges)):
         r = float(record.ranges[k])
@@ -350,7 +322,7 @@ def record_to_scan(
         if math.isnan(r) or r <= 0 or too_far:
             warnings.append(f"{source}: line {record.line}: reading {k} ({r:g}) dropped: not a distance")
             continue
-        beams.append(_RawBeam(range=r, angle=float(record.angles[k]), sensor=f"beam{k}"))
+        beams.append(RawBeam(range=r, angle=float(record.angles[k]), sensor=f"beam{k}"))
     if not beams:
         raise InputError("no valid reading in this record", source, f"line {record.line}")
     return build_scan(beams, defaults, range_max=range_max, warnings=warnings)

@@ -7,85 +7,17 @@ A map is reduced to what the solvers need: an array of oriented facets
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 from shapely.geometry import LinearRing, Polygon
 from shapely.validation import explain_validity
 
-from localizer.errors import InputError
-from localizer.io.text import load_yaml, read_text
+from localizer.core.limits import MAX_COORD
+from localizer.core.map import MIN_FACET_LENGTH, Map
+from localizer.errors import InputError, short
 
-_MAX_COORD = 1e7
-#: Shortest facet accepted (m): far below any real wall, far above the solver's
-#: geometric slack (1e-9 m), so that a facet always has a direction.
-MIN_FACET_LENGTH = 1e-6
 _KNOWN_KEYS = {"name", "units", "free_space", "facets", "walls", "landmarks"}
-
-
-@dataclass(frozen=True)
-class Map:
-    """A 2-D map reduced to oriented facets and landmarks.
-
-    Attributes
-    ----------
-    name
-        Map name (from the file, or its stem).
-    facets
-        ``(m, 4)`` float array of ``ax, ay, bx, by``; each reflects on the left of ``A → B``.
-    facet_labels
-        Where each facet came from, e.g. ``"free_space[0].exterior[2]"``.
-    landmark_ids
-        Landmark identifiers, unique.
-    landmarks
-        ``(k, 2)`` float array of landmark positions.
-    """
-
-    name: str
-    facets: np.ndarray
-    facet_labels: tuple[str, ...] = ()
-    landmark_ids: tuple[str, ...] = ()
-    landmarks: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
-
-    @property
-    def bounds(self) -> tuple[float, float, float, float]:
-        """``(xmin, xmax, ymin, ymax)`` of all facets and landmarks."""
-        pts = [self.facets[:, :2], self.facets[:, 2:], self.landmarks]
-        allp = np.concatenate([p.reshape(-1, 2) for p in pts])
-        return (
-            float(allp[:, 0].min()),
-            float(allp[:, 0].max()),
-            float(allp[:, 1].min()),
-            float(allp[:, 1].max()),
-        )
-
-    def landmark_index(self) -> dict[str, int]:
-        """Map from landmark id to its row in :attr:`landmarks`."""
-        return {lid: i for i, lid in enumerate(self.landmark_ids)}
-
-
-def facets_from_segments(segments: np.ndarray, labels: Sequence[str] | None = None) -> np.ndarray:
-    """Turn two-sided wall segments into facet pairs (both orientations).
-
-    Examples
-    --------
-    >>> facets_from_segments(np.array([[0.0, 0, 1, 0]])).tolist()
-    [[0.0, 0.0, 1.0, 0.0], [1.0, 0.0, 0.0, 0.0]]
-    """
-    seg = np.asarray(segments, dtype=float).reshape(-1, 4)
-    out = np.empty((2 * len(seg), 4))
-    out[0::2] = seg
-    out[1::2] = seg[:, [2, 3, 0, 1]]
-    return out
-
-
-def _short(value: Any, limit: int = 40) -> str:
-    """``repr(value)``, cut to ``limit`` characters for a one-line message."""
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _point(value: Any, source: str, item: str) -> tuple[float, float]:
@@ -96,15 +28,15 @@ def _point(value: Any, source: str, item: str) -> tuple[float, float]:
 
 def _coord(value: Any, source: str, item: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(f"{_short(value)} is not a number", source, item)
+        raise InputError(f"{short(value)} is not a number", source, item)
     try:
         v = float(value)
     except OverflowError:  # an integer beyond the float range
-        raise InputError(f"{_short(value)} is too large for a coordinate in metres", source, item) from None
+        raise InputError(f"{short(value)} is too large for a coordinate in metres", source, item) from None
     if not math.isfinite(v):
-        raise InputError(f"{_short(value)} is not a finite number", source, item)
-    if abs(v) > _MAX_COORD:
-        raise InputError(f"{_short(value)} is too large for a coordinate in metres", source, item)
+        raise InputError(f"{short(value)} is not a finite number", source, item)
+    if abs(v) > MAX_COORD:
+        raise InputError(f"{short(value)} is too large for a coordinate in metres", source, item)
     return v
 
 
@@ -175,7 +107,7 @@ def _free_space(value: Any, source: str) -> tuple[list, list[str]]:
             raise InputError("a polygon needs an 'exterior' ring", source, item)
         extra = set(poly) - {"exterior", "holes"}
         if extra:
-            raise InputError(f"unknown key {_short(sorted(extra, key=str)[0])}", source, item)
+            raise InputError(f"unknown key {short(sorted(extra, key=str)[0])}", source, item)
         exterior = _oriented(_ring(poly["exterior"], source, f"{item}.exterior"), ccw=True)
         holes_raw = poly.get("holes") or []
         if not isinstance(holes_raw, list):
@@ -230,8 +162,8 @@ def _walls(value: Any, source: str) -> tuple[list, list[str]]:
             if a == b:
                 raise InputError("wall segment has zero length", source, f"{item}[{k}]")
             if math.hypot(b[0] - a[0], b[1] - a[1]) < MIN_FACET_LENGTH:
-                short = f"wall segment is shorter than {MIN_FACET_LENGTH:g} m"
-                raise InputError(short, source, f"{item}[{k}]")
+                msg = f"wall segment is shorter than {MIN_FACET_LENGTH:g} m"
+                raise InputError(msg, source, f"{item}[{k}]")
             facets.append((*a, *b))
             facets.append((*b, *a))
             labels += [f"{item}[{k}]", f"{item}[{k}]'"]
@@ -250,14 +182,14 @@ def _landmarks(value: Any, source: str) -> tuple[list[str], list[tuple[float, fl
             raise InputError("a landmark needs id, x and y", source, item)
         extra = set(lm) - {"id", "x", "y"}
         if extra:
-            raise InputError(f"unknown key {_short(sorted(extra, key=str)[0])}", source, item)
+            raise InputError(f"unknown key {short(sorted(extra, key=str)[0])}", source, item)
         if isinstance(lm["id"], bool) or not isinstance(lm["id"], (str, int, float)):
             raise InputError("id must be a name or a number", source, item)
         lid = str(lm["id"]).strip()
         if not lid:
             raise InputError("id is empty", source, item)
         if lid in seen:
-            raise InputError(f"duplicate landmark id {_short(lid)}", source, item)
+            raise InputError(f"duplicate landmark id {short(lid)}", source, item)
         seen.add(lid)
         ids.append(lid)
         pts.append((_coord(lm["x"], source, item), _coord(lm["y"], source, item)))
@@ -295,10 +227,10 @@ def map_from_dict(data: Any, source: str = "<map>", default_name: str = "map") -
         raise InputError("a map must be a YAML mapping with free_space/facets/walls", source)
     extra = set(data) - _KNOWN_KEYS
     if extra:
-        raise InputError(f"unknown section {_short(sorted(extra, key=str)[0])}", source)
+        raise InputError(f"unknown section {short(sorted(extra, key=str)[0])}", source)
     units = data.get("units", "m")
     if units not in ("m", "meters", "metres"):
-        raise InputError(f"units {_short(units)} not supported (use m)", source, "units")
+        raise InputError(f"units {short(units)} not supported (use m)", source, "units")
     facets: list = []
     labels: list[str] = []
     for key, reader in (("free_space", _free_space), ("facets", _explicit_facets), ("walls", _walls)):
@@ -311,7 +243,7 @@ def map_from_dict(data: Any, source: str = "<map>", default_name: str = "map") -
         raise InputError("map has neither facets nor landmarks", source)
     name = data.get("name", default_name)
     if isinstance(name, bool) or not isinstance(name, (str, int)):
-        raise InputError(f"must be a string, not {type(name).__name__} {_short(name)}", source, "name")
+        raise InputError(f"must be a string, not {type(name).__name__} {short(name)}", source, "name")
     return Map(
         name=str(name),
         facets=np.array(facets, dtype=float).reshape(-1, 4),
@@ -319,36 +251,6 @@ def map_from_dict(data: Any, source: str = "<map>", default_name: str = "map") -
         landmark_ids=tuple(ids),
         landmarks=np.array(pts, dtype=float).reshape(-1, 2),
     )
-
-
-def load_map(path: str | Path, stdin_text: str | None = None) -> Map:
-    """Read and validate a map (``-`` for standard input).
-
-    A file named ``*.csv``, or whose first line is a header naming
-    ``x1,y1,x2,y2``, is a list of two-sided wall segments
-    (:mod:`localizer.io.segments`); anything else is the map YAML of SPEC.md.
-
-    Raises
-    ------
-    InputError
-        If the file cannot be read or is not a valid map.
-    """
-    # Imported here: segments_io builds on this module.
-    from localizer.io.segments import looks_like_segments_csv, map_from_segments_csv
-
-    text, source = read_text(path, stdin_text)
-    if not text.strip():
-        raise InputError("file is empty", source)
-    stem = Path(source).stem if source != "<stdin>" else "map"
-    if Path(source).suffix.lower() == ".csv" or looks_like_segments_csv(text):
-        return map_from_segments_csv(text, source, name=stem)
-    data = load_yaml(text, source)
-    if isinstance(data, dict) and "image" in data and not set(data) & {"free_space", "facets", "walls"}:
-        raise InputError(
-            "this is a ROS map_server grid (key 'image'): turn it into facets first (localize map import)",
-            source,
-        )
-    return map_from_dict(data, source, default_name=stem)
 
 
 def map_to_dict(m: Map) -> dict[str, Any]:

@@ -31,15 +31,16 @@ from typing import Any
 import numpy as np
 import shapely
 
-from localizer.errors import InputError
-from localizer.io.mapfile import Map, load_map, load_yaml, read_text
+from localizer.core.limits import MAX_COORD
+from localizer.core.map import Map
+from localizer.errors import InputError, short
+from localizer.io.text import load_yaml, read_text
 
 _REQUIRED_KEYS = ("image", "resolution", "origin", "occupied_thresh", "free_thresh")
 _MODES = ("trinary", "scale", "raw")
 _WHITESPACE = b" \t\r\n\x0b\x0c"
 # 10,000 x 10,000 cells (500 m at 5 cm): above building maps, and an import stays within a few GB.
 _MAX_CELLS = 100_000_000
-_MAX_COORD = 1e7
 # Cell sizes (m) beyond these are not a map of a building: a grid of them would
 # trace facets shorter than a micron, or larger than the coordinate range.
 _MIN_RESOLUTION = 1e-4
@@ -148,20 +149,14 @@ class ImportReport:
 
 def _finite(value: Any, source: str, item: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(f"{_short(value)} is not a finite number", source, item)
+        raise InputError(f"{short(value)} is not a finite number", source, item)
     try:
         v = float(value)
     except OverflowError:  # an integer beyond the float range
         v = math.inf
     if not math.isfinite(v):
-        raise InputError(f"{_short(value)} is not a finite number", source, item)
+        raise InputError(f"{short(value)} is not a finite number", source, item)
     return v
-
-
-def _short(value: Any, limit: int = 40) -> str:
-    """``repr(value)``, cut to ``limit`` characters for a one-line message."""
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def is_ros_map_document(doc: Any) -> bool:
@@ -214,7 +209,7 @@ def parse_ros_map_yaml(doc: Any, source: str, base_dir: str | Path) -> RosMapInf
         raise InputError("must be the image file name", source, "image")
     resolution = _finite(doc["resolution"], source, "resolution")
     if resolution <= 0:
-        raise InputError(f"{_short(doc['resolution'])} must be positive", source, "resolution")
+        raise InputError(f"{short(doc['resolution'])} must be positive", source, "resolution")
     if not _MIN_RESOLUTION <= resolution <= _MAX_RESOLUTION:
         raise InputError(
             f"{resolution:g} m per cell is out of range ({_MIN_RESOLUTION:g} to {_MAX_RESOLUTION:g})",
@@ -225,25 +220,25 @@ def parse_ros_map_yaml(doc: Any, source: str, base_dir: str | Path) -> RosMapInf
     if not isinstance(origin, list) or len(origin) != 3:
         raise InputError("must be [x, y, yaw]", source, "origin")
     ox, oy, yaw = (_finite(v, source, "origin") for v in origin)
-    if max(abs(ox), abs(oy)) > _MAX_COORD:
+    if max(abs(ox), abs(oy)) > MAX_COORD:
         raise InputError("too large for a position in metres", source, "origin")
     thresholds = {}
     for key in ("occupied_thresh", "free_thresh"):
         thresholds[key] = _finite(doc[key], source, key)
         if not 0.0 <= thresholds[key] <= 1.0:
-            raise InputError(f"{_short(doc[key])} is not in [0, 1]", source, key)
+            raise InputError(f"{short(doc[key])} is not in [0, 1]", source, key)
     if thresholds["free_thresh"] > thresholds["occupied_thresh"]:
         raise InputError(
-            f"{_short(doc['free_thresh'])} is above occupied_thresh {_short(doc['occupied_thresh'])}",
+            f"{short(doc['free_thresh'])} is above occupied_thresh {short(doc['occupied_thresh'])}",
             source,
             "free_thresh",
         )
     negate = doc.get("negate", 0)
     if negate not in (0, 1):
-        raise InputError(f"{_short(negate)} is not 0 or 1", source, "negate")
+        raise InputError(f"{short(negate)} is not 0 or 1", source, "negate")
     mode = doc.get("mode", "trinary")
     if mode not in _MODES:
-        raise InputError(f"{_short(mode)} is not one of {', '.join(_MODES)}", source, "mode")
+        raise InputError(f"{short(mode)} is not one of {', '.join(_MODES)}", source, "mode")
     path = Path(image)
     if not path.is_absolute():
         path = Path(base_dir) / path
@@ -708,32 +703,3 @@ def import_ros_map(
     return import_ros_map_document(doc, source, base_dir, tolerance, min_cells=min_cells, inset=inset)
 
 
-def load_any_map(
-    path: str, tolerance: float | None = None, *, min_cells: int = 1, inset: float = 0.0
-) -> tuple[Map, ImportReport | None, str]:
-    """Read a map in any supported form: map YAML, segment CSV or ROS map YAML.
-
-    ``tolerance``, ``min_cells`` and ``inset`` apply to ROS maps (see
-    :func:`import_ros_map`).
-
-    Returns
-    -------
-    map, report, kind
-        The map, the import report (ROS maps only, else ``None``) and the kind
-        of input: ``"yaml"``, ``"segments-csv"`` or ``"ros-map"``.
-    """
-    from localizer.io.segments import looks_like_segments_csv
-
-    text, source = read_text(path)
-    stdin_text = text if source == "<stdin>" else None
-    if Path(source).suffix.lower() == ".csv" or looks_like_segments_csv(text):
-        return load_map(path, stdin_text), None, "segments-csv"
-    if text.strip():
-        doc = load_yaml(text, source)
-        if is_ros_map_document(doc):
-            base_dir = Path(source).parent if source != "<stdin>" else Path.cwd()
-            m, report = import_ros_map_document(
-                doc, source, base_dir, tolerance, min_cells=min_cells, inset=inset
-            )
-            return m, report, "ros-map"
-    return load_map(path, stdin_text), None, "yaml"

@@ -12,13 +12,11 @@ import io
 import json
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
 from typing import Any
 
-import numpy as np
-
-from localizer.core.bounds import RangeErrorModel
-from localizer.errors import InputError
+from localizer.core.limits import MAX_ANGLE, MAX_BEAMS, MAX_MOUNT, MAX_RANGE
+from localizer.core.scan import BeamDefaults, RawBeam, Scan, build_scan
+from localizer.errors import InputError, short
 
 _CSV_COLUMNS = {
     "range",
@@ -31,136 +29,6 @@ _CSV_COLUMNS = {
     "range_error",
     "sensor",
 }
-#: Largest range reading accepted (m).
-MAX_RANGE = 1e6
-#: Most beams in one scan: ten times a dense 3-D lidar ring, and a bound on the solver's memory.
-MAX_BEAMS = 100_000
-#: Largest sensor mount offset from the robot's centre (m).
-MAX_MOUNT = 1e3
-_MAX_ANGLE = 1e4  # rad: beyond this an angle has no precision left worth the name
-
-
-@dataclass(frozen=True)
-class BeamDefaults:
-    """Values for what a scan file does not say, per beam.
-
-    Attributes
-    ----------
-    range_error
-        Bound model ``δ = absolute + relative · d`` used where a beam has no ``range_error``.
-    beam_width
-        Full aperture ``2γ`` in radians, where a beam has no ``beam_width_*``.
-    angle_error
-        Extra uncertainty on each beam's direction (radians), added to ``γ``.
-    """
-
-    range_error: RangeErrorModel = field(default_factory=lambda: RangeErrorModel(0.0, 0.02))
-    beam_width: float = math.radians(20.0)
-    angle_error: float = 0.0
-
-
-@dataclass(frozen=True)
-class Scan:
-    """A set of range readings taken at one pose.
-
-    Attributes
-    ----------
-    ranges
-        ``(n,)`` measured distances; ``inf`` for a beam with no return.
-    angles
-        ``(n,)`` beam directions ``α`` in the robot frame (rad).
-    mounts
-        ``(n, 2)`` sensor positions in the robot frame (m).
-    half_widths
-        ``(n,)`` beam half-apertures ``γ`` (rad), angle uncertainty included.
-    range_errors
-        ``(n,)`` absolute bounds ``δ`` (m); ``nan`` for no-return beams.
-    sensors
-        Names echoed in outputs.
-    range_max
-        Maximum range of the sensor, when known.
-    warnings
-        Readings dropped as invalid, one message each.
-    """
-
-    ranges: np.ndarray
-    angles: np.ndarray
-    mounts: np.ndarray
-    half_widths: np.ndarray
-    range_errors: np.ndarray
-    sensors: tuple[str, ...] = ()
-    range_max: float | None = None
-    warnings: tuple[str, ...] = ()
-
-    def __post_init__(self) -> None:
-        if not self.sensors:
-            object.__setattr__(self, "sensors", tuple(f"beam{k}" for k in range(len(self.ranges))))
-
-    def __len__(self) -> int:
-        return len(self.ranges)
-
-    @property
-    def has_return(self) -> np.ndarray:
-        """Boolean mask of the beams that returned an echo."""
-        return np.isfinite(self.ranges)
-
-    def subset(self, mask: np.ndarray) -> Scan:
-        """The scan restricted to the beams selected by ``mask``."""
-        idx = np.flatnonzero(mask)
-        return replace(
-            self,
-            ranges=self.ranges[idx],
-            angles=self.angles[idx],
-            mounts=self.mounts[idx],
-            half_widths=self.half_widths[idx],
-            range_errors=self.range_errors[idx],
-            sensors=tuple(self.sensors[i] for i in idx),
-        )
-
-
-@dataclass
-class _RawBeam:
-    range: float
-    angle: float
-    x: float = 0.0
-    y: float = 0.0
-    beam_width: float | None = None
-    range_error: float | None = None
-    sensor: str | None = None
-
-
-def build_scan(
-    beams: Sequence[_RawBeam],
-    defaults: BeamDefaults,
-    range_max: float | None = None,
-    warnings: Sequence[str] = (),
-) -> Scan:
-    """Assemble a :class:`Scan`, filling in per-beam defaults."""
-    n = len(beams)
-    ranges = np.array([b.range for b in beams], dtype=float).reshape(n)
-    finite = np.isfinite(ranges)
-    if range_max is not None:
-        # REP 117: a reading at or above range_max is "no return", not a distance.
-        finite &= ranges < range_max
-        ranges = np.where(finite, ranges, np.inf)
-    width = np.array(
-        [defaults.beam_width if b.beam_width is None else b.beam_width for b in beams], dtype=float
-    ).reshape(n)
-    err = np.array(
-        [defaults.range_error.bound(b.range) if b.range_error is None else b.range_error for b in beams],
-        dtype=float,
-    ).reshape(n)
-    err = np.where(finite, err, np.nan)
-    return Scan(
-        ranges=ranges,
-        angles=np.array([b.angle for b in beams], dtype=float).reshape(n),
-        mounts=np.array([(b.x, b.y) for b in beams], dtype=float).reshape(n, 2),
-        half_widths=width / 2.0 + defaults.angle_error,
-        range_errors=err,
-        sensors=tuple(b.sensor if b.sensor is not None else f"beam{k}" for k, b in enumerate(beams)),
-        range_max=range_max,
-        warnings=tuple(warnings),
-    )
 
 
 def _field_number(text: Any, source: str, item: str, name: str, allow_missing: bool) -> float | None:
@@ -175,37 +43,37 @@ def _field_number(text: Any, source: str, item: str, name: str, allow_missing: b
     except OverflowError:  # an integer beyond the float range
         value = math.inf if text > 0 else -math.inf
     except (TypeError, ValueError):
-        raise InputError(f"{name} {_short(text)} is not a number", source, item) from None
+        raise InputError(f"{name} {short(text)} is not a number", source, item) from None
     return value
 
 
-def _check_beam(raw: dict[str, Any], source: str, item: str) -> _RawBeam:
-    """Validate one beam record (CSV row or JSON object) into a :class:`_RawBeam`."""
+def _check_beam(raw: dict[str, Any], source: str, item: str) -> RawBeam:
+    """Validate one beam record (CSV row or JSON object) into a :class:`RawBeam`."""
     if "range" not in raw:
         raise InputError("range is missing", source, item)
     rng = _field_number(raw.get("range"), source, item, "range", allow_missing=True)
     rng = math.inf if rng is None or math.isnan(rng) else rng
     if rng < 0:
-        raise InputError(f"range {_short(raw['range'])} is negative", source, item)
+        raise InputError(f"range {short(raw['range'])} is negative", source, item)
     if math.isfinite(rng) and rng > MAX_RANGE:
-        raise InputError(f"range {_short(raw['range'])} is too large", source, item)
+        raise InputError(f"range {short(raw['range'])} is too large", source, item)
     has_deg, has_rad = raw.get("angle_deg") is not None, raw.get("angle_rad") is not None
     if has_deg == has_rad:
         raise InputError("give exactly one of angle_deg and angle_rad", source, item)
     key = "angle_deg" if has_deg else "angle_rad"
     angle = _field_number(raw[key], source, item, key, allow_missing=False)
     assert angle is not None
-    if not math.isfinite(angle) or abs(angle) > _MAX_ANGLE:
-        raise InputError(f"{key} {_short(raw[key])} is not a finite angle", source, item)
+    if not math.isfinite(angle) or abs(angle) > MAX_ANGLE:
+        raise InputError(f"{key} {short(raw[key])} is not a finite angle", source, item)
     angle = math.radians(angle) if has_deg else angle
     values: dict[str, float | None] = {}
     for name in ("x", "y", "range_error", "beam_width_deg", "beam_width_rad"):
         v = _field_number(raw.get(name), source, item, name, allow_missing=True)
         if v is not None and not math.isfinite(v):
-            raise InputError(f"{name} {_short(raw[name])} is not a finite number", source, item)
+            raise InputError(f"{name} {short(raw[name])} is not a finite number", source, item)
         limit = MAX_MOUNT if name in ("x", "y") else MAX_RANGE
         if v is not None and abs(v) > limit:
-            raise InputError(f"{name} {_short(raw[name])} is out of range (at most {limit:g})", source, item)
+            raise InputError(f"{name} {short(raw[name])} is out of range (at most {limit:g})", source, item)
         values[name] = v
     if values["beam_width_deg"] is not None and values["beam_width_rad"] is not None:
         raise InputError("give at most one of beam_width_deg and beam_width_rad", source, item)
@@ -215,11 +83,11 @@ def _check_beam(raw: dict[str, Any], source: str, item: str) -> _RawBeam:
     if width is not None and not 0 <= width < math.pi:
         raise InputError("beam width must be in [0, 180) degrees", source, item)
     if values["range_error"] is not None and values["range_error"] < 0:
-        raise InputError(f"range_error {_short(raw['range_error'])} is negative", source, item)
+        raise InputError(f"range_error {short(raw['range_error'])} is negative", source, item)
     sensor = raw.get("sensor")
     if isinstance(sensor, (dict, list)):
         raise InputError("sensor must be a name", source, item)
-    return _RawBeam(
+    return RawBeam(
         range=rng,
         angle=angle,
         x=values["x"] or 0.0,
@@ -337,7 +205,7 @@ def _laserscan(doc: dict[str, Any], source: str, defaults: BeamDefaults) -> Scan
     if abs(inc) > 2 * math.pi:
         raise InputError(f"{inc!r} rad is more than a turn", source, "angle_increment")
     last = angle_min + (len(ranges) - 1) * inc
-    if max(abs(angle_min), abs(last)) > _MAX_ANGLE:
+    if max(abs(angle_min), abs(last)) > MAX_ANGLE:
         raise InputError(f"beam angles reach {max(abs(angle_min), abs(last)):.3g} rad", source, "angle_min")
     if "angle_max" in doc:
         angle_max = _json_number(doc, "angle_max", source)
@@ -357,7 +225,7 @@ def _laserscan(doc: dict[str, Any], source: str, defaults: BeamDefaults) -> Scan
         if isinstance(r, str) and r.strip().lower() in ("inf", "+inf", "infinity", "-inf", "nan"):
             r = float(r)
         if isinstance(r, bool) or not isinstance(r, (int, float)):
-            raise InputError(f"{_short(r)} is not a number", source, item)
+            raise InputError(f"{short(r)} is not a number", source, item)
         if isinstance(r, int) and abs(r) > MAX_RANGE:  # an integer reading, maybe beyond floats
             r = 2 * MAX_RANGE if r > 0 else -2 * MAX_RANGE
         r = float(r)
@@ -368,8 +236,8 @@ def _laserscan(doc: dict[str, Any], source: str, defaults: BeamDefaults) -> Scan
             warnings.append(f"{source}: {item}: reading below range_min dropped")
             continue
         if math.isfinite(r) and r > MAX_RANGE and (range_max is None or r < range_max):
-            raise InputError(f"{_short(ranges[k])} is too large for a range in metres", source, item)
-        beam = _RawBeam(range=r, angle=angle_min + k * inc)
+            raise InputError(f"{short(ranges[k])} is too large for a range in metres", source, item)
+        beam = RawBeam(range=r, angle=angle_min + k * inc)
         beams.append(beam)
     if not beams:
         raise InputError("no valid readings", source, "ranges")
@@ -379,7 +247,7 @@ def _laserscan(doc: dict[str, Any], source: str, defaults: BeamDefaults) -> Scan
 def _json_number(doc: dict[str, Any], key: str, source: str) -> float:
     v = doc[key]
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(_as_float(v)):
-        raise InputError(f"{_short(v)} is not a finite number", source, key)
+        raise InputError(f"{short(v)} is not a finite number", source, key)
     return float(v)
 
 
@@ -389,12 +257,6 @@ def _as_float(v: int | float) -> float:
         return float(v)
     except OverflowError:
         return math.inf
-
-
-def _short(value: Any, limit: int = 40) -> str:
-    """``repr(value)``, cut to ``limit`` characters for a one-line message."""
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _json_kind(doc: Any) -> str:
@@ -445,75 +307,6 @@ def parse_scan_json(text: str, source: str, defaults: BeamDefaults) -> Scan:
             raise InputError(f"unknown field {sorted(extra)[0]!r}", source, item)
         beams.append(_check_beam(b, source, item))
     return build_scan(beams, defaults)
-
-
-def parse_scan(
-    text: str,
-    source: str,
-    defaults: BeamDefaults,
-    *,
-    index: int | None = None,
-    time: float | None = None,
-) -> Scan:
-    """Parse a scan: a CARMEN log, JSON if it starts with ``{``, CSV otherwise.
-
-    A text whose first line (after ``#`` comments and blank lines) begins with
-    an upper-case record type followed by a space (``FLASER``, ``ROBOTLASER1``,
-    ``PARAM``, ``ODOM``, ...) is a CARMEN log: ``index`` (0-based, among its
-    laser records) or ``time`` (the nearest logger timestamp) selects the
-    record, the first by default; see :mod:`localizer.io.carmen`.
-
-    Examples
-    --------
-    >>> s = parse_scan("PARAM a 1 h 0\\nFLASER 2 1.5 2 0 0 0 0 0 0 1 h 1\\n", "t.log", BeamDefaults())
-    >>> s.ranges.tolist()
-    [1.5, 2.0]
-    >>> parse_scan("range,angle_deg\\n1,0\\n", "s.csv", BeamDefaults(), index=3)
-    Traceback (most recent call last):
-    ...
-    localizer.errors.InputError: s.csv: a record index or time only selects a scan in a CARMEN log
-    """
-    # Imported here: carmen builds on this module.
-    from localizer.io.carmen import looks_like_carmen, parse_carmen
-
-    if not text.strip():
-        raise InputError("file is empty", source)
-    if looks_like_carmen(text):
-        return parse_carmen(text, source, defaults, index=index, time=time)[0]
-    if index is not None or time is not None:
-        raise InputError("a record index or time only selects a scan in a CARMEN log", source)
-    if text.lstrip().startswith(("{", "[")):
-        return parse_scan_json(text, source, defaults)
-    return parse_scan_csv(text, source, defaults)
-
-
-def load_scan(
-    path: str,
-    defaults: BeamDefaults,
-    stdin_text: str | None = None,
-    *,
-    index: int | None = None,
-    time: float | None = None,
-) -> Scan:
-    """Read a scan file (``-`` for standard input).
-
-    A name ending in ``.gz`` is gunzipped first; a name ending in ``.log`` or
-    ``.log.gz`` is read as a CARMEN log whatever its first line. ``index`` and
-    ``time`` select a record of a CARMEN log (see :func:`parse_scan`).
-    """
-    from localizer.io.carmen import parse_carmen, read_gzip_text
-    from localizer.io.mapfile import read_text
-
-    name = str(path)
-    if name != "-" and name.endswith(".gz"):
-        text, source = read_gzip_text(name), name
-    else:
-        text, source = read_text(path, stdin_text)
-    if name.endswith((".log", ".log.gz")):
-        if not text.strip():
-            raise InputError("file is empty", source)
-        return parse_carmen(text, source, defaults, index=index, time=time)[0]
-    return parse_scan(text, source, defaults, index=index, time=time)
 
 
 def scan_to_csv(scan: Scan) -> str:

@@ -14,11 +14,11 @@ import math
 
 import numpy as np
 
+from localizer.core.limits import MAX_COORD
+from localizer.core.map import Map, facets_from_segments
 from localizer.errors import InputError
-from localizer.io.mapfile import Map, facets_from_segments
 
 SEGMENT_COLUMNS = ("x1", "y1", "x2", "y2")
-_MAX_COORD = 1e7
 
 
 def _data_lines(text: str) -> list[tuple[int, str]]:
@@ -55,7 +55,7 @@ def _number(cell: str, source: str, item: str, column: str) -> float:
         raise InputError(f"{column} {cell.strip()!r} is not a number", source, item) from None
     if not math.isfinite(value):
         raise InputError(f"{column} {cell.strip()!r} is not a finite number", source, item)
-    if abs(value) > _MAX_COORD:
+    if abs(value) > MAX_COORD:
         raise InputError(f"{column} {cell.strip()!r} is too large for a coordinate in metres", source, item)
     return value
 

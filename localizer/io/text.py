@@ -8,8 +8,10 @@ file for anything else.
 
 from __future__ import annotations
 
+import gzip
 import re
 import sys
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -175,3 +177,28 @@ def load_yaml(text: str, source: str) -> Any:
         raise InputError(f"invalid YAML: {' '.join(str(exc).split())[:120]}", source) from None
     except RecursionError:
         raise InputError("invalid YAML: nested too deeply", source) from None
+
+
+def read_gzip_text(path: str) -> str:
+    """The text of a gzip-compressed UTF-8 file.
+
+    Raises
+    ------
+    InputError
+        If the file is missing, not gzip, truncated, too large, or not UTF-8 text.
+    """
+    try:
+        with gzip.open(path, "rb") as fh:
+            # Bounded: a small file may inflate to gigabytes.
+            data = fh.read(MAX_INPUT_BYTES + 1)
+    except FileNotFoundError:
+        raise InputError("no such file", path) from None
+    except IsADirectoryError:
+        raise InputError("is a directory, not a file", path) from None
+    except (gzip.BadGzipFile, EOFError, zlib.error) as exc:
+        raise InputError(f"not a valid gzip file ({exc or type(exc).__name__})", path) from None
+    except OSError as exc:
+        raise InputError(exc.strerror or "cannot be read", path) from None
+    except ValueError:  # a NUL byte in the name
+        raise InputError("is not a file name", repr(path)) from None
+    return decode_text(data, path)

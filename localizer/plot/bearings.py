@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from localizer.bearings.solve import BearingSolution
-from localizer.io.mapfile import Map
+from localizer.core.map import Map
 from localizer.plot.common import draw_map, draw_pose, new_figure, save_svg
 
 #: Radius of the 95 % confidence ellipse of a 2-D Gaussian, in standard deviations.

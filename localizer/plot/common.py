@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from localizer.io.mapfile import Map
+from localizer.core.map import Map
 from localizer.io.outputs import write_text_atomic
 
 

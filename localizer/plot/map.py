@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from localizer.io.mapfile import Map
+from localizer.core.map import Map
 from localizer.io.outputs import write_text_atomic
 from localizer.plot.common import draw_map, new_figure, svg_text
 

@@ -7,9 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from localizer.io.mapfile import Map
+from localizer.core.map import Map
+from localizer.core.scan import Scan
 from localizer.io.outputs import write_text_atomic
-from localizer.io.scanfile import Scan
 from localizer.plot.common import draw_map, draw_pose, new_figure, svg_text
 from localizer.ranges.pipeline import RangeLocalization
 from localizer.simulate.ranges import SensorLayout, world_beams

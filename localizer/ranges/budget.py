@@ -18,8 +18,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from localizer.core.scan import Scan
 from localizer.errors import InputError
-from localizer.io.scanfile import Scan
 from localizer.ranges.solver import SiviaOptions
 
 #: Peak memory a run may use (bytes), all included.

@@ -7,8 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from localizer.core.angles import wrap_turn, wrap_turn_float
+from localizer.core.scan import Scan
 from localizer.geometry.distfield import FacetGrid
-from localizer.io.scanfile import Scan
 from localizer.ranges.components import label_touching
 from localizer.ranges.paving import Paving
 from localizer.ranges.pointcheck import explain

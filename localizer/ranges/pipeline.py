@@ -9,8 +9,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from localizer.core.bounds import Domain
-from localizer.io.mapfile import Map
-from localizer.io.scanfile import Scan
+from localizer.core.map import Map
+from localizer.core.scan import Scan
 from localizer.ranges.budget import plan
 from localizer.ranges.hypotheses import Hypothesis, find_hypotheses
 from localizer.ranges.paving import Paving

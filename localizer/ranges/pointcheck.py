@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from localizer.core.scan import Scan
 from localizer.geometry.distfield import FacetGrid
-from localizer.io.scanfile import Scan
 
 
 def sector_hits(

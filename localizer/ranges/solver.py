@@ -21,11 +21,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from localizer.core.scan import Scan
 from localizer.errors import InputError
 from localizer.geometry import interval as iv
 from localizer.geometry.distfield import DistanceField, FacetGrid, point_segment_distance
 from localizer.geometry.interval import Interval
-from localizer.io.scanfile import Scan
 from localizer.ranges import cellgrid
 from localizer.ranges.paving import Paving, SolveStats
 from localizer.ranges.sector import (

@@ -13,8 +13,8 @@ import math
 import numpy as np
 
 from localizer.core.angles import wrap_angle
+from localizer.core.map import Map
 from localizer.errors import InputError
-from localizer.io.mapfile import Map
 
 #: A simulated outlier lies at least this far from the true bearing (rad), and
 #: at least ten standard deviations, so that it is wrong, not merely noisy.

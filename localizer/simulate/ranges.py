@@ -14,9 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from localizer.core.bounds import RangeErrorModel
+from localizer.core.scan import Scan
 from localizer.errors import InputError
 from localizer.geometry.raycast import cast_rays, nearest_in_cone
-from localizer.io.scanfile import Scan
 
 
 @dataclass(frozen=True)

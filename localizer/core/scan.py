@@ -1,0 +1,136 @@
+"""Range scans as plain data: the beams of one reading set, with per-beam bounds."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from localizer.core.bounds import RangeErrorModel
+
+
+@dataclass(frozen=True)
+class BeamDefaults:
+    """Values for what a scan file does not say, per beam.
+
+    Attributes
+    ----------
+    range_error
+        Bound model ``δ = absolute + relative · d`` used where a beam has no ``range_error``.
+    beam_width
+        Full aperture ``2γ`` in radians, where a beam has no ``beam_width_*``.
+    angle_error
+        Extra uncertainty on each beam's direction (radians), added to ``γ``.
+    """
+
+    range_error: RangeErrorModel = field(default_factory=lambda: RangeErrorModel(0.0, 0.02))
+    beam_width: float = math.radians(20.0)
+    angle_error: float = 0.0
+
+
+@dataclass(frozen=True)
+class Scan:
+    """A set of range readings taken at one pose.
+
+    Attributes
+    ----------
+    ranges
+        ``(n,)`` measured distances; ``inf`` for a beam with no return.
+    angles
+        ``(n,)`` beam directions ``α`` in the robot frame (rad).
+    mounts
+        ``(n, 2)`` sensor positions in the robot frame (m).
+    half_widths
+        ``(n,)`` beam half-apertures ``γ`` (rad), angle uncertainty included.
+    range_errors
+        ``(n,)`` absolute bounds ``δ`` (m); ``nan`` for no-return beams.
+    sensors
+        Names echoed in outputs.
+    range_max
+        Maximum range of the sensor, when known.
+    warnings
+        Readings dropped as invalid, one message each.
+    """
+
+    ranges: np.ndarray
+    angles: np.ndarray
+    mounts: np.ndarray
+    half_widths: np.ndarray
+    range_errors: np.ndarray
+    sensors: tuple[str, ...] = ()
+    range_max: float | None = None
+    warnings: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not self.sensors:
+            object.__setattr__(self, "sensors", tuple(f"beam{k}" for k in range(len(self.ranges))))
+
+    def __len__(self) -> int:
+        return len(self.ranges)
+
+    @property
+    def has_return(self) -> np.ndarray:
+        """Boolean mask of the beams that returned an echo."""
+        return np.isfinite(self.ranges)
+
+    def subset(self, mask: np.ndarray) -> Scan:
+        """The scan restricted to the beams selected by ``mask``."""
+        idx = np.flatnonzero(mask)
+        return replace(
+            self,
+            ranges=self.ranges[idx],
+            angles=self.angles[idx],
+            mounts=self.mounts[idx],
+            half_widths=self.half_widths[idx],
+            range_errors=self.range_errors[idx],
+            sensors=tuple(self.sensors[i] for i in idx),
+        )
+
+
+@dataclass
+class RawBeam:
+    """One reading as a file gives it; ``None`` where the file leaves a value to the defaults."""
+
+    range: float
+    angle: float
+    x: float = 0.0
+    y: float = 0.0
+    beam_width: float | None = None
+    range_error: float | None = None
+    sensor: str | None = None
+
+
+def build_scan(
+    beams: Sequence[RawBeam],
+    defaults: BeamDefaults,
+    range_max: float | None = None,
+    warnings: Sequence[str] = (),
+) -> Scan:
+    """Assemble a :class:`Scan`, filling in per-beam defaults."""
+    n = len(beams)
+    ranges = np.array([b.range for b in beams], dtype=float).reshape(n)
+    finite = np.isfinite(ranges)
+    if range_max is not None:
+        # REP 117: a reading at or above range_max is "no return", not a distance.
+        finite &= ranges < range_max
+        ranges = np.where(finite, ranges, np.inf)
+    width = np.array(
+        [defaults.beam_width if b.beam_width is None else b.beam_width for b in beams], dtype=float
+    ).reshape(n)
+    err = np.array(
+        [defaults.range_error.bound(b.range) if b.range_error is None else b.range_error for b in beams],
+        dtype=float,
+    ).reshape(n)
+    err = np.where(finite, err, np.nan)
+    return Scan(
+        ranges=ranges,
+        angles=np.array([b.angle for b in beams], dtype=float).reshape(n),
+        mounts=np.array([(b.x, b.y) for b in beams], dtype=float).reshape(n, 2),
+        half_widths=width / 2.0 + defaults.angle_error,
+        range_errors=err,
+        sensors=tuple(b.sensor if b.sensor is not None else f"beam{k}" for k, b in enumerate(beams)),
+        range_max=range_max,
+        warnings=tuple(warnings),
+    )

@@ -1,0 +1,149 @@
+"""The one place that recognises what a file is, for every command.
+
+A map is a map YAML (SPEC.md), a segment CSV or a ROS map_server grid; a scan
+is a scan CSV, a scan or LaserScan JSON object, or a record of a CARMEN log.
+Each format's reader lives in its own module; this one only picks the reader.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from localizer.core.map import Map
+from localizer.core.scan import BeamDefaults, Scan
+from localizer.errors import InputError
+from localizer.io.carmen import looks_like_carmen, parse_carmen
+from localizer.io.mapfile import map_from_dict
+from localizer.io.rosgrid import ImportReport, import_ros_map_document, is_ros_map_document
+from localizer.io.scanfile import parse_scan_csv, parse_scan_json
+from localizer.io.segments import looks_like_segments_csv, map_from_segments_csv
+from localizer.io.text import load_yaml, read_gzip_text, read_text
+
+#: What a map file was: its kind as :func:`load_map_report` names it.
+MAP_KINDS = ("yaml", "segments-csv", "ros-map")
+
+
+@dataclass(frozen=True)
+class GridImport:
+    """How a ROS occupancy grid becomes facets (see :func:`localizer.io.rosgrid.import_ros_map`).
+
+    Attributes
+    ----------
+    tolerance
+        How far (m) facets may stray from the cell boundary; ``None`` for one cell.
+    min_cells
+        Occupied regions of fewer cells are left out.
+    inset
+        Facets move this far (m) into the occupied cells.
+    """
+
+    tolerance: float | None = None
+    min_cells: int = 1
+    inset: float = 0.0
+
+
+def load_map_report(
+    path: str | Path, stdin_text: str | None = None, grid: GridImport | None = None
+) -> tuple[Map, ImportReport | None, str]:
+    """Read a map in any supported form (``-`` for standard input).
+
+    A file named ``*.csv``, or whose first line is a header naming
+    ``x1,y1,x2,y2``, is a list of two-sided wall segments; a YAML document with
+    an ``image`` key is a ROS map_server grid, traced into facets as ``grid``
+    says; anything else is the map YAML of SPEC.md.
+
+    Returns
+    -------
+    map, report, kind
+        The map, the import report (ROS grids only, else ``None``) and the kind
+        of input, one of :data:`MAP_KINDS`.
+
+    Raises
+    ------
+    InputError
+        If the file cannot be read or is not a valid map.
+    """
+    text, source = read_text(path, stdin_text)
+    if not text.strip():
+        raise InputError("file is empty", source)
+    stem = Path(source).stem if source != "<stdin>" else "map"
+    if Path(source).suffix.lower() == ".csv" or looks_like_segments_csv(text):
+        return map_from_segments_csv(text, source, name=stem), None, "segments-csv"
+    doc = load_yaml(text, source)
+    if is_ros_map_document(doc):
+        g = grid or GridImport()
+        base_dir = Path(source).parent if source != "<stdin>" else Path.cwd()
+        m, report = import_ros_map_document(
+            doc, source, base_dir, g.tolerance, min_cells=g.min_cells, inset=g.inset
+        )
+        return m, report, "ros-map"
+    return map_from_dict(doc, source, default_name=stem), None, "yaml"
+
+
+def load_map(path: str | Path, stdin_text: str | None = None, grid: GridImport | None = None) -> Map:
+    """Read and validate a map in any supported form; see :func:`load_map_report`."""
+    return load_map_report(path, stdin_text, grid)[0]
+
+
+def parse_scan(
+    text: str,
+    source: str,
+    defaults: BeamDefaults,
+    *,
+    index: int | None = None,
+    time: float | None = None,
+) -> Scan:
+    """Parse a scan: a CARMEN log, JSON if it starts with ``{``, CSV otherwise.
+
+    A text whose first line (after ``#`` comments and blank lines) begins with
+    an upper-case record type followed by a space (``FLASER``, ``ROBOTLASER1``,
+    ``PARAM``, ``ODOM``, ...) is a CARMEN log: ``index`` (0-based, among its
+    laser records) or ``time`` (the nearest logger timestamp) selects the
+    record, the first by default; see :mod:`localizer.io.carmen`.
+
+    Examples
+    --------
+    >>> s = parse_scan("PARAM a 1 h 0\\nFLASER 2 1.5 2 0 0 0 0 0 0 1 h 1\\n", "t.log", BeamDefaults())
+    >>> s.ranges.tolist()
+    [1.5, 2.0]
+    >>> parse_scan("range,angle_deg\\n1,0\\n", "s.csv", BeamDefaults(), index=3)
+    Traceback (most recent call last):
+    ...
+    localizer.errors.InputError: s.csv: a record index or time only selects a scan in a CARMEN log
+    """
+    if not text.strip():
+        raise InputError("file is empty", source)
+    if looks_like_carmen(text):
+        return parse_carmen(text, source, defaults, index=index, time=time)[0]
+    if index is not None or time is not None:
+        raise InputError("a record index or time only selects a scan in a CARMEN log", source)
+    if text.lstrip().startswith(("{", "[")):
+        return parse_scan_json(text, source, defaults)
+    return parse_scan_csv(text, source, defaults)
+
+
+def load_scan(
+    path: str,
+    defaults: BeamDefaults,
+    stdin_text: str | None = None,
+    *,
+    index: int | None = None,
+    time: float | None = None,
+) -> Scan:
+    """Read a scan file (``-`` for standard input).
+
+    A name ending in ``.gz`` is gunzipped first; a name ending in ``.log`` or
+    ``.log.gz`` is read as a CARMEN log whatever its first line. ``index`` and
+    ``time`` select a record of a CARMEN log (see :func:`parse_scan`).
+    """
+    name = str(path)
+    if name != "-" and name.endswith(".gz"):
+        text, source = read_gzip_text(name), name
+    else:
+        text, source = read_text(path, stdin_text)
+    if name.endswith((".log", ".log.gz")):
+        if not text.strip():
+            raise InputError("file is empty", source)
+        return parse_carmen(text, source, defaults, index=index, time=time)[0]
+    return parse_scan(text, source, defaults, index=index, time=time)
