@@ -28,8 +28,9 @@ from localizer.core.bounds import Domain, RangeErrorModel
 from localizer.core.scan import BeamDefaults
 from localizer.io.load import load_map, load_scan
 from localizer.io.mapfile import map_from_dict
+from localizer.ranges.options import SiviaOptions
 from localizer.ranges.pipeline import localize_ranges
-from localizer.ranges.solver import SiviaOptions, full_domain, sivia
+from localizer.ranges.solver import full_domain, sivia
 from localizer.simulate.ranges import simulate_scan, sonar_ring
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -40,9 +40,9 @@ import numpy as np
 
 from localizer.core.scan import Scan
 from localizer.io.load import load_map
+from localizer.ranges.options import SiviaOptions
 from localizer.ranges.pipeline import localize_ranges
 from localizer.ranges.pointcheck import sector_hits
-from localizer.ranges.solver import SiviaOptions
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "radish"
 RANGE_MAX = {"aces": 50.0, "freiburg-101": 81.91}

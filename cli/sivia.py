@@ -23,9 +23,9 @@ from localizer.errors import InconsistentDataError, InputError
 from localizer.io.load import load_map, load_scan
 from localizer.io.outputs import OutputBatch, check_destinations
 from localizer.ranges.budget import TooManyTestsError
+from localizer.ranges.options import Progress, SiviaOptions
 from localizer.ranges.pipeline import localize_ranges
 from localizer.ranges.report import boxes_csv_chunks, boxes_json_chunks, summary, summary_json, summary_text
-from localizer.ranges.solver import Progress, SiviaOptions
 
 log = logging.getLogger("localizer")
 # Readings dropped as invalid are listed one by one up to this many (all are counted).

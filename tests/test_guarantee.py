@@ -22,7 +22,8 @@ from hypothesis import strategies as st
 from randmaps import random_pose, random_room
 
 from localizer.core.bounds import RangeErrorModel
-from localizer.ranges.solver import SiviaOptions, sivia
+from localizer.ranges.options import SiviaOptions
+from localizer.ranges.solver import sivia
 from localizer.simulate.ranges import simulate_scan, sonar_ring
 
 SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])

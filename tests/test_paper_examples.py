@@ -18,8 +18,8 @@ import pytest
 from localizer.core.bounds import Domain
 from localizer.core.scan import BeamDefaults
 from localizer.io.load import load_map, load_scan
+from localizer.ranges.options import SiviaOptions
 from localizer.ranges.pipeline import localize_ranges
-from localizer.ranges.solver import SiviaOptions
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER_DOMAIN = Domain((-0.5, 4.5), (-0.5, 3.0))

@@ -28,7 +28,8 @@ from localizer.core.limits import MAX_BEAMS
 from localizer.core.scan import Scan
 from localizer.ranges.budget import MEMORY_BUDGET, facets_in_reach, plan
 from localizer.ranges.components import label_components, label_touching, touching_pairs
-from localizer.ranges.solver import SiviaOptions, full_domain
+from localizer.ranges.options import SiviaOptions
+from localizer.ranges.solver import full_domain
 
 MAPS = Path(__file__).resolve().parents[1] / "maps"
 GB = 2**30

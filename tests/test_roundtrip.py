@@ -30,10 +30,10 @@ from localizer.io.load import load_map
 from localizer.io.mapfile import map_from_dict
 from localizer.io.outputs import clean_json, to_json
 from localizer.io.scanfile import parse_scan_csv, scan_to_csv
+from localizer.ranges.options import SiviaOptions
 from localizer.ranges.paving import Paving, SolveStats
 from localizer.ranges.pipeline import RangeLocalization
 from localizer.ranges.report import BOX_COLUMNS, boxes_csv, boxes_csv_chunks, boxes_json, boxes_json_chunks
-from localizer.ranges.solver import SiviaOptions
 from localizer.simulate.ranges import SensorLayout, simulate_scan, true_ranges
 
 MAPS = Path(__file__).resolve().parents[1] / "maps"

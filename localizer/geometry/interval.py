@@ -28,8 +28,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from localizer.core.angles import TWO_PI
+
 _INF = np.inf
-TWO_PI = 2.0 * np.pi
 # numpy's sin/cos/arctan are accurate to a few ulps of 1; 1e-14 covers that
 # with a wide margin and costs nothing measurable in metres.
 _TRIG_SLACK = 1e-14

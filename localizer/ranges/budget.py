@@ -20,7 +20,7 @@ import numpy as np
 
 from localizer.core.scan import Scan
 from localizer.errors import InputError
-from localizer.ranges.solver import SiviaOptions
+from localizer.ranges.options import SiviaOptions, field_step, uses_field, uses_lazy
 
 #: Peak memory a run may use (bytes), all included.
 MEMORY_BUDGET = 3 * 2**30
@@ -37,8 +37,6 @@ _BYTES_PER_DECISION = 4
 # rest: kept boxes, components, outputs, the map).
 _BATCH_SHARE = 0.4
 _STACK_SHARE = 0.3
-# The solver's own thresholds (SiviaOptions: distance field from 32 facets, lazy from 65).
-_FIELD_FROM, _LAZY_FROM = 32, 65
 
 
 class TooManyTestsError(InputError):
@@ -63,10 +61,10 @@ class SolvePlan:
 
 
 def _field_points(facets: np.ndarray) -> float:
-    """Points of the solver's distance field over ``facets`` (its step rule, see ``sivia``)."""
+    """Points of the solver's distance field over ``facets`` (its step rule: :func:`field_step`)."""
     dx = float(np.ptp(facets[:, 0::2])) if len(facets) else 0.0
     dy = float(np.ptp(facets[:, 1::2])) if len(facets) else 0.0
-    step = min(max(max(dx, dy, 1e-3) / 300.0, 0.05), 0.5)
+    step = field_step(facets) if len(facets) else field_step(np.zeros((1, 4)))
     return (dx / step + 3) * (dy / step + 3)
 
 
@@ -132,7 +130,7 @@ def plan(facets: np.ndarray, scan: Scan, domain: np.ndarray, options: SiviaOptio
     n = max(int(scan.has_return.sum()) if options.model == "sector" else len(scan), 1)
     batch_bytes = _BATCH_SHARE * MEMORY_BUDGET
     index = np.arange(len(facets))
-    use_field = options.distance_field if options.distance_field is not None else len(facets) >= _FIELD_FROM
+    use_field = uses_field(options, len(facets))
     if use_field and _field_points(facets) * _BYTES_PER_FIELD_POINT > MEMORY_BUDGET / 2:
         # Only the facets a beam can reach from the domain: the field then spans less.
         index = facets_in_reach(facets, domain, _reach(scan, options))
@@ -145,7 +143,7 @@ def plan(facets: np.ndarray, scan: Scan, domain: np.ndarray, options: SiviaOptio
                 "--domain",
             )
     m = len(index)
-    lazy = use_field and (options.lazy if options.lazy is not None else m >= _LAZY_FROM)
+    lazy = uses_lazy(options, m)
     # The tests of one box are evaluated together: the first box holds n x m of them, or, when
     # candidates are listed lazily, n x the facets of the densest disc.
     per_box = n * (_densest_disc(facets[index], options.enum_radius) if lazy else m)

@@ -12,7 +12,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-TWO_PI = 2 * np.pi
+from localizer.core.angles import TWO_PI
 
 
 def _sorted_unique(a: np.ndarray) -> np.ndarray:

@@ -6,18 +6,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from localizer.core.angles import wrap_turn, wrap_turn_float
+from localizer.core.angles import TWO_PI, wrap_turn, wrap_turn_float
 from localizer.core.scan import Scan
 from localizer.geometry.distfield import FacetGrid
 from localizer.ranges.components import label_touching
+from localizer.ranges.options import POINTCHECK_GRID_FROM_FACETS
 from localizer.ranges.paving import Paving
 from localizer.ranges.pointcheck import explain
 
-# Maps of more than this many facets are bucketed into cells of this size (m) for the point checks.
-_GRID_FROM = 64
+# Cell size (m) of the facet grid of the point checks on large maps.
 _GRID_CELL = 2.0
 
-TWO_PI = 2 * np.pi
 
 
 @dataclass(frozen=True)
@@ -173,7 +172,7 @@ def find_hypotheses(
     used_scan = scan.subset(used)
     need = int(used.sum()) - outliers
     # On large maps each reading looks only at the facets near its sector.
-    grid = FacetGrid.build(facets, _GRID_CELL) if len(facets) > _GRID_FROM else None
+    grid = FacetGrid.build(facets, _GRID_CELL) if len(facets) >= POINTCHECK_GRID_FROM_FACETS else None
     hyps = []
     by_label = np.argsort(labels, kind="stable")
     cuts = np.searchsorted(labels[by_label], np.arange(n_comp + 1))

@@ -13,8 +13,9 @@ from localizer.core.map import Map
 from localizer.core.scan import Scan
 from localizer.ranges.budget import plan
 from localizer.ranges.hypotheses import Hypothesis, find_hypotheses
+from localizer.ranges.options import Progress, SiviaOptions
 from localizer.ranges.paving import Paving
-from localizer.ranges.solver import Progress, SiviaOptions, full_domain, sivia
+from localizer.ranges.solver import full_domain, sivia
 
 
 @dataclass(frozen=True)

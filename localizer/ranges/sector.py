@@ -138,6 +138,19 @@ class TripleFrame:
     tx: Interval
     ty: Interval
 
+    def take(self, rows: np.ndarray) -> TripleFrame:
+        """The frames of the triples selected by a mask or an index array."""
+        return TripleFrame(
+            self.u[rows],
+            self.v[rows],
+            self.psi[rows],
+            self.sin_psi[rows],
+            self.cos_psi[rows],
+            self.theta[rows],
+            self.tx[rows],
+            self.ty[rows],
+        )
+
 
 def mount_offset(theta: Interval, beams: BeamTable, i: np.ndarray) -> tuple[Interval, Interval] | None:
     """The sensor's offset ``r·(cos, sin)(θ + φm)`` from the robot for beams ``i``; ``None`` if all are at it.
