@@ -14,9 +14,10 @@ import shapely
 from shapely import affinity
 
 from localizer.errors import InputError
+from localizer.geometry.gridtrace import grid_to_facets
 from localizer.geometry.raycast import cast_rays
 from localizer.io.load import load_map_report
-from localizer.io.rosgrid import grid_to_facets, import_ros_map, read_pnm
+from localizer.io.rosgrid import import_ros_map, read_pnm
 from localizer.plot.map import facet_normal_ticks
 
 RADISH = Path(__file__).resolve().parents[2] / "shared" / "data" / "radish"
