@@ -168,6 +168,7 @@ def grid_to_facets(
     >>> f, _, stats = grid_to_facets(np.ones((2, 2), dtype=bool), 1.0, 0.0)
     >>> len(f), f[:3].tolist()  # a square with cut corners, clockwise: the outside is on the left
     (8, [[0.0, 0.5, 0.0, 1.5], [0.0, 1.5, 0.5, 2.0], [0.5, 2.0, 1.5, 2.0]])
+    >>> import math
     >>> stats["max_error"] == math.sqrt(0.125)  # a grid corner lies half a diagonal from the cut
     True
     """
