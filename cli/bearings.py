@@ -13,10 +13,9 @@ import logging
 import os
 from collections import Counter
 
-import numpy as np
 import typer
 from localize_cli import options
-from localize_cli.values import parse_angle, parse_count, parse_pose
+from localize_cli.values import Pose, parse_count
 
 from localizer.bearings.robust import solve_robust_batch
 from localizer.bearings.solve import CHI2_ALPHA, METHODS, BearingSolution, solve_batch
@@ -84,26 +83,18 @@ def bearings_command(
     map_file: str = typer.Argument(..., metavar="MAP", help="Map YAML with landmarks (- for stdin)."),
     bearings_file: str = typer.Argument(..., metavar="BEARINGS", help="Bearings CSV or JSON (- for stdin)."),
     method: str = typer.Option("shimshoni", "--method", help="linear, shimshoni (near-optimal) or ml."),
-    sigma: str = typer.Option(
-        None, "--sigma", help="Bearing noise (std), e.g. 1deg, where the file gives none; default: estimated."
-    ),
+    sigma: float | None = options.BearingSigma,
     outliers: str = typer.Option("0", "--outliers", help="Reject up to N misidentified bearings, or auto."),
     output_format: str = options.Format,
     output: str = options.Output,
-    plot: str = options.Plot,
-    truth: str = options.Truth,
+    plot: str | None = options.Plot,
+    truth_pose: Pose | None = options.Truth,
 ) -> None:
     """Pose from bearings to landmarks of MAP (Shimshoni's near-optimal linear method)."""
-    options.check_format(output_format)
     if method not in METHODS:
         raise InputError(f"{method!r} is not one of {', '.join(METHODS)}", "--method")
-    sigma_rad = None
-    if sigma is not None:
-        sigma_rad = parse_angle(sigma, "--sigma")
-        if not 0 < sigma_rad < np.pi:
-            raise InputError(f"{sigma!r} must be positive and below 180deg", "--sigma")
+    sigma_rad = sigma
     max_outliers = _parse_outliers(outliers)
-    truth_pose = parse_pose(truth, "--truth") if truth is not None else None
     if map_file == "-" and bearings_file == "-":
         raise InputError("only one of MAP and BEARINGS can be standard input", "-")
     if plot is not None and not str(plot).lower().endswith(".svg"):

@@ -17,10 +17,11 @@ from collections.abc import Callable
 from typing import Any, TypeVar
 
 import typer
+from localize_cli.options import OptionValueError
 from typer import _click
 from typer.core import TyperGroup
 
-from localizer.errors import InconsistentDataError, LocalizeError, one_line
+from localizer.errors import InconsistentDataError, LocalizeError, OptionError, one_line
 
 EXIT_INTERRUPTED = 130
 EXIT_INTERNAL = 3
@@ -33,6 +34,7 @@ def exit_status(exc: LocalizeError) -> int:
     if isinstance(exc, InconsistentDataError):
         return EXIT_INCONSISTENT
     return EXIT_BAD_INPUT
+
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -47,6 +49,12 @@ def _fail(message: str, code: int) -> None:
     raise typer.Exit(code)
 
 
+def _fail_quietly(message: str) -> None:
+    if state["debug"]:
+        traceback.print_exc(file=sys.stderr)
+    sys.stderr.write(one_line(message) + "\n")
+
+
 def handles_errors(fn: F) -> F:
     """Wrap a command so that exceptions map to exit codes at one place."""
 
@@ -56,6 +64,9 @@ def handles_errors(fn: F) -> F:
             return fn(*args, **kwargs)
         except typer.Exit:
             raise
+        except OptionError as exc:
+            # The library names its parameter; here it is the flag of the same name.
+            _fail(f"localize: error: --{exc.option.replace('_', '-')}: {exc.message}", EXIT_BAD_INPUT)
         except LocalizeError as exc:
             _fail(f"localize: error: {exc}", exit_status(exc))
         except KeyboardInterrupt:
@@ -104,6 +115,10 @@ class LocalizeGroup(TyperGroup):
             rv = super().main(*args, standalone_mode=False, **kwargs)
             # Non-standalone click returns the code of a typer.Exit, else the command's value.
             code = rv if isinstance(rv, int) else 0
+        except OptionValueError as exc:
+            # An option's value, refused by its parser before the command ran.
+            _fail_quietly(f"localize: error: {exc.error}")
+            code = EXIT_BAD_INPUT
         except _click.exceptions.NoArgsIsHelpError as exc:
             exc.show()
             code = exc.exit_code

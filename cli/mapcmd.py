@@ -8,10 +8,8 @@ import typer
 import yaml
 from localize_cli import options
 from localize_cli.errors import handles_errors, state
-from localize_cli.values import parse_count, parse_number
 
 from localizer.core.map import Map
-from localizer.errors import InputError
 from localizer.io.load import GridImport, load_map_report
 from localizer.io.mapfile import map_to_dict
 from localizer.io.outputs import OutputBatch, check_destinations, to_json
@@ -25,33 +23,6 @@ map_app = typer.Typer(
     rich_markup_mode=None,
     context_settings={"help_option_names": ["-h", "--help"]},
 )
-
-Tolerance = typer.Option(
-    None, "--tolerance", help="ROS grids: how far (m) facets may stray from the cell boundary [one cell]."
-)
-MinCells = typer.Option("1", "--min-cells", help="ROS grids: leave out occupied regions of fewer cells.")
-Inset = typer.Option(
-    "0",
-    "--inset",
-    help="ROS grids: move facets this far (m) into the occupied cells (half a cell: onto their centres).",
-)
-
-
-def _tolerance(text: str | None) -> float | None:
-    if text is None:
-        return None
-    value = parse_number(str(text).strip().removesuffix("m"), "--tolerance")
-    if value < 0:
-        raise InputError(f"{text!r} must not be negative", "--tolerance")
-    return value
-
-
-def _grid_options(tolerance: str | None, min_cells: str, inset: str) -> GridImport:
-    """How to trace a ROS grid, from the option texts."""
-    value = parse_number(str(inset).strip().removesuffix("m"), "--inset")
-    if value < 0:
-        raise InputError(f"{inset!r} must not be negative", "--inset")
-    return GridImport(_tolerance(tolerance), parse_count(min_cells, "--min-cells", minimum=1), value)
 
 
 def map_yaml(m: Map, comments: list[str]) -> str:
@@ -84,13 +55,13 @@ def import_command(
         ..., metavar="MAP", help="ROS map_server YAML (or a segment CSV, or a map YAML); - for stdin."
     ),
     output: str = options.Output,
-    tolerance: str = Tolerance,
-    min_cells: str = MinCells,
-    inset: str = Inset,
+    tolerance: float | None = options.GridTolerance,
+    min_cells: int = options.GridMinCells,
+    inset: float = options.GridInset,
     report_file: str = typer.Option(None, "--report", help="Also write the import report as JSON here."),
 ) -> None:
     """Turn a ROS occupancy grid (or a segment CSV) into a map YAML of facets; the report goes to stderr."""
-    grid = _grid_options(tolerance, min_cells, inset)
+    grid = GridImport(tolerance, min_cells, inset)
     # Both destinations are checked first, and both files written together at the end.
     check_destinations({"--output": output, "--report": report_file})
     m, report, kind = load_map_report(map_file, grid=grid)
@@ -113,12 +84,12 @@ def show_command(
     normals: bool = typer.Option(
         False, "--normals", help="Plot a tick on the reflecting side of each facet."
     ),
-    tolerance: str = Tolerance,
-    min_cells: str = MinCells,
-    inset: str = Inset,
+    tolerance: float | None = options.GridTolerance,
+    min_cells: int = options.GridMinCells,
+    inset: float = options.GridInset,
 ) -> None:
     """Print a JSON summary of a map (name, facets, landmarks, bounds); --plot draws it."""
-    grid = _grid_options(tolerance, min_cells, inset)
+    grid = GridImport(tolerance, min_cells, inset)
     check_destinations({"--plot": plot})
     m, report, kind = load_map_report(map_file, grid=grid)
     xmin, xmax, ymin, ymax = m.bounds

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import re
+from typing import NamedTuple
 
 from localizer.core.bounds import Domain, RangeErrorModel
 from localizer.core.limits import MAX_COORD
@@ -112,6 +113,40 @@ def parse_range_error(text: str, what: str = "--range-error") -> RangeErrorModel
     return RangeErrorModel(absolute, relative)
 
 
+# Divisors, not factors: 2cm is 2 / 100, the double nearest 0.02 (2 * 0.01 need not be).
+_LENGTH_UNITS = {"mm": 1000.0, "cm": 100.0, "m": 1.0}
+
+
+def parse_length(text: str, what: str, *, positive: bool = False) -> float:
+    """Parse a length in metres; ``m``, ``cm`` and ``mm`` may follow the number.
+
+    Examples
+    --------
+    >>> parse_length("2cm", "--eps"), parse_length("0.05", "--eps"), parse_length("5 mm", "--eps")
+    (0.02, 0.05, 0.005)
+    >>> parse_length("2c", "--eps")
+    Traceback (most recent call last):
+    ...
+    localizer.errors.InputError: --eps: '2c' is not a length (write e.g. 0.02, 0.02m or 2cm)
+    """
+    s = str(text).strip()
+    divisor = 1.0
+    for unit, d in _LENGTH_UNITS.items():
+        if s.endswith(unit):
+            s, divisor = s[: -len(unit)].strip(), d
+            break
+    try:
+        float(s)
+    except ValueError:
+        raise InputError(f"{text!r} is not a length (write e.g. 0.02, 0.02m or 2cm)", source=what) from None
+    value = parse_number(s, what) / divisor
+    if positive and value <= 0:
+        raise InputError(f"{text!r} must be positive", source=what)
+    if value < 0:
+        raise InputError(f"{text!r} must not be negative", source=what)
+    return value
+
+
 def parse_positive(text: str, what: str) -> float:
     """Parse a strictly positive finite number (metres, seconds, ...).
 
@@ -171,7 +206,15 @@ def parse_domain(text: str, what: str = "--domain") -> Domain:
     return Domain(x, y, theta)
 
 
-def parse_pose(text: str, what: str = "--pose") -> tuple[float, float, float]:
+class Pose(NamedTuple):
+    """A pose written on the command line: metres and radians."""
+
+    x: float
+    y: float
+    theta: float
+
+
+def parse_pose(text: str, what: str = "--pose") -> Pose:
     """Parse ``X,Y,THETA``; ``THETA`` is radians unless written with ``deg``.
 
     A bare heading is radians so that a pose printed by ``localize`` (always
@@ -194,7 +237,7 @@ def parse_pose(text: str, what: str = "--pose") -> tuple[float, float, float]:
     if max(abs(x), abs(y)) > MAX_COORD:
         raise InputError(f"{text!r} is out of range (|x|, |y| at most {MAX_COORD:g} m)", source=what)
     theta = parse_angle(parts[2], what, default_unit="rad")
-    return x, y, theta
+    return Pose(x, y, theta)
 
 
 def parse_count(text: str, what: str, minimum: int = 0) -> int:
@@ -216,3 +259,30 @@ def parse_count(text: str, what: str, minimum: int = 0) -> int:
     if value < minimum:
         raise InputError(f"{text!r} must be at least {minimum}", source=what)
     return value
+
+
+def format_range_error(bound: RangeErrorModel) -> str:
+    """A range error bound as the option writes it.
+
+    Examples
+    --------
+    >>> format_range_error(RangeErrorModel(0.0, 0.02)), format_range_error(RangeErrorModel(0.03, 0.01))
+    ('2%', '0.03+1%')
+    """
+    parts = []
+    if bound.absolute:
+        parts.append(f"{bound.absolute:g}")
+    if bound.relative:
+        parts.append(f"{bound.relative * 100:g}%")
+    return "+".join(parts) or "0"
+
+
+def format_angle(radians: float) -> str:
+    """An angle in degrees, as the options write it.
+
+    Examples
+    --------
+    >>> format_angle(math.radians(20)), format_angle(0.0)
+    ('20deg', '0deg')
+    """
+    return f"{math.degrees(radians):g}deg"

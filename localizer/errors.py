@@ -76,5 +76,23 @@ class InputError(LocalizeError, ValueError):
         return InputError(self.message, self.source or source, self.item or item)
 
 
+class OptionError(InputError):
+    """A bad value of a parameter of a library call; ``option`` names the parameter.
+
+    Callers that expose the parameter under another name (a command-line
+    flag) can say so; the message itself names no interface.
+
+    Examples
+    --------
+    >>> e = OptionError("leaves no reading to trust", "outliers")
+    >>> str(e), e.option
+    ('outliers: leaves no reading to trust', 'outliers')
+    """
+
+    def __init__(self, message: str, option: str):
+        super().__init__(message, option)
+        self.option = option
+
+
 class InconsistentDataError(LocalizeError):
     """The data cannot be explained by the map (an empty feasible set)."""

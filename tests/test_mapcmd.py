@@ -111,7 +111,7 @@ def test_import_of_a_segment_csv(tmp_path):
     ("args", "message"),
     [
         (["--tolerance", "-0.1"], "--tolerance: '-0.1' must not be negative"),
-        (["--tolerance", "fine"], "--tolerance: 'fine' is not a number"),
+        (["--tolerance", "fine"], "--tolerance: 'fine' is not a length"),
         (["--min-cells", "0"], "--min-cells: '0' must be at least 1"),
         (["--inset", "-1"], "--inset: '-1' must not be negative"),
         (["--inset", "2"], "inset: 2.0 must be between 0 and 10 cells"),

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from localizer.errors import InputError
-from localizer.io.load import load_map
+from localizer.io.load import load_map, load_map_report
 from localizer.io.segments import looks_like_segments_csv, map_from_segments_csv
 
 RADISH = Path(__file__).resolve().parents[2] / "shared" / "data" / "radish"
@@ -78,10 +78,19 @@ def test_load_map_dispatches_on_name_and_content(tmp_path):
     assert len(load_map(tmp_path / "m.yaml").facets) == 1
 
 
-def test_load_map_points_ros_grids_to_the_import(tmp_path):
-    (tmp_path / "grid.yaml").write_text("image: g.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n")
-    with pytest.raises(InputError, match=r"ROS map_server grid .*localize map import"):
-        load_map(tmp_path / "grid.yaml")
+def test_load_map_reads_ros_grids_as_map_import_does(tmp_path):
+    # Every command takes the same inputs: a ROS grid is traced with the import's defaults.
+    px = np.full((20, 30), 254, dtype=np.uint8)
+    px[0, :] = px[-1, :] = px[:, 0] = px[:, -1] = 0
+    (tmp_path / "g.pgm").write_bytes(b"P5\n30 20\n255\n" + px.tobytes())
+    (tmp_path / "grid.yaml").write_text(
+        "image: g.pgm\nresolution: 0.05\norigin: [0, 0, 0]\noccupied_thresh: 0.65\nfree_thresh: 0.196\n"
+    )
+    m = load_map(tmp_path / "grid.yaml")
+    imported, report, kind = load_map_report(tmp_path / "grid.yaml")
+    assert kind == "ros-map" and report is not None
+    np.testing.assert_array_equal(m.facets, imported.facets)
+    assert len(m.facets) >= 8  # the inner and outer faces of the wall ring
 
 
 @pytest.mark.parametrize(

@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from localizer.core.scan import Scan
-from localizer.errors import InputError
+from localizer.errors import InputError, OptionError
 from localizer.ranges.options import SiviaOptions, field_step, uses_field, uses_lazy
 
 #: Peak memory a run may use (bytes), all included.
@@ -125,7 +125,7 @@ def plan(facets: np.ndarray, scan: Scan, domain: np.ndarray, options: SiviaOptio
         If even one box would not fit: too many readings for the map.
     InputError
         If the map's distance field would not fit: a map too wide within reach
-        of the domain (give a smaller ``--domain``).
+        of the domain (give a smaller search domain).
     """
     n = max(int(scan.has_return.sum()) if options.model == "sector" else len(scan), 1)
     batch_bytes = _BATCH_SHARE * MEMORY_BUDGET
@@ -136,11 +136,11 @@ def plan(facets: np.ndarray, scan: Scan, domain: np.ndarray, options: SiviaOptio
         index = facets_in_reach(facets, domain, _reach(scan, options))
         if _field_points(facets[index]) * _BYTES_PER_FIELD_POINT > MEMORY_BUDGET / 2:
             dx, dy = np.ptp(facets[index, 0::2]), np.ptp(facets[index, 1::2])
-            raise InputError(
+            raise OptionError(
                 f"the map spans {dx:.0f} m x {dy:.0f} m within reach of the search domain: too wide for "
-                f"the solver's memory budget ({MEMORY_BUDGET / 2**30:g} GiB); give a smaller --domain "
+                f"the solver's memory budget ({MEMORY_BUDGET / 2**30:g} GiB); give a smaller search domain "
                 "or crop the map",
-                "--domain",
+                "domain",
             )
     m = len(index)
     lazy = uses_lazy(options, m)

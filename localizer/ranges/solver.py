@@ -17,7 +17,7 @@ import numpy as np
 
 from localizer.core.angles import TWO_PI
 from localizer.core.scan import Scan
-from localizer.errors import InputError
+from localizer.errors import InputError, OptionError
 from localizer.ranges import cellgrid
 from localizer.ranges.batch import beam_table, bisect, root_batch, split_batch, split_cells
 from localizer.ranges.evaluate import build_field, evaluate
@@ -76,14 +76,14 @@ def sivia(
     """
     opt = options or SiviaOptions()
     if opt.model not in ("sector", "cone"):
-        raise InputError(f"{opt.model!r} is not a model (sector or cone)", "--model")
+        raise OptionError(f"{opt.model!r} is not a model (sector or cone)", "model")
     start = time.perf_counter()
     bt = beam_table(scan, opt.model, opt.range_max)
     n = len(bt.used)
     if n == 0:
         raise InputError("no reading with a return: nothing to localize with")
     if opt.outliers >= n:
-        raise InputError(f"--outliers {opt.outliers} leaves no reading to trust ({n} readings)")
+        raise OptionError(f"{opt.outliers} leaves no reading to trust ({n} readings)", "outliers")
     table = FacetTable.from_facets(facets)
     m = len(facets)
     if m == 0:

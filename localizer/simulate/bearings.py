@@ -14,7 +14,7 @@ import numpy as np
 
 from localizer.core.angles import wrap_angle
 from localizer.core.map import Map
-from localizer.errors import InputError
+from localizer.errors import InputError, OptionError
 
 #: A simulated outlier lies at least this far from the true bearing (rad), and
 #: at least ten standard deviations, so that it is wrong, not merely noisy.
@@ -91,17 +91,17 @@ def simulate_bearings(
     if not len(m.landmarks):
         raise InputError("has no landmarks to take bearings to", f"map {m.name!r}")
     if not math.isfinite(sigma) or sigma < 0:
-        raise InputError("must not be negative", "--sigma")
+        raise OptionError("must not be negative", "sigma")
     if fov is not None and not fov > 0:
-        raise InputError("must be positive", "--fov")
+        raise OptionError("must be positive", "fov")
     if outliers < 0:
-        raise InputError("must not be negative", "--outliers")
+        raise OptionError("must not be negative", "outliers")
     x, y, theta = pose
     seen = visible_landmarks(m, pose, fov)
     if not len(seen):
-        raise InputError("no landmark in the field of view from this pose", "--pose")
+        raise OptionError("no landmark in the field of view from this pose", "pose")
     if outliers > len(seen):
-        raise InputError(f"only {len(seen)} landmarks in view to corrupt", "--outliers")
+        raise OptionError(f"only {len(seen)} landmarks in view to corrupt", "outliers")
     d = m.landmarks[seen] - np.array([x, y])
     true = wrap_angle(np.arctan2(d[:, 1], d[:, 0]) - theta)
     noisy = true + (rng.normal(0.0, sigma, len(seen)) if sigma > 0 else 0.0)

@@ -15,7 +15,7 @@ import numpy as np
 
 from localizer.core.bounds import RangeErrorModel
 from localizer.core.scan import Scan
-from localizer.errors import InputError
+from localizer.errors import OptionError
 from localizer.geometry.raycast import cast_rays, nearest_in_cone
 
 
@@ -51,7 +51,7 @@ def sonar_ring(count: int = 24, radius: float = 0.0, beam_width: float = math.ra
     ([0.0, 0.2], [0.0, 90.0, 180.0, 270.0])
     """
     if count < 1:
-        raise InputError("a ring needs at least one sensor", "--sensors")
+        raise OptionError("a ring needs at least one sensor", "sensors")
     angles = np.arange(count) * (2 * np.pi / count)
     mounts = radius * np.stack([np.cos(angles), np.sin(angles)], axis=1)
     return SensorLayout(
@@ -135,7 +135,7 @@ def simulate_scan(
         The scan and a boolean mask of the corrupted beams.
     """
     if not 0 <= noise <= 1:
-        raise InputError("noise fraction must be in [0, 1]", "--noise")
+        raise OptionError("noise fraction must be in [0, 1]", "noise")
     true = true_ranges(facets, layout, pose, model)
     n = len(true)
     has_return = np.isfinite(true) & (true < max_range)
@@ -155,7 +155,7 @@ def simulate_scan(
     if outliers:
         pool = np.flatnonzero(has_return)
         if outliers > len(pool):
-            raise InputError(f"only {len(pool)} beams have a return to corrupt", "--outliers")
+            raise OptionError(f"only {len(pool)} beams have a return to corrupt", "outliers")
         chosen = rng.choice(pool, size=outliers, replace=False)
         corrupted[chosen] = True
         kinds = {"max": np.ones(outliers, bool), "short": np.zeros(outliers, bool)}.get(
