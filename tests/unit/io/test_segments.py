@@ -2,16 +2,15 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from localizer.errors import InputError
 from localizer.io.load import load_map, load_map_report
 from localizer.io.segments import looks_like_segments_csv, map_from_segments_csv
+from tests.support import paths
 
-RADISH = Path(__file__).resolve().parents[2] / "shared" / "data" / "radish"
+RADISH = paths.RADISH
 
 
 def test_each_segment_becomes_two_opposite_facets():

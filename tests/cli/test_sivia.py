@@ -12,19 +12,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from localize_cli.app import app
-from typer.testing import CliRunner
 
-MAPS = Path(__file__).resolve().parents[1] / "maps"
+from tests.support import paths
+from tests.support.cli import run, stderr_lines
+
+MAPS = paths.MAPS
 CORRIDORS = str(MAPS / "two-corridors.yaml")
 POSE = (1.0, 1.2, math.radians(20))
 POSE_ARG = "1,1.2,20deg"
 BOX_COLUMNS = ["x_lo", "x_hi", "y_lo", "y_hi", "theta_lo", "theta_hi", "status", "component"]
 TWO_PI = 2 * math.pi
 
-
-def run(args: list[str], input: str | None = None):
-    return CliRunner().invoke(app, args, input=input)
 
 
 @pytest.fixture(scope="module")
@@ -40,9 +38,6 @@ def scan_file(tmp_path_factory: pytest.TempPathFactory, scan_text: str) -> Path:
     p.write_text(scan_text)
     return p
 
-
-def stderr_lines(res) -> list[str]:
-    return [ln for ln in res.stderr.splitlines() if ln.strip()]
 
 
 def arc_contains(start: float, width: float, theta: float) -> bool:

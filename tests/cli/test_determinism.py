@@ -17,8 +17,10 @@ import pytest
 from localize_cli.app import app
 from typer.testing import CliRunner
 
-MAPS = Path(__file__).resolve().parents[1] / "maps"
-DATASETS = Path(__file__).resolve().parents[1] / "datasets"
+from tests.support import paths
+
+MAPS = paths.MAPS
+DATASETS = paths.DATASETS
 ROOM = str(MAPS / "two-corridors-equal.yaml")
 SCAN = str(DATASETS / "two-corridors-equal.csv")
 

@@ -35,8 +35,9 @@ from localizer.ranges.paving import Paving, SolveStats
 from localizer.ranges.pipeline import RangeLocalization
 from localizer.ranges.report import BOX_COLUMNS, boxes_csv, boxes_csv_chunks, boxes_json, boxes_json_chunks
 from localizer.simulate.ranges import SensorLayout, simulate_scan, true_ranges
+from tests.support import paths
 
-MAPS = Path(__file__).resolve().parents[1] / "maps"
+MAPS = paths.MAPS
 TWO_PI = 2 * math.pi
 FLOATS = st.floats(-1e7, 1e7, allow_nan=False, allow_infinity=False)
 

@@ -10,7 +10,6 @@ hall, tolerant of 16 outliers, a pose among many candidates.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,8 +19,9 @@ from localizer.core.scan import BeamDefaults
 from localizer.io.load import load_map, load_scan
 from localizer.ranges.options import SiviaOptions
 from localizer.ranges.pipeline import localize_ranges
+from tests.support import paths
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = paths.ROOT
 PAPER_DOMAIN = Domain((-0.5, 4.5), (-0.5, 3.0))
 TRUTH = np.array([1.0, 1.2, math.radians(20)])
 

@@ -16,15 +16,15 @@ import math
 
 import numpy as np
 import pytest
-from bruteforce import Checker
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
-from randmaps import random_pose, random_room
 
 from localizer.core.bounds import RangeErrorModel
 from localizer.ranges.options import SiviaOptions
 from localizer.ranges.solver import sivia
 from localizer.simulate.ranges import simulate_scan, sonar_ring
+from tests.support.bruteforce import Checker
+from tests.support.randmaps import random_pose, random_room
 
 SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 

@@ -14,12 +14,12 @@ import math
 
 import numpy as np
 import pytest
-from bruteforce import Checker
-from randmaps import random_pose, random_room
 
 from localizer.core.scan import Scan
 from localizer.geometry.distfield import FacetGrid
 from localizer.ranges.pointcheck import explain, sector_hits
+from tests.support.bruteforce import Checker
+from tests.support.randmaps import random_pose, random_room
 
 
 def _random_scan(rng: np.random.Generator, n: int, with_mounts: bool) -> Scan:

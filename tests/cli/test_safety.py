@@ -27,9 +27,10 @@ from typer.testing import CliRunner
 from localizer.errors import InputError
 from localizer.io.outputs import OutputBatch
 from localizer.io.text import UniqueKeyLoader, load_yaml
+from tests.support import paths
 
-MAPS = Path(__file__).resolve().parents[1] / "maps"
-DATASETS = Path(__file__).resolve().parents[1] / "datasets"
+MAPS = paths.MAPS
+DATASETS = paths.DATASETS
 ROOM = str(MAPS / "two-corridors.yaml")
 SCAN = str(DATASETS / "two-corridors.csv")
 

@@ -28,7 +28,9 @@ from hypothesis import strategies as st
 from localize_cli.app import app
 from typer.testing import CliRunner
 
-MAPS = Path(__file__).resolve().parents[1] / "maps"
+from tests.support import paths
+
+MAPS = paths.MAPS
 EXAMPLES = int(os.environ.get("LOCALIZE_FUZZ_EXAMPLES", "100"))
 FUZZ = settings(
     max_examples=EXAMPLES,

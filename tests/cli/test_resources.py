@@ -20,8 +20,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from localize_cli.app import app
-from typer.testing import CliRunner
 
 import localizer.io.text
 from localizer.core.limits import MAX_BEAMS
@@ -30,13 +28,12 @@ from localizer.ranges.budget import MEMORY_BUDGET, facets_in_reach, plan
 from localizer.ranges.components import label_components, label_touching, touching_pairs
 from localizer.ranges.options import SiviaOptions
 from localizer.ranges.solver import full_domain
+from tests.support import paths
+from tests.support.cli import run
 
-MAPS = Path(__file__).resolve().parents[1] / "maps"
+MAPS = paths.MAPS
 GB = 2**30
 
-
-def run(args: list[str], input: str | None = None):
-    return CliRunner().invoke(app, args, input=input)
 
 
 def peak_rss_of(args: list[str], cwd: Path) -> tuple[int, float, str, str]:

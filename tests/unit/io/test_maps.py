@@ -16,8 +16,9 @@ from localizer.core.map import Map
 from localizer.errors import InputError
 from localizer.io.load import load_map
 from localizer.io.mapfile import map_from_dict, map_to_dict
+from tests.support import paths
 
-MAPS = Path(__file__).resolve().parents[1] / "maps"
+MAPS = paths.MAPS
 
 
 def write(tmp_path: Path, text: str, name: str = "m.yaml") -> Path:

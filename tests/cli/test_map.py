@@ -12,8 +12,9 @@ from typer.testing import CliRunner
 
 from localizer.io.load import load_map
 from localizer.io.rosgrid import import_ros_map
+from tests.support import paths
 
-RADISH = Path(__file__).resolve().parents[2] / "shared" / "data" / "radish"
+RADISH = paths.RADISH
 RES = 0.05
 
 runner = CliRunner()

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,8 +20,9 @@ from localizer.simulate.ranges import (
     true_ranges,
     world_beams,
 )
+from tests.support import paths
 
-MAPS = Path(__file__).resolve().parents[1] / "maps"
+MAPS = paths.MAPS
 # A closed 4 m × 3 m room with a two-sided corner inside.
 ROOM = np.array(
     [[0, 0, 4, 0], [4, 0, 4, 3], [4, 3, 0, 3], [0, 3, 0, 0], [1, 1, 1, 1.5], [1, 1.5, 1.5, 1.5]], dtype=float

@@ -9,20 +9,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from localize_cli.app import app
-from typer.testing import CliRunner
 
 from localizer.core.scan import BeamDefaults
 from localizer.io.load import load_map, parse_scan
 from localizer.simulate.ranges import sonar_ring, true_ranges
+from tests.support import paths
+from tests.support.cli import run
 
-MAPS = Path(__file__).resolve().parents[1] / "maps"
+MAPS = paths.MAPS
 CORRIDORS = str(MAPS / "two-corridors.yaml")
 HALL = str(MAPS / "hall.yaml")
 
-
-def run(args: list[str], input: str | None = None):
-    return CliRunner().invoke(app, args, input=input)
 
 
 def scan_of(text: str):

@@ -15,8 +15,9 @@ from localizer.core.scan import BeamDefaults
 from localizer.errors import InputError
 from localizer.io.carmen import flaser_angles, looks_like_carmen, parse_carmen, read_carmen_log
 from localizer.io.load import load_scan, parse_scan
+from tests.support import paths
 
-RADISH = Path(__file__).resolve().parents[2] / "shared" / "data" / "radish"
+RADISH = paths.RADISH
 DEFAULTS = BeamDefaults()
 
 

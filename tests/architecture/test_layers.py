@@ -12,7 +12,9 @@ from pathlib import Path
 
 import pytest
 
-LIB = Path(__file__).resolve().parents[1] / "localizer"
+from tests.support import paths
+
+LIB = paths.ROOT / "localizer"
 LAYERS = {
     "errors": 0,
     "core": 1,

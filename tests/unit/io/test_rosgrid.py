@@ -19,8 +19,9 @@ from localizer.geometry.raycast import cast_rays
 from localizer.io.load import load_map_report
 from localizer.io.rosgrid import import_ros_map, read_pnm
 from localizer.plot.map import facet_normal_ticks
+from tests.support import paths
 
-RADISH = Path(__file__).resolve().parents[2] / "shared" / "data" / "radish"
+RADISH = paths.RADISH
 RES = 0.05
 OCC, FREE, UNKNOWN = 0, 254, 205
 HALF_DIAGONAL = math.sqrt(0.125) * RES  # a grid corner to a cut corner of the trace
