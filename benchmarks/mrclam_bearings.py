@@ -28,8 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
+from localizer.bearings.results import BatchSolution
 from localizer.bearings.robust import solve_robust_batch
-from localizer.bearings.solve import BatchSolution, solve_batch
+from localizer.bearings.solve import solve_batch
 from localizer.core.angles import wrap_angle
 
 DEFAULT_DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "mrclam"

@@ -10,27 +10,27 @@ except bad input, with each scan's ``status`` saying what happened.
 from __future__ import annotations
 
 import logging
-import os
 from collections import Counter
 
 import numpy as np
 import typer
 from localize_cli import options
 
-from localizer.bearings.robust import solve_robust_batch
-from localizer.bearings.solve import CHI2_ALPHA, METHODS, BearingSolution, solve_batch
-from localizer.core.bounds import parse_angle, parse_count, parse_pose
-from localizer.errors import InconsistentDataError, InputError
-from localizer.io.bearingsfile import (
-    load_bearings,
+from localizer.bearings.report import (
     records_to_csv,
     records_to_json,
     records_to_jsonl,
     records_to_text,
     solution_record,
 )
+from localizer.bearings.results import CHI2_ALPHA, METHODS, BearingSolution
+from localizer.bearings.robust import solve_robust_batch
+from localizer.bearings.solve import solve_batch
+from localizer.core.bounds import parse_angle, parse_count, parse_pose
+from localizer.errors import InconsistentDataError, InputError
+from localizer.io.bearingsfile import load_bearings
 from localizer.io.mapfile import load_map
-from localizer.io.outputs import write_text_atomic
+from localizer.io.outputs import check_destinations, write_text_atomic
 
 log = logging.getLogger("localizer")
 
@@ -64,22 +64,6 @@ def _failure(sol: BearingSolution, landmark_ids: tuple[str, ...], rejecting: boo
     )
 
 
-def _check_destinations(destinations: dict[str, str | None]) -> None:
-    """Refuse, before solving, an output whose folder is missing or a file named twice."""
-    seen: dict[str, str] = {}
-    for what, path in destinations.items():
-        if path is None or path == "-":
-            continue
-        full = os.path.abspath(path)
-        if not os.path.isdir(os.path.dirname(full)):
-            raise InputError("folder does not exist", what, path)
-        if os.path.isdir(full):
-            raise InputError("is a folder, not a file", what, path)
-        if full in seen:
-            raise InputError(f"the same file as {seen[full]}", what, path)
-        seen[full] = what
-
-
 def bearings_command(
     map_file: str = typer.Argument(..., metavar="MAP", help="Map YAML with landmarks (- for stdin)."),
     bearings_file: str = typer.Argument(..., metavar="BEARINGS", help="Bearings CSV or JSON (- for stdin)."),
@@ -108,7 +92,7 @@ def bearings_command(
         raise InputError("only one of MAP and BEARINGS can be standard input", "-")
     if plot is not None and not str(plot).lower().endswith(".svg"):
         raise InputError(f"{plot!r}: the plot is SVG, give a name ending in .svg", "--plot")
-    _check_destinations({"--output": output, "--plot": plot})
+    check_destinations({"--output": output, "--plot": plot})
 
     m = load_map(map_file)
     if not m.landmark_ids:

@@ -31,7 +31,8 @@ import itertools
 
 import numpy as np
 
-from localizer.bearings.solve import BatchSolution, BearingSolution, solve_batch
+from localizer.bearings.results import BatchSolution, BearingSolution
+from localizer.bearings.solve import solve_batch
 from localizer.bearings.total import triple_poses
 from localizer.core.angles import wrap_angle
 

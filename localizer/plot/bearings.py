@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from localizer.bearings.solve import BearingSolution
+from localizer.bearings.results import BearingSolution
 from localizer.io.mapfile import Map
 from localizer.plot.common import draw_map, draw_pose, new_figure, save_svg
 

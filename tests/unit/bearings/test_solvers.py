@@ -9,18 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from localizer.bearings.results import CHI2_ALPHA, METHODS
 from localizer.bearings.robust import solve_robust, solve_robust_batch
-from localizer.bearings.solve import (
-    CHI2_ALPHA,
-    METHODS,
-    _chi2_sf_scalar,
-    chi2_sf,
-    crb,
-    solve_batch,
-    solve_bearings,
-    wrap_angle,
-)
+from localizer.bearings.solve import crb, solve_batch, solve_bearings
+from localizer.bearings.stats import chi2_sf, chi2_sf_float
 from localizer.bearings.total import total_pose
+from localizer.core.angles import wrap_angle
 
 
 def bearings_from(landmarks: np.ndarray, pose: np.ndarray) -> np.ndarray:
@@ -327,7 +321,7 @@ def test_chi2_survival_function() -> None:
     x = np.array([0.0, 0.5, 3.841459, 6.634897, 11.3449, 20.0, 100.0, 1e4])
     for dof in (1, 2, 3, 5, 8, 15):
         vec = chi2_sf(x, np.full(len(x), dof))
-        scalar = [_chi2_sf_scalar(float(v), dof) for v in x]
+        scalar = [chi2_sf_float(float(v), dof) for v in x]
         np.testing.assert_allclose(vec, scalar, rtol=2e-6, atol=1e-12)
         assert vec[0] == 1.0 and np.all(np.diff(vec) <= 0)
     # Reference values: the 5 % and 1 % points.
@@ -398,7 +392,7 @@ def test_noise_free_data_keep_every_bearing() -> None:
 
 # --------------------------------------------------------------------------- real data
 
-MRCLAM = Path(__file__).resolve().parents[2] / "shared" / "data" / "mrclam" / "dataset6_bearing_snapshots.csv"
+MRCLAM = Path(__file__).resolve().parents[4] / "shared" / "data" / "mrclam" / "dataset6_bearing_snapshots.csv"
 
 
 def test_mrclam_snapshots_against_vicon() -> None:

@@ -15,7 +15,7 @@ import pytest
 from localize_cli.app import app
 from typer.testing import CliRunner
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 MAP = str(ROOT / "maps" / "landmarks.yaml")
 POSE = "3.5,2.5,30deg"
 
@@ -155,8 +155,18 @@ def test_missing_output_folder_is_refused_before_solving(tmp_path: Path) -> None
     svg = tmp_path / "p.svg"
     result = bearings(simulate(), "-", "-o", str(svg), "--plot", str(svg))
     assert result.exit_code == 2
-    assert "the same file as --output" in one_error_line(result)
+    assert "the same file is already taken by --output" in one_error_line(result)
     assert not svg.exists()
+
+
+def test_output_that_cannot_be_a_file_is_refused_before_solving(tmp_path: Path) -> None:
+    result = bearings(simulate(), "-", "-o", str(tmp_path))
+    assert result.exit_code == 2
+    assert "is a folder, not a file" in one_error_line(result)
+    result = bearings(simulate(), "-", "-o", str(tmp_path) + "/")
+    assert result.exit_code == 2
+    assert "is not a file name" in one_error_line(result)
+    assert list(tmp_path.iterdir()) == []
 
 
 def batch_text() -> str:

@@ -10,17 +10,17 @@ import math
 import numpy as np
 import pytest
 
-from localizer.bearings.solve import solve_batch, solve_bearings
-from localizer.errors import InputError
-from localizer.io.bearingsfile import (
+from localizer.bearings.report import (
     CSV_COLUMNS,
-    parse_bearings,
     records_to_csv,
     records_to_jsonl,
     records_to_text,
     solution_record,
     truth_errors,
 )
+from localizer.bearings.solve import solve_batch, solve_bearings
+from localizer.errors import InputError
+from localizer.io.bearingsfile import parse_bearings
 from localizer.io.mapfile import map_from_dict
 from localizer.simulate.bearings import simulate_bearings
 
