@@ -36,6 +36,8 @@ def verdict(ops: Ops, out: dict[str, Any], known: PerScan, n_used: PerScan) -> d
     tested = known & (dof > 0)
     chi2 = ops.where(tested, out["chi2"], math.nan)
     # The two back ends differ here: each has its own χ² survival function.
+    p_value: PerScan
+    status: PerScan
     if ops.scalar:
         p_value = chi2_sf_float(chi2, dof) if tested else math.nan
         inconsistent = out["behind"] or (tested and p_value < CHI2_ALPHA)

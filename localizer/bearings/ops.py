@@ -33,19 +33,39 @@ class Ops(Protocol):
     #: ``True`` for the Python-float back end (where a branch must differ).
     scalar: bool
 
-    def sqrt(self, x: PerScan) -> PerScan: ...
-    def cos(self, x: PerScan) -> PerScan: ...
-    def sin(self, x: PerScan) -> PerScan: ...
+    def sqrt(self, x: PerScan) -> PerScan:
+        """Square root (NaN for a negative argument)."""
+
+    def cos(self, x: PerScan) -> PerScan:
+        """Cosine."""
+
+    def sin(self, x: PerScan) -> PerScan:
+        """Sine."""
+
     def acos(self, x: PerScan) -> PerScan:
         """``arccos`` of ``x`` clipped to ``[−1, 1]``."""
 
-    def atan2(self, y: PerScan, x: PerScan) -> PerScan: ...
-    def hypot(self, x: PerScan, y: PerScan) -> PerScan: ...
-    def where(self, c: PerScan, a: Any, b: Any) -> Any: ...
-    def isfinite(self, x: PerScan) -> PerScan: ...
-    def logical_not(self, c: PerScan) -> PerScan: ...
-    def minimum(self, a: PerScan, b: PerScan) -> PerScan: ...
-    def maximum(self, a: PerScan, b: PerScan) -> PerScan: ...
+    def atan2(self, y: PerScan, x: PerScan) -> PerScan:
+        """Angle of ``(x, y)``."""
+
+    def hypot(self, x: PerScan, y: PerScan) -> PerScan:
+        """``√(x² + y²)``."""
+
+    def where(self, c: PerScan, a: Any, b: Any) -> Any:
+        """``a`` where ``c``, else ``b``."""
+
+    def isfinite(self, x: PerScan) -> PerScan:
+        """Neither infinite nor NaN."""
+
+    def logical_not(self, c: PerScan) -> PerScan:
+        """Negation of a mask."""
+
+    def minimum(self, a: PerScan, b: PerScan) -> PerScan:
+        """Smaller of the two."""
+
+    def maximum(self, a: PerScan, b: PerScan) -> PerScan:
+        """Larger of the two."""
+
     def div(self, a: PerScan, b: PerScan) -> PerScan:
         """``a / b`` with numpy's inf/NaN for a zero divisor."""
 
@@ -67,9 +87,15 @@ class Ops(Protocol):
     def dot(self, w: np.ndarray, a: np.ndarray) -> PerScan:
         """``Σ_k w_k a_k``."""
 
-    def rowmin(self, a: np.ndarray) -> PerScan: ...
-    def rowany(self, a: np.ndarray) -> PerScan: ...
-    def rowsum(self, a: np.ndarray) -> PerScan: ...
+    def rowmin(self, a: np.ndarray) -> PerScan:
+        """Smallest over the bearings."""
+
+    def rowany(self, a: np.ndarray) -> PerScan:
+        """Any over the bearings."""
+
+    def rowsum(self, a: np.ndarray) -> PerScan:
+        """Sum over the bearings."""
+
     def wrap_turn(self, theta: PerScan) -> PerScan:
         """``theta`` modulo ``2π``, in ``[0, 2π)``."""
 
@@ -77,7 +103,7 @@ class Ops(Protocol):
         """Per-scan values side by side: ``(B, k)`` or ``(k,)``."""
 
     def blank(self, a: np.ndarray, c: PerScan) -> np.ndarray:
-        """``a`` (one ``(…)`` block per scan) with the scans in ``c`` set to NaN, in place."""
+        """``a`` (one block per scan) with the scans in ``c`` set to NaN, in place."""
 
     def labels(self, names: PerScan) -> PerScan:
         """Per-scan names as the result holds them (object array, or ``str``)."""
@@ -137,7 +163,7 @@ class ArrayOps:
         return a.min(axis=-1)
 
     @staticmethod
-    def rowany(a: np.ndarray) -> np.ndarray:
+    def rowany(a: np.ndarray) -> PerScan:
         return a.any(axis=-1)
 
     @staticmethod

@@ -64,7 +64,7 @@ def levenberg_marquardt(
     if ops.scalar:
         if skip:
             return x, y, t
-        lam = 1e-6
+        lam: PerScan = 1e-6
         for _ in range(max_iter):
             x, y, t, lam, done = lm_iteration(ops, r, x, y, t, lam)
             if done:

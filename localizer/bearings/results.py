@@ -192,8 +192,8 @@ def scan_solution(f: Mapping[str, Any]) -> BearingSolution:
     m = f["mask"]
     total = float(f["total_conditioning"])
     return BearingSolution(
-        pose=np.array(f["poses"], dtype=float),
-        covariance=np.array(f["covariances"], dtype=float),
+        pose=f["poses"].copy(),
+        covariance=f["covariances"].copy(),
         residuals=f["residuals"][m],
         inliers=f["inliers"][m],
         in_front=f["in_front"][m],

@@ -194,6 +194,7 @@ def _solve_one(
     """
     ops = SCALAR_OPS
     n_used = int(used.sum())
+    inv_var: np.ndarray | float
     if sg is None:
         known, inv_var = False, 1.0
         sg = np.full(len(beta), np.nan)
@@ -255,6 +256,7 @@ def _solve_many(
 def _estimate(ops: Ops, r: Rows, method: str, passes: int) -> tuple[PerScan, PerScan, PerScan, PerScan]:
     """``x, y, theta`` (normalised frame) and the singular mask, by the general solver."""
     x, y, t, singular = linear_solve(ops, r, 0 if method == "linear" else passes)
+    skip: PerScan
     if method == "ml":
         if ops.scalar:
             one = r.take(None)

@@ -75,7 +75,7 @@ def _erfc(z: np.ndarray) -> np.ndarray:
     """Complementary error function for ``z ≥ 0`` (relative error < 1.2e-7, Numerical Recipes)."""
     t = 1.0 / (1.0 + 0.5 * z)
     c = (-0.82215223, 1.48851587, -1.13520398, 0.27886807, -0.18628806, 0.09678418, 0.37409196, 1.00002368)
-    poly = 0.17087277
+    poly: np.ndarray | float = 0.17087277
     for coef in c:
         poly = coef + t * poly
     return t * np.exp(-z * z - 1.26551223 + t * poly)
