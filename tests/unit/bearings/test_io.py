@@ -10,17 +10,17 @@ import math
 import numpy as np
 import pytest
 
-from localizer.bearings.solve import solve_batch, solve_bearings
-from localizer.errors import InputError
-from localizer.io.bearingsfile import (
+from localizer.bearings.report import (
     CSV_COLUMNS,
-    parse_bearings,
     records_to_csv,
     records_to_jsonl,
     records_to_text,
     solution_record,
     truth_errors,
 )
+from localizer.bearings.solve import solve_batch, solve_bearings
+from localizer.errors import InputError
+from localizer.io.bearingsfile import parse_bearings
 from localizer.io.mapfile import map_from_dict
 from localizer.simulate.bearings import simulate_bearings
 
@@ -232,14 +232,15 @@ def test_simulated_noise_outliers_and_field_of_view() -> None:
     ("kwargs", "words"),
     [
         ({"outliers": 9}, "only 5 landmarks in view"),
-        ({"sigma": -0.1}, "--sigma"),
-        ({"fov": 0.0}, "--fov"),
+        ({"sigma": -0.1}, "sigma: must not be negative"),
+        ({"fov": 0.0}, "fov: must be positive"),
         ({"pose": (5.0, 3.0, math.pi), "fov": math.radians(2)}, "no landmark in the field of view"),
     ],
 )
 def test_simulation_refuses_impossible_requests(kwargs: dict, words: str) -> None:
     args = {"pose": (5.0, 3.0, 0.0), "sigma": 0.01, "outliers": 0, "fov": None} | kwargs
-    with pytest.raises(InputError, match=words):
+    # The library names its parameters; the command line adds the "--".
+    with pytest.raises(InputError, match=words) as info:
         simulate_bearings(
             room(), args["pose"], args["sigma"], args["outliers"], np.random.default_rng(0), fov=args["fov"]
         )
