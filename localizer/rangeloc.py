@@ -56,8 +56,12 @@ def localize_ranges(
     domain: Domain | None = None,
     options: SiviaOptions | None = None,
     progress: Callable[[Progress], None] | None = None,
+    start_boxes: np.ndarray | None = None,
 ) -> RangeLocalization:
     """Pave the feasible poses of ``scan`` in ``m`` and split them into hypotheses.
+
+    ``start_boxes`` (``(k, 6)`` boxes inside the search box) starts the solver from
+    those boxes instead of the whole search box (see :func:`localizer.sivia.sivia`).
 
     Examples
     --------
@@ -74,7 +78,7 @@ def localize_ranges(
     # Batch sizes within the memory budget; facets out of every beam's reach left
     # out when the map would otherwise be too wide for it (budget.plan).
     solve = plan(m.facets, scan, box, opts)
-    paving = _canonical(sivia(m.facets[solve.facet_index], scan, box, solve.options, progress))
+    paving = _canonical(sivia(m.facets[solve.facet_index], scan, box, solve.options, progress, start_boxes))
     t0 = time.perf_counter()
     hyps, labels = find_hypotheses(paving, m.facets, scan, opts.outliers)
     return RangeLocalization(paving, hyps, labels, opts, time.perf_counter() - t0)

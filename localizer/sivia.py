@@ -207,6 +207,7 @@ def sivia(
     domain: np.ndarray,
     options: SiviaOptions | None = None,
     progress: Callable[[Progress], None] | None = None,
+    start_boxes: np.ndarray | None = None,
 ) -> Paving:
     """Pave the poses consistent with ``scan`` in the map ``facets`` (sector model).
 
@@ -222,6 +223,10 @@ def sivia(
         Precision, ``n_o`` and budgets.
     progress
         Called after each batch (for progress reports).
+    start_boxes
+        ``(k, 6)`` boxes to start from instead of ``domain`` (a tracker's
+        predicted cells): the paving then brackets ``Q ∩ ⋃ start_boxes``. ``domain``
+        still fixes the heading convention of the result.
 
     Returns
     -------
@@ -254,7 +259,8 @@ def sivia(
     lazy = use_field and (opt.lazy if opt.lazy is not None else m > 64)
     opt = replace(opt, cells=opt.cells if opt.cells is not None else m > 64)
     field = _build_field(facets, opt.enum_radius) if use_field else None
-    root = _root_batch(domain, bt, m, lazy=lazy)
+    boxes0 = None if start_boxes is None else np.array(start_boxes, dtype=float).reshape(-1, 6)
+    root = _root_batch(domain, bt, m, boxes=boxes0, lazy=lazy)
     stack = [root]
     kept_boxes: list[np.ndarray] = []
     kept_inside: list[np.ndarray] = []

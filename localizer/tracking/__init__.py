@@ -1,0 +1,1 @@
+"""Tracking through motion: a guaranteed set-membership observer (METHOD.md §4)."""

@@ -1,0 +1,272 @@
+"""The set-membership observer: predict, regrid, correct, per scan (METHOD.md §4).
+
+State ``X_k``: the boxes (inside ∪ boundary) after scan ``k``. Each new scan:
+the boxes are mapped through the odometry increments with their error bounds
+(:mod:`predict`), snapped onto grid cells (:mod:`regrid`), and SIVIA runs
+from those cells (the correction). A correction that comes out empty is a bad
+scan: up to ``bad_scans`` in a row keep the prediction (status ``skipped``);
+one more and the robot is ``lost``, and then, unless re-localization is off,
+global localization on the current scan starts afresh (``relocalized``).
+
+The guarantee: if every odometry and range bound held (with at most ``n_o``
+wrong readings per scan), the true pose is in ``X_k`` at every step.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from localizer.hypotheses import Hypothesis
+from localizer.maps import Map
+from localizer.paving import Paving
+from localizer.rangeloc import RangeLocalization, localize_ranges, search_domain
+from localizer.scans import Scan
+from localizer.sivia import SiviaOptions
+from localizer.tracking.odometry import OdometryErrorModel
+from localizer.tracking.predict import predict_through
+from localizer.tracking.regrid import FULL_TURN_HI, Grid, cell_boxes, regrid
+from localizer.tracking.source import TrackStep
+from localizer.units import Domain
+
+TRACKING, AMBIGUOUS, SKIPPED, LOST, RELOCALIZED = "tracking", "ambiguous", "skipped", "lost", "relocalized"
+
+
+@dataclass(frozen=True)
+class InitialRegion:
+    """A known start region: ``|x − x0|, |y − y0| ≤ radius`` and ``|θ − θ0| ≤ theta_radius``."""
+
+    pose: tuple[float, float, float]
+    radius: float
+    theta_radius: float
+
+    def box(self) -> np.ndarray:
+        """The ``(6,)`` box of the region (heading not wrapped)."""
+        x, y, t = self.pose
+        r, a = self.radius, self.theta_radius
+        return np.array([x - r, x + r, y - r, y + r, t - a, t + a], dtype=float)
+
+
+@dataclass(frozen=True)
+class TrackOptions:
+    """Everything the observer needs besides the map and the steps.
+
+    Attributes
+    ----------
+    sivia
+        Solver options of each correction (precision, model, budgets);
+        ``outliers`` is used unless ``outlier_share`` is set.
+    odometry
+        Error bounds of the increments.
+    outlier_share
+        ``n_o`` as a share of each scan's readings used (rounded down), or ``None``.
+    domain
+        Search domain (default: the map's bounds, full turn).
+    init
+        Known start region; ``None`` for global localization on the first scan.
+    bad_scans
+        ``K``: consecutive empty corrections allowed before the robot is lost.
+    relocalize
+        Re-initialize by global localization once lost (off: stop there).
+    cell_xy, cell_theta
+        Grid cell size of the prediction (default: 4 ``eps`` and 4 ``eps_theta``).
+    max_cells
+        Bound on the predicted cells; the grid is coarsened to keep it.
+    """
+
+    sivia: SiviaOptions = field(default_factory=SiviaOptions)
+    odometry: OdometryErrorModel = field(default_factory=OdometryErrorModel)
+    outlier_share: float | None = None
+    domain: Domain | None = None
+    init: InitialRegion | None = None
+    bad_scans: int = 2
+    relocalize: bool = True
+    cell_xy: float | None = None
+    cell_theta: float | None = None
+    max_cells: int = 20_000
+
+
+@dataclass(frozen=True)
+class TrackRecord:
+    """What the observer says after one scan.
+
+    Attributes
+    ----------
+    step
+        The input step.
+    status
+        ``tracking``, ``ambiguous``, ``skipped``, ``lost`` or ``relocalized``.
+    boxes
+        ``(k, 6)`` the state set after this scan (for ``skipped``, the prediction kept).
+    inside
+        ``(k,)`` which boxes are proven feasible.
+    hypotheses, labels
+        Components of the set and each box's component (none for ``skipped`` and ``lost``).
+    predicted_cells
+        Cells SIVIA started from (0 for a global localization).
+    complete
+        Whether the correction refined every box to the precision.
+    outliers
+        ``n_o`` used for this scan.
+    time_s
+        Wall time of the step.
+    """
+
+    step: TrackStep
+    status: str
+    boxes: np.ndarray
+    inside: np.ndarray
+    hypotheses: list[Hypothesis]
+    labels: np.ndarray
+    predicted_cells: int
+    complete: bool
+    outliers: int
+    time_s: float
+
+    @property
+    def volume(self) -> float:
+        """Volume of the set (m²·rad)."""
+        b = self.boxes
+        return float(((b[:, 1] - b[:, 0]) * (b[:, 3] - b[:, 2]) * (b[:, 5] - b[:, 4])).sum())
+
+    def covers(self, pose: tuple[float, float, float]) -> bool:
+        """Whether ``pose`` lies in the set (heading modulo a full turn)."""
+        return bool(_paving(self.boxes, self.inside).contains(np.array([pose]))[0])
+
+    def distance(self, pose: tuple[float, float, float]) -> float:
+        """Distance (m) from the position of ``pose`` to the set projected on ``x, y`` (``inf`` if empty)."""
+        b = self.boxes
+        if len(b) == 0:
+            return math.inf
+        dx = np.maximum(np.maximum(b[:, 0] - pose[0], pose[0] - b[:, 1]), 0.0)
+        dy = np.maximum(np.maximum(b[:, 2] - pose[1], pose[1] - b[:, 3]), 0.0)
+        return float(np.hypot(dx, dy).min())
+
+
+def _paving(boxes: np.ndarray, inside: np.ndarray) -> Paving:
+    return Paving(boxes, inside, np.array([0, 0, 0, 0, 0.0, FULL_TURN_HI]), periodic=True)
+
+
+class Observer:
+    """Set observer over one map; feed it steps in order with :meth:`update`.
+
+    Parameters
+    ----------
+    m
+        The map.
+    options
+        Bounds, precision, initialization and the bad-scan policy.
+    """
+
+    def __init__(self, m: Map, options: TrackOptions | None = None):
+        self.map = m
+        self.options = opt = options or TrackOptions()
+        self.domain = search_domain(m, opt.domain)
+        cxy = opt.cell_xy if opt.cell_xy is not None else 4 * opt.sivia.eps
+        ct = opt.cell_theta if opt.cell_theta is not None else 4 * opt.sivia.eps_theta
+        self.grid = Grid.over(self.domain, cxy, ct)
+        self.boxes: np.ndarray | None = None  # None: no set (start, or lost)
+        self.inside = np.zeros(0, dtype=bool)
+        self.bad = 0
+        self.started = False
+        self.stopped = False
+
+    def _solve(self, scan: Scan, start: np.ndarray | None) -> tuple[RangeLocalization, int]:
+        opt = self.options
+        n_used = int(scan.has_return.sum()) if opt.sivia.model == "sector" else len(scan)
+        n_o = opt.sivia.outliers
+        if opt.outlier_share is not None:
+            n_o = math.floor(opt.outlier_share * n_used)
+        n_o = max(0, min(n_o, n_used - 1))
+        res = localize_ranges(self.map, scan, opt.domain, replace(opt.sivia, outliers=n_o), start_boxes=start)
+        return res, n_o
+
+    def predict(self, boxes: np.ndarray, step: TrackStep) -> np.ndarray:
+        """The predicted cells ``(K, 6)`` from ``boxes`` through the step's odometry."""
+        pred = predict_through(boxes, step.odometry, self.options.odometry)
+        keys, grid = regrid(pred, self.grid, self.options.max_cells)
+        return cell_boxes(keys, grid)
+
+    def _record(
+        self, step: TrackStep, status: str | None, res: RangeLocalization, cells: int, n_o: int, t0: float
+    ) -> TrackRecord:
+        hyps = res.hypotheses
+        if status is None:
+            status = TRACKING if len(hyps) == 1 else AMBIGUOUS
+        self.boxes, self.inside = res.paving.boxes, res.paving.inside
+        return TrackRecord(
+            step,
+            status,
+            self.boxes,
+            self.inside,
+            hyps,
+            res.labels,
+            cells,
+            res.paving.complete,
+            n_o,
+            time.perf_counter() - t0,
+        )
+
+    def _empty(self, step: TrackStep, status: str, boxes: np.ndarray, cells: int, n_o: int, t0: float):
+        return TrackRecord(
+            step,
+            status,
+            boxes,
+            np.zeros(len(boxes), bool),
+            [],
+            np.zeros(len(boxes), np.int64),
+            cells,
+            True,
+            n_o,
+            time.perf_counter() - t0,
+        )
+
+    def update(self, step: TrackStep) -> TrackRecord:
+        """Process one step and return what is known after it."""
+        t0 = time.perf_counter()
+        opt = self.options
+        first = not self.started
+        self.started = True
+        if self.boxes is None:
+            start = None
+            if first and opt.init is not None:
+                keys, grid = regrid(opt.init.box()[None, :], self.grid, opt.max_cells)
+                start = cell_boxes(keys, grid)
+            res, n_o = self._solve(step.scan, start)
+            if not res.hypotheses:
+                return self._empty(step, LOST, np.zeros((0, 6)), 0, n_o, t0)
+            self.bad = 0
+            n_cells = 0 if start is None else len(start)
+            return self._record(step, None if first else RELOCALIZED, res, n_cells, n_o, t0)
+        cells = self.predict(self.boxes, step)
+        res, n_o = self._solve(step.scan, cells) if len(cells) else (None, 0)
+        if res is not None and res.hypotheses:
+            self.bad = 0
+            return self._record(step, None, res, len(cells), n_o, t0)
+        self.bad += 1
+        if self.bad <= opt.bad_scans and len(cells):
+            self.boxes, self.inside = cells, np.zeros(len(cells), bool)
+            return self._empty(step, SKIPPED, cells, len(cells), n_o, t0)
+        self.boxes = None
+        if not opt.relocalize:
+            self.stopped = True
+            return self._empty(step, LOST, np.zeros((0, 6)), len(cells), n_o, t0)
+        res, n_o = self._solve(step.scan, None)
+        if not res.hypotheses:
+            return self._empty(step, LOST, np.zeros((0, 6)), len(cells), n_o, t0)
+        self.bad = 0
+        return self._record(step, RELOCALIZED, res, len(cells), n_o, t0)
+
+
+def track(m: Map, steps: Iterable[TrackStep], options: TrackOptions | None = None) -> Iterator[TrackRecord]:
+    """Run the observer over ``steps``; stops after ``lost`` when re-localization is off."""
+    obs = Observer(m, options)
+    for step in steps:
+        rec = obs.update(step)
+        yield rec
+        if obs.stopped:
+            return

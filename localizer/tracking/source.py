@@ -1,0 +1,142 @@
+"""Sources of tracking steps: a scan, the odometry since the previous scan, a time, a logged pose.
+
+The observer consumes any iterable of :class:`TrackStep`; :func:`carmen_steps`
+reads them from a CARMEN log (a ROS bag reader can be another source).
+
+Odometry of a CARMEN log: between two laser records the ``ODOM x y theta …``
+records are the robot's odometry. The increment from laser record ``k`` to
+``k + 1`` is the last ``ODOM`` before record ``k + 1``, taken relative to
+the odometry pose of record ``k`` (a ``FLASER``'s ``odom_x odom_y odom_theta``,
+a ``ROBOTLASER1``'s laser pose). In the corrected Radish logs the odometry is
+re-anchored to the corrected pose at each ``FLASER``, so that reference is the
+corrected pose (METHOD.md §4). Without an ``ODOM`` in between, the odometry
+poses of the two laser records give the increment.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from localizer import carmen
+from localizer.errors import InputError
+from localizer.scans import BeamDefaults, Scan
+from localizer.tracking.odometry import OdometryStep, relative_pose
+
+Pose = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class TrackStep:
+    """One step of a run: what the observer needs, and the logged pose for checks.
+
+    Attributes
+    ----------
+    index
+        The scan's index in its source (0-based laser record).
+    t
+        Time stamp (s).
+    scan
+        The readings.
+    odometry
+        The increments since the previous step, in order (several when scans
+        are skipped; empty for the first step).
+    truth
+        A logged reference pose, when the source has one.
+    """
+
+    index: int
+    t: float
+    scan: Scan
+    odometry: tuple[OdometryStep, ...]
+    truth: Pose | None = None
+
+
+@dataclass(frozen=True)
+class ScanSelection:
+    """Which laser records to use: ``start:stop:step`` as in Python (``stop`` ``None`` = to the end)."""
+
+    start: int = 0
+    stop: int | None = None
+    step: int = 1
+
+    def indices(self, n: int) -> range:
+        """The selected indices among ``n`` records."""
+        return range(n)[slice(self.start, self.stop, self.step)]
+
+
+def _pose_tokens(tokens: list[str], at: int, source: str, item: str) -> Pose:
+    try:
+        v = [float(t) for t in tokens[at : at + 3]]
+    except ValueError:
+        raise InputError("odometry pose is not three numbers", source, item) from None
+    if len(v) != 3 or not all(math.isfinite(a) for a in v):
+        raise InputError("odometry pose must be three finite numbers", source, item)
+    return v[0], v[1], v[2]
+
+
+def _odometry_lines(text: str, source: str) -> tuple[list[int], list[Pose], dict[int, Pose]]:
+    """Line numbers and poses of the ``ODOM`` records; odometry poses of the laser records by line."""
+    lines, poses, laser_odom = [], [], {}
+    for k, line in enumerate(text.splitlines()):
+        if line.startswith("ODOM"):
+            tokens = line.split()
+            if len(tokens) < 4:
+                raise InputError("ODOM record needs x y theta", source, f"line {k + 1}")
+            lines.append(k + 1)
+            poses.append(_pose_tokens(tokens, 1, source, f"line {k + 1}"))
+        elif line.startswith("FLASER"):
+            tokens = line.split()
+            n = int(tokens[1]) if len(tokens) > 1 and tokens[1].isdigit() else -1
+            if n >= 0 and len(tokens) == n + 11:
+                laser_odom[k + 1] = _pose_tokens(tokens, 5 + n, source, f"line {k + 1}")
+    return lines, poses, laser_odom
+
+
+def carmen_steps(
+    text: str,
+    source: str,
+    defaults: BeamDefaults,
+    selection: ScanSelection | None = None,
+    range_max: float | None = None,
+) -> tuple[int, Iterator[TrackStep]]:
+    """The steps of a CARMEN log: the number selected, and an iterator over them.
+
+    Raises
+    ------
+    InputError
+        For a malformed record (naming its line), an empty selection, or a log without laser records.
+    """
+    log = carmen.read_carmen_log(text, source)
+    records = log.records
+    if range_max is None:
+        range_max = records[0].max_range if records[0].kind == "ROBOTLASER1" else carmen._saturation(log)
+    odo_lines, odo_poses, laser_odom = _odometry_lines(text, source)
+    odo_line_arr = np.array(odo_lines, dtype=np.int64)
+    reference = [laser_odom.get(r.line, r.pose) for r in records]
+
+    def increment(k: int) -> OdometryStep:
+        """From record ``k`` to record ``k + 1``."""
+        lo, hi = records[k].line, records[k + 1].line
+        j = int(np.searchsorted(odo_line_arr, hi)) - 1
+        if j >= 0 and odo_line_arr[j] > lo:
+            return relative_pose(reference[k], odo_poses[j])
+        return relative_pose(reference[k], reference[k + 1])
+
+    chosen = list((selection or ScanSelection()).indices(len(records)))
+    if not chosen:
+        raise InputError(f"the scan selection is empty: the log has {len(records)} laser records", source)
+
+    def steps() -> Iterator[TrackStep]:
+        prev = None
+        for k in chosen:
+            rec = records[k]
+            odometry = () if prev is None else tuple(increment(i) for i in range(prev, k))
+            scan = carmen.record_to_scan(rec, defaults, source, range_max)
+            yield TrackStep(k, rec.timestamp, scan, odometry, rec.pose)
+            prev = k
+
+    return len(chosen), steps()
