@@ -35,11 +35,12 @@ def _global(
 
 def _register() -> None:
     # One module per subcommand; each is wrapped by the shared error boundary.
-    from localize_cli import bearings, mapcmd, simulate, sivia
+    from localize_cli import bearings, mapcmd, simulate, sivia, track
 
     app.command("sivia")(handles_errors(sivia.sivia_command))
     app.command("bearings")(handles_errors(bearings.bearings_command))
     app.command("simulate")(handles_errors(simulate.simulate_command))
+    app.command("track")(handles_errors(track.track_command))
     app.add_typer(mapcmd.map_app, name="map")
 
 

@@ -146,9 +146,12 @@ def _representative(
 
 
 def find_hypotheses(
-    paving: Paving, facets: np.ndarray, scan: Scan, outliers: int
+    paving: Paving, facets: np.ndarray, scan: Scan, outliers: int, labels: np.ndarray | None = None
 ) -> tuple[list[Hypothesis], np.ndarray]:
     """Split the paving into hypotheses and explain the readings at each.
+
+    ``labels`` (``(k,)`` integers from 0) groups the boxes instead of their
+    connected components (a tracker joins parts that lie within a cell).
 
     Returns
     -------
@@ -159,7 +162,7 @@ def find_hypotheses(
     boxes = paving.boxes
     if len(boxes) == 0:
         return [], np.zeros(0, dtype=np.int64)
-    labels = label_touching(boxes, paving.periodic)
+    labels = label_touching(boxes, paving.periodic) if labels is None else np.asarray(labels, dtype=np.int64)
     vol = paving.volumes
     n_comp = int(labels.max()) + 1
     comp_vol = np.bincount(labels, weights=vol, minlength=n_comp)

@@ -368,8 +368,20 @@ def _root_batch(
     )
 
 
+# The last field built, by (facets, enum_radius): a tracker solves scan after scan on one map.
+_FIELD_CACHE: dict[tuple[bytes, float], tuple[DistanceField, FacetGrid]] = {}
+
+
 def _build_field(facets: np.ndarray, enum_radius: float) -> tuple[DistanceField, FacetGrid]:
-    f = np.asarray(facets, dtype=float)
+    f = np.ascontiguousarray(facets, dtype=float)
+    key = (f.tobytes(), float(enum_radius))
+    if key not in _FIELD_CACHE:
+        _FIELD_CACHE.clear()
+        _FIELD_CACHE[key] = _make_field(f, enum_radius)
+    return _FIELD_CACHE[key]
+
+
+def _make_field(f: np.ndarray, enum_radius: float) -> tuple[DistanceField, FacetGrid]:
     extent = float(max(np.ptp(f[:, 0::2]), np.ptp(f[:, 1::2]), 1e-3))
     step = min(max(extent / 300.0, 0.05), 0.5)
     grid = FacetGrid.build(f, max(enum_radius, 10 * step))

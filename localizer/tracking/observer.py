@@ -21,15 +21,16 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from localizer.hypotheses import Hypothesis
+from localizer.budget import plan
+from localizer.hypotheses import Hypothesis, find_hypotheses
 from localizer.maps import Map
 from localizer.paving import Paving
-from localizer.rangeloc import RangeLocalization, localize_ranges, search_domain
+from localizer.rangeloc import RangeLocalization, search_domain
 from localizer.scans import Scan
-from localizer.sivia import SiviaOptions
+from localizer.sivia import SiviaOptions, sivia
 from localizer.tracking.odometry import OdometryErrorModel
 from localizer.tracking.predict import predict_through
-from localizer.tracking.regrid import FULL_TURN_HI, Grid, cell_boxes, regrid
+from localizer.tracking.regrid import FULL_TURN_HI, Grid, box_keys, cell_boxes, regrid
 from localizer.tracking.source import TrackStep
 from localizer.units import Domain
 
@@ -135,7 +136,7 @@ class TrackRecord:
 
     def covers(self, pose: tuple[float, float, float]) -> bool:
         """Whether ``pose`` lies in the set (heading modulo a full turn)."""
-        return bool(_paving(self.boxes, self.inside).contains(np.array([pose]))[0])
+        return bool(as_paving(self.boxes, self.inside).contains(np.array([pose]))[0])
 
     def distance(self, pose: tuple[float, float, float]) -> float:
         """Distance (m) from the position of ``pose`` to the set projected on ``x, y`` (``inf`` if empty)."""
@@ -147,7 +148,33 @@ class TrackRecord:
         return float(np.hypot(dx, dy).min())
 
 
-def _paving(boxes: np.ndarray, inside: np.ndarray) -> Paving:
+def join_labels(boxes: np.ndarray, grid: Grid) -> np.ndarray:
+    """Labels of the groups of boxes that share a grid cell, transitively.
+
+    Parts of one set a few ``eps`` apart (a fragmented boundary) then count
+    as one hypothesis; parts more than a cell apart stay apart.
+    """
+    k = len(boxes)
+    if k == 0:
+        return np.zeros(0, dtype=np.int64)
+    owner, keys = box_keys(boxes, grid)
+    _, cell = np.unique(keys, return_inverse=True)
+    label = np.arange(k, dtype=np.int64)
+    while True:
+        cell_min = np.full(int(cell.max()) + 1, k, dtype=np.int64)
+        np.minimum.at(cell_min, cell, label[owner])
+        new = label.copy()
+        np.minimum.at(new, owner, cell_min[cell])
+        new = new[new]  # pointer jumping: follow the chain to its root
+        if np.array_equal(new, label):
+            break
+        label = new
+    _, dense = np.unique(label, return_inverse=True)
+    return dense.astype(np.int64)
+
+
+def as_paving(boxes: np.ndarray, inside: np.ndarray) -> Paving:
+    """A paving of state boxes (headings in ``[0, 2π]``), for its containment test."""
     return Paving(boxes, inside, np.array([0, 0, 0, 0, 0.0, FULL_TURN_HI]), periodic=True)
 
 
@@ -182,8 +209,16 @@ class Observer:
         if opt.outlier_share is not None:
             n_o = math.floor(opt.outlier_share * n_used)
         n_o = max(0, min(n_o, n_used - 1))
-        res = localize_ranges(self.map, scan, opt.domain, replace(opt.sivia, outliers=n_o), start_boxes=start)
-        return res, n_o
+        sopt = replace(opt.sivia, outliers=n_o)
+        # As localize_ranges, but hypotheses join the parts of the set less than a cell apart.
+        solve = plan(self.map.facets, scan, self.domain, sopt)
+        pav = sivia(self.map.facets[solve.facet_index], scan, self.domain, solve.options, start_boxes=start)
+        order = np.lexsort(pav.boxes.T[::-1]) if len(pav.boxes) else np.zeros(0, dtype=np.int64)
+        pav = replace(pav, boxes=pav.boxes[order], inside=pav.inside[order])
+        t0 = time.perf_counter()
+        labels = join_labels(pav.boxes, self.grid)
+        hyps, labels = find_hypotheses(pav, self.map.facets, scan, n_o, labels)
+        return RangeLocalization(pav, hyps, labels, sopt, time.perf_counter() - t0), n_o
 
     def predict(self, boxes: np.ndarray, step: TrackStep) -> np.ndarray:
         """The predicted cells ``(K, 6)`` from ``boxes`` through the step's odometry."""

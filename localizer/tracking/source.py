@@ -16,7 +16,6 @@ poses of the two laser records give the increment.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -102,8 +101,8 @@ def carmen_steps(
     defaults: BeamDefaults,
     selection: ScanSelection | None = None,
     range_max: float | None = None,
-) -> tuple[int, Iterator[TrackStep]]:
-    """The steps of a CARMEN log: the number selected, and an iterator over them.
+) -> list[TrackStep]:
+    """The selected steps of a CARMEN log, all read before any is used (bad input fails first).
 
     Raises
     ------
@@ -130,13 +129,11 @@ def carmen_steps(
     if not chosen:
         raise InputError(f"the scan selection is empty: the log has {len(records)} laser records", source)
 
-    def steps() -> Iterator[TrackStep]:
-        prev = None
-        for k in chosen:
-            rec = records[k]
-            odometry = () if prev is None else tuple(increment(i) for i in range(prev, k))
-            scan = carmen.record_to_scan(rec, defaults, source, range_max)
-            yield TrackStep(k, rec.timestamp, scan, odometry, rec.pose)
-            prev = k
-
-    return len(chosen), steps()
+    steps, prev = [], None
+    for k in chosen:
+        rec = records[k]
+        odometry = () if prev is None else tuple(increment(i) for i in range(prev, k))
+        scan = carmen.record_to_scan(rec, defaults, source, range_max)
+        steps.append(TrackStep(k, rec.timestamp, scan, odometry, rec.pose))
+        prev = k
+    return steps
