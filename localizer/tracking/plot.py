@@ -90,7 +90,10 @@ def track_figure(m: Map, records: list[TrackRecord], smoothing: Smoothing | None
         )
     strip.set_xlabel("scan")
     strip.set_ylabel("hypotheses")
-    strip.set_yscale("symlog", linthresh=2)
+    if counts.size and counts.max() > 10:
+        strip.set_yscale("symlog", linthresh=2)
+    else:
+        strip.set_yticks(range(int(counts.max(initial=0)) + 2))
     strip.legend(fontsize=6, ncol=6, loc="upper right")
     return fig
 
