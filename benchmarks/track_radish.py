@@ -31,10 +31,11 @@ from pathlib import Path
 
 import numpy as np
 
-from localizer.carmen import read_gzip_text
-from localizer.maps import load_map
-from localizer.scans import BeamDefaults
-from localizer.sivia import SiviaOptions
+from localizer.core.bounds import RangeErrorModel
+from localizer.core.scan import BeamDefaults
+from localizer.io.load import load_map
+from localizer.io.text import read_gzip_text
+from localizer.ranges.options import SiviaOptions
 from localizer.tracking.observer import (
     LOST,
     RELOCALIZED,
@@ -46,7 +47,6 @@ from localizer.tracking.observer import (
 )
 from localizer.tracking.odometry import OdometryErrorModel, relative_pose, step_error, within
 from localizer.tracking.source import ScanSelection, TrackStep, carmen_steps
-from localizer.units import RangeErrorModel
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "radish"
 
@@ -196,9 +196,9 @@ def main() -> None:
         print(f"radish data not found at {DATA}: nothing to run", file=sys.stderr)
         return
     from localize_cli.track import parse_scans
+    from localize_cli.values import parse_range_error
 
     from localizer.tracking.odometry import parse_heading_error
-    from localizer.units import parse_range_error
 
     sel = parse_scans(a.scans)
     a.scans = (sel.start, sel.stop, sel.step)

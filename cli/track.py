@@ -11,17 +11,7 @@ import time
 import typer
 from localize_cli import options
 from localize_cli.errors import state
-
-from localizer.carmen import looks_like_carmen, read_gzip_text
-from localizer.errors import InputError
-from localizer.maps import load_map, read_text
-from localizer.outputs import OutputBatch, check_destinations, clean_json, to_json
-from localizer.sivia import SiviaOptions
-from localizer.tracking.observer import LOST, InitialRegion, Observer, TrackOptions
-from localizer.tracking.odometry import OdometryErrorModel, parse_heading_error
-from localizer.tracking.report import record_json, totals
-from localizer.tracking.source import ScanSelection, carmen_steps
-from localizer.units import (
+from localize_cli.values import (
     parse_angle,
     parse_count,
     parse_domain,
@@ -29,6 +19,17 @@ from localizer.units import (
     parse_positive,
     parse_range_error,
 )
+
+from localizer.errors import InputError
+from localizer.io.carmen import looks_like_carmen
+from localizer.io.load import load_map
+from localizer.io.outputs import OutputBatch, check_destinations, clean_json, to_json
+from localizer.io.text import read_gzip_text, read_text
+from localizer.ranges.options import SiviaOptions
+from localizer.tracking.observer import LOST, InitialRegion, Observer, TrackOptions
+from localizer.tracking.odometry import OdometryErrorModel, parse_heading_error
+from localizer.tracking.report import record_json, totals
+from localizer.tracking.source import ScanSelection, carmen_steps
 
 log = logging.getLogger("localizer")
 
@@ -217,7 +218,7 @@ def track_command(
         if summary is not None:
             out.add(summary, to_json(totals(records, truth_from_log, smoothing, duration)))
         if plot is not None:
-            from localizer.tracking.plot import track_svg
+            from localizer.plot.track import track_svg
 
             out.add(plot, track_svg(m, records, smoothing))
     if records and records[-1].status == LOST:

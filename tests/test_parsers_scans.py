@@ -10,11 +10,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from localizer.errors import InputError
-from localizer.scans import BeamDefaults, Scan, load_scan, parse_scan, parse_scan_csv, scan_to_csv
-from localizer.units import (
-    RangeErrorModel,
+from localize_cli.values import (
     parse_angle,
     parse_count,
     parse_domain,
@@ -23,6 +19,12 @@ from localizer.units import (
     parse_positive,
     parse_range_error,
 )
+
+from localizer.core.bounds import RangeErrorModel
+from localizer.core.scan import BeamDefaults, Scan
+from localizer.errors import InputError
+from localizer.io.load import load_scan, parse_scan
+from localizer.io.scanfile import parse_scan_csv, scan_to_csv
 
 DEFAULTS = BeamDefaults(range_error=RangeErrorModel(0.01, 0.02), beam_width=math.radians(10), angle_error=0.0)
 

@@ -14,9 +14,11 @@ import shapely
 from shapely import affinity
 
 from localizer.errors import InputError
-from localizer.plot_map import facet_normal_ticks
-from localizer.raycast import cast_rays
-from localizer.rosmap import grid_to_facets, import_ros_map, load_any_map, read_pnm
+from localizer.geometry.gridtrace import grid_to_facets
+from localizer.geometry.raycast import cast_rays
+from localizer.io.load import load_map_report
+from localizer.io.rosgrid import import_ros_map, read_pnm
+from localizer.plot.map import facet_normal_ticks
 
 RADISH = Path(__file__).resolve().parents[2] / "shared" / "data" / "radish"
 RES = 0.05
@@ -422,15 +424,15 @@ def test_bad_tolerance_and_inset(tmp_path):
         import_ros_map(path, inset=1.0)
 
 
-def test_load_any_map_tells_the_kinds_apart(tmp_path):
+def test_load_map_report_tells_the_kinds_apart(tmp_path):
     ros = write_map(tmp_path, room_grid())
     seg = tmp_path / "walls.txt"
     seg.write_text("x1,y1,x2,y2\n0,0,1,0\n")
     ours = tmp_path / "ours.yaml"
     ours.write_text("facets:\n  - [0, 0, 1, 0]\n")
-    kinds = [load_any_map(str(p))[2] for p in (ros, seg, ours)]
+    kinds = [load_map_report(str(p))[2] for p in (ros, seg, ours)]
     assert kinds == ["ros-map", "segments-csv", "yaml"]
-    assert load_any_map(str(ros))[1] is not None and load_any_map(str(ours))[1] is None
+    assert load_map_report(str(ros))[1] is not None and load_map_report(str(ours))[1] is None
 
 
 # --- real maps --------------------------------------------------------------------------------
@@ -476,7 +478,7 @@ def test_real_map_orientation_towards_free_cells():
 @pytest.mark.parametrize(("env", "least"), [("aces", 0.55), ("freiburg-101", 0.65)])
 def test_real_map_explains_held_out_scans(env, least):
     """Beams of the 50 scans left out of the grid, cast from their logged poses, mostly agree."""
-    from localizer.carmen import read_carmen_log, select_record
+    from localizer.io.carmen import read_carmen_log, select_record
 
     m, _ = import_ros_map(str(_radish(f"{env}.yaml")))
     with gzip.open(_radish(f"{env}-corrected.log.gz"), "rt") as fh:

@@ -12,10 +12,10 @@ import yaml
 from localize_cli.app import app
 from typer.testing import CliRunner
 
-from localizer.maps import map_from_dict
-from localizer.simulate import SensorLayout, simulate_scan
+from localizer.core.bounds import RangeErrorModel
+from localizer.io.mapfile import map_from_dict
+from localizer.simulate.ranges import SensorLayout, simulate_scan
 from localizer.tracking.odometry import OdometryStep, compose
-from localizer.units import RangeErrorModel
 
 ROOM = {
     "free_space": [

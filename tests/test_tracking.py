@@ -20,9 +20,10 @@ from bruteforce import Checker
 from randmaps import random_pose, random_room
 from shapely.geometry import Point, Polygon
 
-from localizer.maps import map_from_dict
-from localizer.simulate import simulate_scan, sonar_ring
-from localizer.sivia import SiviaOptions
+from localizer.core.bounds import RangeErrorModel
+from localizer.io.mapfile import map_from_dict
+from localizer.ranges.options import SiviaOptions
+from localizer.simulate.ranges import simulate_scan, sonar_ring
 from localizer.tracking.observer import (
     LOST,
     RELOCALIZED,
@@ -39,7 +40,6 @@ from localizer.tracking.predict import predict_boxes, retrodict_boxes
 from localizer.tracking.regrid import Grid, cell_boxes, cover, decode, regrid
 from localizer.tracking.smooth import smooth
 from localizer.tracking.source import TrackStep
-from localizer.units import RangeErrorModel
 
 ERR = OdometryErrorModel(0.03, 0.1, math.radians(2), 0.1, math.radians(1))
 RANGE = RangeErrorModel(0.02, 0.01)

@@ -21,18 +21,19 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from localizer.budget import plan
-from localizer.hypotheses import Hypothesis, find_hypotheses
-from localizer.maps import Map
-from localizer.paving import Paving
-from localizer.rangeloc import RangeLocalization, search_domain
-from localizer.scans import Scan
-from localizer.sivia import SiviaOptions, sivia
+from localizer.core.bounds import Domain
+from localizer.core.map import Map
+from localizer.core.scan import Scan
+from localizer.ranges.budget import plan
+from localizer.ranges.hypotheses import Hypothesis, find_hypotheses
+from localizer.ranges.options import SiviaOptions
+from localizer.ranges.paving import Paving
+from localizer.ranges.pipeline import RangeLocalization, search_domain
+from localizer.ranges.solver import sivia
 from localizer.tracking.odometry import OdometryErrorModel
 from localizer.tracking.predict import predict_through
 from localizer.tracking.regrid import FULL_TURN_HI, Grid, box_keys, cell_boxes, regrid
 from localizer.tracking.source import TrackStep
-from localizer.units import Domain
 
 TRACKING, AMBIGUOUS, SKIPPED, LOST, RELOCALIZED = "tracking", "ambiguous", "skipped", "lost", "relocalized"
 

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from localizer import interval as iv
-from localizer.interval import Interval
+from localizer.geometry import interval as iv
+from localizer.geometry.interval import Interval
 from localizer.tracking.odometry import OdometryErrorModel, OdometryStep
 
 

@@ -18,9 +18,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from localizer import interval as iv
 from localizer.errors import InputError
-from localizer.interval import Interval
+from localizer.geometry import interval as iv
+from localizer.geometry.interval import Interval
 
 FULL_TURN_HI = float(np.nextafter(2 * np.pi, np.inf))
 _THETA_MARGIN = 1e-9

@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from localizer.angles import wrap_turn_float
-from localizer.hypotheses import Hypothesis
+from localizer.core.angles import wrap_turn_float
+from localizer.ranges.hypotheses import Hypothesis
 from localizer.tracking.observer import LOST, SKIPPED, TRACKING, TrackRecord, as_paving
 from localizer.tracking.smooth import Smoothing
 

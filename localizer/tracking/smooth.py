@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from localizer.components import label_touching
+from localizer.ranges.components import label_touching
 from localizer.tracking.observer import LOST, RELOCALIZED, TrackRecord
 from localizer.tracking.odometry import OdometryErrorModel
 from localizer.tracking.predict import predict_through

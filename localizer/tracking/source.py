@@ -20,9 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from localizer import carmen
+from localizer.core.scan import BeamDefaults, Scan
 from localizer.errors import InputError
-from localizer.scans import BeamDefaults, Scan
+from localizer.io import carmen
 from localizer.tracking.odometry import OdometryStep, relative_pose
 
 Pose = tuple[float, float, float]
@@ -112,7 +112,8 @@ def carmen_steps(
     log = carmen.read_carmen_log(text, source)
     records = log.records
     if range_max is None:
-        range_max = records[0].max_range if records[0].kind == "ROBOTLASER1" else carmen._saturation(log)
+        # The log's own no-return threshold, as read for one record.
+        range_max = carmen.parse_carmen(text, source, defaults, index=0)[0].range_max
     odo_lines, odo_poses, laser_odom = _odometry_lines(text, source)
     odo_line_arr = np.array(odo_lines, dtype=np.int64)
     reference = [laser_odom.get(r.line, r.pose) for r in records]

@@ -1,0 +1,96 @@
+"""Localization from range readings, end to end: paving, then hypotheses."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from localizer.core.bounds import Domain
+from localizer.core.map import Map
+from localizer.core.scan import Scan
+from localizer.ranges.budget import plan
+from localizer.ranges.hypotheses import Hypothesis, find_hypotheses
+from localizer.ranges.options import Progress, SiviaOptions
+from localizer.ranges.paving import Paving
+from localizer.ranges.solver import full_domain, sivia
+
+
+@dataclass(frozen=True)
+class RangeLocalization:
+    """Everything a range localization produced.
+
+    Attributes
+    ----------
+    paving
+        The guaranteed paving.
+    hypotheses
+        One per connected component, largest first.
+    labels
+        ``(k,)`` hypothesis index of each box.
+    options
+        The options used.
+    postprocess_s
+        Time spent on components and matching (s).
+    """
+
+    paving: Paving
+    hypotheses: list[Hypothesis]
+    labels: np.ndarray
+    options: SiviaOptions
+    postprocess_s: float
+
+
+def search_domain(m: Map, domain: Domain | None) -> np.ndarray:
+    """The ``(6,)`` search box: the given domain, or the map's bounding box and a full turn."""
+    if domain is None:
+        xmin, xmax, ymin, ymax = m.bounds
+        return full_domain((xmin, xmax, ymin, ymax))
+    return full_domain((*domain.x, *domain.y), domain.theta)
+
+
+def localize_ranges(
+    m: Map,
+    scan: Scan,
+    domain: Domain | None = None,
+    options: SiviaOptions | None = None,
+    progress: Callable[[Progress], None] | None = None,
+    start_boxes: np.ndarray | None = None,
+) -> RangeLocalization:
+    """Pave the feasible poses of ``scan`` in ``m`` and split them into hypotheses.
+
+    ``start_boxes`` (``(k, 6)`` boxes inside the search box) starts the solver from
+    those boxes instead of the whole search box (see :func:`localizer.sivia.sivia`).
+
+    Examples
+    --------
+    >>> from localizer.io.mapfile import map_from_dict
+    >>> from localizer.io.scanfile import Scan
+    >>> room = map_from_dict({"free_space": [[[0, 0], [2, 0], [2, 2], [0, 2]]]})
+    >>> s = Scan(np.array([1.0]), np.zeros(1), np.zeros((1, 2)), np.array([0.2]), np.array([0.02]))
+    >>> r = localize_ranges(room, s, Domain((0.5, 1.5), (0.5, 1.5), (-0.1, 0.1)))
+    >>> bool(r.paving.contains(np.array([[1.0, 1.0, 0.0]]))[0])  # 1 m from the east wall
+    True
+    """
+    opts = options or SiviaOptions()
+    box = search_domain(m, domain)
+    # Batch sizes within the memory budget; facets out of every beam's reach left
+    # out when the map would otherwise be too wide for it (budget.plan).
+    solve = plan(m.facets, scan, box, opts)
+    paving = _canonical(sivia(m.facets[solve.facet_index], scan, box, solve.options, progress, start_boxes))
+    t0 = time.perf_counter()
+    hyps, labels = find_hypotheses(paving, m.facets, scan, opts.outliers)
+    return RangeLocalization(paving, hyps, labels, opts, time.perf_counter() - t0)
+
+
+def _canonical(paving: Paving) -> Paving:
+    """The paving with its boxes in sorted order (by ``x_lo``, then ``x_hi``, ...).
+
+    The solver's order follows its batches, whose sizes follow the memory
+    budget; sorted, the boxes (and every sum over them in the summary) do not
+    depend on how the work was cut.
+    """
+    order = np.lexsort(paving.boxes.T[::-1]) if len(paving.boxes) else np.zeros(0, dtype=np.int64)
+    return replace(paving, boxes=paving.boxes[order], inside=paving.inside[order])
