@@ -31,9 +31,20 @@ from localizer.ranges.sector import (
     witness_points,
 )
 
+# The last field built, by (facets, enum_radius): a tracker solves scan after scan on one map.
+_FIELD_CACHE: dict[tuple[bytes, float], tuple[DistanceField, FacetGrid]] = {}
+
 
 def build_field(facets: np.ndarray, enum_radius: float) -> tuple[DistanceField, FacetGrid]:
-    f = np.asarray(facets, dtype=float)
+    f = np.ascontiguousarray(facets, dtype=float)
+    key = (f.tobytes(), float(enum_radius))
+    if key not in _FIELD_CACHE:
+        _FIELD_CACHE.clear()
+        _FIELD_CACHE[key] = _make_field(f, enum_radius)
+    return _FIELD_CACHE[key]
+
+
+def _make_field(f: np.ndarray, enum_radius: float) -> tuple[DistanceField, FacetGrid]:
     step = field_step(f)
     grid = FacetGrid.build(f, max(enum_radius, 10 * step))
     return DistanceField.build(grid, step), grid
