@@ -27,12 +27,15 @@ import itertools
 import math
 import sys
 import time
+from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
+from localize_cli.values import parse_heading_error, parse_range_error, parse_scan_selection
 
-from localizer.core.bounds import RangeErrorModel
+from localizer.core.bounds import OutlierAllowance, RangeErrorModel
 from localizer.core.scan import BeamDefaults
+from localizer.core.selection import ScanSelection
 from localizer.io.load import load_map
 from localizer.io.text import read_gzip_text
 from localizer.ranges.options import SiviaOptions
@@ -46,7 +49,7 @@ from localizer.tracking.observer import (
     TrackOptions,
 )
 from localizer.tracking.odometry import OdometryErrorModel, relative_pose, step_error, within
-from localizer.tracking.source import ScanSelection, TrackStep, carmen_steps
+from localizer.tracking.source import TrackStep, carmen_steps
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "radish"
 
@@ -86,7 +89,13 @@ def run(env: str, a: argparse.Namespace, err: OdometryErrorModel) -> None:
     held = {s.index for s, ok in zip(every[1:], table[:, 2], strict=True) if ok}
     sopt = SiviaOptions(eps=a.eps, eps_theta=math.radians(a.eps_theta_deg), time_limit=a.time_limit)
     init = InitialRegion(steps[0].truth, 0.5, math.radians(10)) if a.init_from_log else None
-    topt = TrackOptions(sivia=sopt, odometry=err, outlier_share=a.outliers, init=init, bad_scans=a.bad_scans)
+    topt = TrackOptions(
+        sivia=sopt,
+        odometry=err,
+        outliers=OutlierAllowance(share=Fraction(a.outliers).limit_denominator(1000)),
+        init=init,
+        bad_scans=a.bad_scans,
+    )
     records = _track(m, steps, topt, label="run")
     _report(records, steps, held, every)
     if a.kidnap is not None:
@@ -195,12 +204,7 @@ def main() -> None:
     if not DATA.is_dir():
         print(f"radish data not found at {DATA}: nothing to run", file=sys.stderr)
         return
-    from localize_cli.track import parse_scans
-    from localize_cli.values import parse_range_error
-
-    from localizer.tracking.odometry import parse_heading_error
-
-    sel = parse_scans(a.scans)
+    sel = parse_scan_selection(a.scans)
     a.scans = (sel.start, sel.stop, sel.step)
     t = parse_range_error(a.trans, "--trans")
     h = parse_heading_error(a.theta, "--theta")

@@ -194,7 +194,13 @@ Truth = option(
 )
 Seed = typer.Option(0, "--seed", metavar="N", help="Random seed (outputs are reproducible for a given seed).")
 
-Outliers = option("0", "--outliers", parse=count, metavar="N", help="Number of readings allowed to be wrong.")
+Outliers = option(
+    "0",
+    "--outliers",
+    parse=values.parse_allowance,
+    metavar="N|P%",
+    help="Readings allowed to be wrong: a number, or a share of the readings used (rounded down).",
+)
 SearchDomain = option(
     None,
     "--domain",
@@ -316,3 +322,69 @@ GridInset = option(
     metavar="METRES",
     help="ROS grids: move facets this far into the occupied cells (half a cell: onto their centres).",
 )
+
+# --- track ------------------------------------------------------------------------------------
+
+OdometryError = option(
+    "0.05+10%",
+    "--odometry-error",
+    parse=values.parse_range_error,
+    metavar="BOUND",
+    help="Bound on each translation component of an increment: metres + share of the distance.",
+)
+OdometryErrorTheta = option(
+    "2deg+10%",
+    "--odometry-error-theta",
+    parse=values.parse_heading_error,
+    metavar="ANGLE+P%[+ANGLE/m]",
+    help="Heading bound of an increment: angle + share of the rotation (+ angle per metre).",
+)
+InitPose = option(
+    None,
+    "--init",
+    parse=values.parse_pose,
+    metavar="X,Y,THETA",
+    help="Known start pose (default: global localization on the first scan).",
+)
+InitRadius = option(
+    "0.5", "--init-radius", parse=length, metavar="METRES", help="Start region half-size in x and y."
+)
+InitThetaRadius = option(
+    "10deg",
+    "--init-theta-radius",
+    parse=nonnegative_angle,
+    metavar="ANGLE",
+    help="Start region half-width in heading.",
+)
+BadScans = option(
+    "2",
+    "--bad-scans",
+    parse=count,
+    metavar="K",
+    help="Consecutive scans allowed to contradict the prediction.",
+)
+TruthFromLog = typer.Option(
+    False, "--truth-from-log", help="Check each set against the pose logged with the scan (corrected logs)."
+)
+Scans = option(
+    None,
+    "--scans",
+    parse=values.parse_scan_selection,
+    metavar="START:STOP[:STEP]",
+    help="Which laser records (0-based, STOP excluded).",
+)
+ScanTimeLimit = option(
+    None,
+    "--time-limit",
+    parse=seconds,
+    metavar="SECONDS",
+    help="Solver time limit per scan; the sets stay guaranteed (flagged incomplete).",
+)
+MaxCells = option(
+    "20000",
+    "--max-cells",
+    parse=at_least_one,
+    metavar="N",
+    help="Bound on the predicted cells (the grid coarsens past it).",
+)
+Summary = typer.Option(None, "--summary", metavar="PATH", help="Write the run totals (JSON) to this file.")

@@ -12,11 +12,12 @@ from localize_cli.errors import state
 from localize_cli.values import Pose
 
 from localizer.core.angles import wrap_turn_float
-from localizer.core.bounds import Domain, RangeErrorModel
+from localizer.core.bounds import Domain, OutlierAllowance, RangeErrorModel
 from localizer.core.scan import BeamDefaults
 from localizer.errors import InconsistentDataError, InputError
 from localizer.io.load import load_map, load_scan
 from localizer.io.outputs import OutputBatch, check_destinations
+from localizer.ranges.batch import used_mask
 from localizer.ranges.budget import TooManyTestsError
 from localizer.ranges.options import Progress, SiviaOptions
 from localizer.ranges.pipeline import localize_ranges
@@ -54,7 +55,7 @@ def sivia_command(
     range_error: RangeErrorModel = options.RangeError,
     beam_width: float = options.BeamWidth,
     angle_error: float = options.AngleError,
-    outliers: int = options.Outliers,
+    outliers: OutlierAllowance = options.Outliers,
     domain: Domain | None = options.SearchDomain,
     eps: float = options.Eps,
     eps_theta: float = options.EpsTheta,
@@ -75,15 +76,6 @@ def sivia_command(
     if map_file == "-" and scan_file == "-":
         raise InputError("only one of MAP and SCAN can be read from stdin", "-")
     defaults = BeamDefaults(range_error, beam_width, angle_error)
-    opts = SiviaOptions(
-        eps=eps,
-        eps_theta=eps_theta,
-        outliers=outliers,
-        max_boxes=max_boxes,
-        time_limit=time_limit,
-        model=model,
-        range_max=range_max,
-    )
     # Every destination is checked before the solve, and every output written after it.
     check_destinations({"--output": output, "--boxes": boxes, "--plot": plot})
     m = load_map(map_file)
@@ -97,6 +89,15 @@ def sivia_command(
         log.warning(w)
     if len(scan.warnings) > _WARNINGS_SHOWN:
         log.warning("... and %d more readings dropped", len(scan.warnings) - _WARNINGS_SHOWN)
+    opts = SiviaOptions(
+        eps=eps,
+        eps_theta=eps_theta,
+        outliers=outliers.of(int(used_mask(scan, model, range_max).sum())),
+        max_boxes=max_boxes,
+        time_limit=time_limit,
+        model=model,
+        range_max=range_max,
+    )
     try:
         result = localize_ranges(m, scan, domain, opts, _ProgressPrinter(not state.get("quiet", False)))
     except TooManyTestsError as exc:

@@ -11,15 +11,11 @@ import time
 import typer
 from localize_cli import options
 from localize_cli.errors import state
-from localize_cli.values import (
-    parse_angle,
-    parse_count,
-    parse_domain,
-    parse_pose,
-    parse_positive,
-    parse_range_error,
-)
+from localize_cli.values import HeadingBound, Pose
 
+from localizer.core.bounds import Domain, OutlierAllowance, RangeErrorModel
+from localizer.core.scan import BeamDefaults
+from localizer.core.selection import ScanSelection
 from localizer.errors import InputError
 from localizer.io.carmen import looks_like_carmen
 from localizer.io.load import load_map
@@ -27,35 +23,11 @@ from localizer.io.outputs import OutputBatch, check_destinations, clean_json, to
 from localizer.io.text import read_gzip_text, read_text
 from localizer.ranges.options import SiviaOptions
 from localizer.tracking.observer import LOST, InitialRegion, Observer, TrackOptions
-from localizer.tracking.odometry import OdometryErrorModel, parse_heading_error
+from localizer.tracking.odometry import OdometryErrorModel
 from localizer.tracking.report import record_json, totals
-from localizer.tracking.source import ScanSelection, carmen_steps
+from localizer.tracking.source import carmen_steps
 
 log = logging.getLogger("localizer")
-
-
-def parse_scans(text: str, what: str = "--scans") -> ScanSelection:
-    """``START:STOP[:STEP]`` (either end may be empty)."""
-    parts = str(text).split(":")
-    if len(parts) not in (2, 3):
-        raise InputError(f"{text!r} is not START:STOP[:STEP]", what)
-    start = parse_count(parts[0], what) if parts[0].strip() else 0
-    stop = parse_count(parts[1], what) if parts[1].strip() else None
-    step = parse_count(parts[2], what, minimum=1) if len(parts) == 3 and parts[2].strip() else 1
-    if stop is not None and stop <= start:
-        raise InputError(f"{text!r}: STOP must be greater than START", what)
-    return ScanSelection(start, stop, step)
-
-
-def parse_outliers(text: str, what: str = "--outliers") -> tuple[int, float | None]:
-    """``N`` readings, or ``P%`` of the readings used in each scan."""
-    s = str(text).strip()
-    if s.endswith("%"):
-        share = parse_positive(s[:-1], what) / 100.0 if s[:-1].strip() not in ("0", "0.0") else 0.0
-        if share >= 1:
-            raise InputError(f"{text!r} leaves no reading to trust", what)
-        return 0, share
-    return parse_count(s, what), None
 
 
 def _read_log(path: str) -> tuple[str, str]:
@@ -91,98 +63,56 @@ class _Progress:
 
 
 def track_command(
-    map_file: str = typer.Argument(..., metavar="MAP", help="Map YAML or segments CSV."),
+    map_file: str = typer.Argument(..., metavar="MAP", help="Map YAML, segment CSV or ROS map_server YAML."),
     log_file: str = typer.Argument(
         ..., metavar="LOG", help="CARMEN log (.log or .log.gz) with ODOM and laser records."
     ),
-    odometry_error: str = typer.Option(
-        "0.05+10%",
-        "--odometry-error",
-        help="Bound on each translation component: metres + share of the distance.",
-    ),
-    odometry_error_theta: str = typer.Option(
-        "2deg+10%",
-        "--odometry-error-theta",
-        help="Heading bound: angle + share of the rotation (+ angle per metre, e.g. +1deg/m).",
-    ),
-    outliers: str = typer.Option("0", "--outliers", help="Readings allowed to be wrong per scan: N or P%."),
-    range_error: str = options.RangeError,
-    beam_width: str = options.BeamWidth,
-    angle_error: str = options.AngleError,
-    model: str = typer.Option("sector", "--model", help="Observation model: sector or cone (first echo)."),
-    eps: str = typer.Option("0.02", "--eps", help="Precision in x and y (m)."),
-    eps_theta: str = typer.Option("1deg", "--eps-theta", help="Precision in heading."),
-    domain: str = typer.Option(
-        None, "--domain", help="Search box x0:x1,y0:y1[,t0:t1deg] (default: map bounds)."
-    ),
-    init: str = typer.Option(
-        None, "--init", help="Known start pose X,Y,THETA (default: global localization)."
-    ),
-    init_radius: str = typer.Option("0.5", "--init-radius", help="Start region half-size in x and y (m)."),
-    init_theta_radius: str = typer.Option(
-        "10deg", "--init-theta-radius", help="Start region half-width in heading."
-    ),
-    bad_scans: str = typer.Option(
-        "2", "--bad-scans", help="Consecutive scans allowed to contradict the prediction."
-    ),
+    odometry_error: RangeErrorModel = options.OdometryError,
+    odometry_error_theta: HeadingBound = options.OdometryErrorTheta,
+    outliers: OutlierAllowance = options.Outliers,
+    range_error: RangeErrorModel = options.RangeError,
+    beam_width: float = options.BeamWidth,
+    angle_error: float = options.AngleError,
+    model: str = options.Model,
+    range_max: float | None = options.RangeMax,
+    eps: float = options.Eps,
+    eps_theta: float = options.EpsTheta,
+    domain: Domain | None = options.SearchDomain,
+    init: Pose | None = options.InitPose,
+    init_radius: float = options.InitRadius,
+    init_theta_radius: float = options.InitThetaRadius,
+    bad_scans: int = options.BadScans,
     no_relocalize: bool = typer.Option(
         False, "--no-relocalize", help="Stop when lost instead of re-initializing."
     ),
     smooth: bool = typer.Option(
         False, "--smooth", help="Backward smoothing pass after the last scan (in the summary)."
     ),
-    truth_from_log: bool = typer.Option(
-        False, "--truth-from-log", help="Check each set against the logged pose."
-    ),
-    scans: str = typer.Option(None, "--scans", help="Laser records START:STOP[:STEP] (0-based)."),
-    time_limit: str = typer.Option(
-        None, "--time-limit", help="Per-scan solver time limit (s); sets stay guaranteed."
-    ),
-    max_cells: str = typer.Option(
-        "20000", "--max-cells", help="Bound on the predicted cells (grid coarsens past it)."
-    ),
-    summary: str = typer.Option(None, "--summary", help="Write the run totals (JSON) to this file."),
-    plot: str = options.Plot,
+    truth_from_log: bool = options.TruthFromLog,
+    scans: ScanSelection | None = options.Scans,
+    time_limit: float | None = options.ScanTimeLimit,
+    max_cells: int = options.MaxCells,
+    summary: str | None = options.Summary,
+    plot: str | None = options.Plot,
     output: str = options.Output,
     timings: bool = typer.Option(True, "--timings/--no-timings", help="Include wall times."),
 ) -> None:
     """Track the robot through a log: one guaranteed pose set per scan (JSON Lines)."""
-    if model not in ("sector", "cone"):
-        raise InputError(f"{model!r} is not sector or cone", "--model")
-    defaults = options.beam_defaults(range_error, beam_width, angle_error)
-    trans = parse_range_error(odometry_error, "--odometry-error")
-    a, b, c = parse_heading_error(odometry_error_theta, "--odometry-error-theta")
-    n_o, share = parse_outliers(outliers)
-    sopt = SiviaOptions(
-        eps=parse_positive(eps, "--eps"),
-        eps_theta=parse_angle(eps_theta, "--eps-theta"),
-        outliers=n_o,
-        model=model,
-        time_limit=None
-        if time_limit is None
-        else parse_positive(time_limit.removesuffix("s"), "--time-limit"),
-    )
-    if sopt.eps_theta <= 0:
-        raise InputError(f"{eps_theta!r} must be positive", "--eps-theta")
-    region = None
-    if init is not None:
-        theta_r = parse_angle(init_theta_radius, "--init-theta-radius")
-        if theta_r < 0:
-            raise InputError(f"{init_theta_radius!r} must not be negative", "--init-theta-radius")
-        region = InitialRegion(
-            parse_pose(init, "--init"), parse_positive(init_radius, "--init-radius"), theta_r
-        )
+    defaults = BeamDefaults(range_error, beam_width, angle_error)
+    a, b, c = odometry_error_theta
+    sopt = SiviaOptions(eps=eps, eps_theta=eps_theta, model=model, range_max=range_max, time_limit=time_limit)
+    region = None if init is None else InitialRegion(init, init_radius, init_theta_radius)
     topt = TrackOptions(
         sivia=sopt,
-        odometry=OdometryErrorModel(trans.absolute, trans.relative, a, b, c),
-        outlier_share=share,
-        domain=parse_domain(domain) if domain is not None else None,
+        odometry=OdometryErrorModel(odometry_error.absolute, odometry_error.relative, a, b, c),
+        outliers=outliers,
+        domain=domain,
         init=region,
-        bad_scans=parse_count(bad_scans, "--bad-scans"),
+        bad_scans=bad_scans,
         relocalize=not no_relocalize,
-        max_cells=parse_count(max_cells, "--max-cells", minimum=1),
+        max_cells=max_cells,
     )
-    selection = parse_scans(scans) if scans is not None else None
+    selection = scans
     check_destinations({"--output": output, "--summary": summary, "--plot": plot})
     m = load_map(map_file)
     text, source = _read_log(log_file)

@@ -8,10 +8,12 @@ from __future__ import annotations
 
 import math
 import re
+from fractions import Fraction
 from typing import NamedTuple
 
-from localizer.core.bounds import Domain, RangeErrorModel
+from localizer.core.bounds import Domain, OutlierAllowance, RangeErrorModel
 from localizer.core.limits import MAX_COORD
+from localizer.core.selection import ScanSelection
 from localizer.errors import InputError
 
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
@@ -286,3 +288,95 @@ def format_angle(radians: float) -> str:
     ('20deg', '0deg')
     """
     return f"{math.degrees(radians):g}deg"
+
+_HEADING_TERM = re.compile(r"^([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)(deg|rad|°)(/m)?$")
+
+
+class HeadingBound(NamedTuple):
+    """A heading error bound ``absolute + relative·|Δθ| + per_metre·|Δ|`` (radians)."""
+
+    absolute: float
+    relative: float
+    per_metre: float
+
+
+def parse_heading_error(text: str, what: str) -> HeadingBound:
+    """Parse a heading bound ``2deg+10%`` with an optional ``+0.5deg/m`` term.
+
+    Returns ``(a, b, c)``: ``a`` (rad), ``b`` (share of the rotation), ``c`` (rad per metre).
+
+    Examples
+    --------
+    >>> a, b, c = parse_heading_error("2deg+10%+1deg/m", "--odometry-error-theta")
+    >>> round(math.degrees(a), 9), b, round(math.degrees(c), 9)
+    (2.0, 0.1, 1.0)
+    >>> parse_heading_error("2+10%", "--odometry-error-theta")
+    Traceback (most recent call last):
+    ...
+    localizer.errors.InputError: --odometry-error-theta: '2' needs a unit (deg or rad), or % of the rotation
+    """
+    a = b = c = 0.0
+    s = str(text).strip().replace(" ", "")
+    if not s:
+        raise InputError("empty value", source=what)
+    for term in re.split(r"(?<=[\d.%a-z°])\+", s):
+        if term.endswith("%"):
+            try:
+                b += float(term[:-1]) / 100.0
+            except ValueError:
+                raise InputError(f"{term!r} is not a share (write e.g. 10%)", source=what) from None
+            continue
+        match = _HEADING_TERM.match(term)
+        if not match:
+            raise InputError(f"{term!r} needs a unit (deg or rad), or % of the rotation", source=what)
+        value = float(match.group(1))
+        rad = math.radians(value) if match.group(2) in ("deg", "°") else value
+        if match.group(3):
+            c += rad
+        else:
+            a += rad
+    if not all(math.isfinite(v) for v in (a, b, c)) or min(a, b, c) < 0:
+        raise InputError(f"{text!r} must be non-negative and finite", source=what)
+    return HeadingBound(a, b, c)
+
+
+def parse_allowance(text: str, what: str = "--outliers") -> OutlierAllowance:
+    """``N`` readings, or ``P%`` of the readings used, rounded down.
+
+    Examples
+    --------
+    >>> parse_allowance("3"), parse_allowance("30%").of(24)
+    (OutlierAllowance(count=3, share=None), 7)
+    >>> parse_allowance("100%")
+    Traceback (most recent call last):
+    ...
+    localizer.errors.InputError: --outliers: '100%' leaves no reading to trust
+    """
+    s = str(text).strip()
+    if not s.endswith("%"):
+        return OutlierAllowance(parse_count(s, what))
+    value = parse_number(s[:-1], what)
+    if value < 0:
+        raise InputError(f"{text!r} must not be negative", source=what)
+    if value >= 100:
+        raise InputError(f"{text!r} leaves no reading to trust", source=what)
+    return OutlierAllowance(share=Fraction(s[:-1].strip()) / 100)
+
+
+def parse_scan_selection(text: str, what: str = "--scans") -> ScanSelection:
+    """``START:STOP[:STEP]``, 0-based, either end may be empty.
+
+    Examples
+    --------
+    >>> parse_scan_selection("10:20"), parse_scan_selection("::5").indices(12)
+    (ScanSelection(start=10, stop=20, step=1), range(0, 12, 5))
+    """
+    parts = str(text).split(":")
+    if len(parts) not in (2, 3):
+        raise InputError(f"{text!r} is not START:STOP[:STEP]", what)
+    start = parse_count(parts[0], what) if parts[0].strip() else 0
+    stop = parse_count(parts[1], what) if parts[1].strip() else None
+    step = parse_count(parts[2], what, minimum=1) if len(parts) == 3 and parts[2].strip() else 1
+    if stop is not None and stop <= start:
+        raise InputError(f"{text!r}: STOP must be greater than START", what)
+    return ScanSelection(start, stop, step)

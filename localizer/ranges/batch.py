@@ -79,13 +79,18 @@ class Beams:
     free_hi: np.ndarray  # inner sector [0, free_hi] must be free (cone model); 0 = no constraint
 
 
-def beam_table(scan: Scan, model: str, range_max: float | None) -> Beams:
-    has_return = scan.has_return
+def used_mask(scan: Scan, model: str, range_max: float | None) -> np.ndarray:
+    """The readings a run uses: those with a return, and in the cone model also the
+    no-return ones when a maximum range says how far the beam was free."""
     rmax = scan.range_max if scan.range_max is not None else range_max
     if model == "cone" and rmax is not None:
-        used = np.flatnonzero(has_return | np.isinf(scan.ranges))
-    else:
-        used = np.flatnonzero(has_return)
+        return scan.has_return | np.isinf(scan.ranges)
+    return scan.has_return
+
+
+def beam_table(scan: Scan, model: str, range_max: float | None) -> Beams:
+    used = np.flatnonzero(used_mask(scan, model, range_max))
+    rmax = scan.range_max if scan.range_max is not None else range_max
     d = scan.ranges[used]
     delta = np.where(np.isfinite(d), scan.range_errors[used], 0.0)
     echo = np.isfinite(d)

@@ -21,9 +21,10 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from localizer.core.bounds import Domain
+from localizer.core.bounds import Domain, OutlierAllowance
 from localizer.core.map import Map
 from localizer.core.scan import Scan
+from localizer.ranges.batch import used_mask
 from localizer.ranges.budget import plan
 from localizer.ranges.hypotheses import Hypothesis, find_hypotheses
 from localizer.ranges.options import SiviaOptions
@@ -61,11 +62,11 @@ class TrackOptions:
     ----------
     sivia
         Solver options of each correction (precision, model, budgets);
-        ``outliers`` is used unless ``outlier_share`` is set.
+        their ``outliers`` is used unless ``outliers`` is given here.
     odometry
         Error bounds of the increments.
-    outlier_share
-        ``n_o`` as a share of each scan's readings used (rounded down), or ``None``.
+    outliers
+        ``n_o`` of each scan, as a count or a share of its readings used; ``None``: the solver's.
     domain
         Search domain (default: the map's bounds, full turn).
     init
@@ -82,7 +83,7 @@ class TrackOptions:
 
     sivia: SiviaOptions = field(default_factory=SiviaOptions)
     odometry: OdometryErrorModel = field(default_factory=OdometryErrorModel)
-    outlier_share: float | None = None
+    outliers: OutlierAllowance | None = None
     domain: Domain | None = None
     init: InitialRegion | None = None
     bad_scans: int = 2
@@ -205,10 +206,8 @@ class Observer:
 
     def _solve(self, scan: Scan, start: np.ndarray | None) -> tuple[RangeLocalization, int]:
         opt = self.options
-        n_used = int(scan.has_return.sum()) if opt.sivia.model == "sector" else len(scan)
-        n_o = opt.sivia.outliers
-        if opt.outlier_share is not None:
-            n_o = math.floor(opt.outlier_share * n_used)
+        n_used = int(used_mask(scan, opt.sivia.model, opt.sivia.range_max).sum())
+        n_o = opt.sivia.outliers if opt.outliers is None else opt.outliers.of(n_used)
         n_o = max(0, min(n_o, n_used - 1))
         sopt = replace(opt.sivia, outliers=n_o)
         # As localize_ranges, but hypotheses join the parts of the set less than a cell apart.

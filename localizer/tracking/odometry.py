@@ -9,7 +9,6 @@ and in heading by ``a + b·|Δθ| + c·|Δ|``.
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -127,44 +126,3 @@ def within(err: OdometryErrorModel, measured: OdometryStep, true: OdometryStep) 
     return ex <= et and ey <= et and eh <= eth
 
 
-_HEADING_TERM = re.compile(r"^([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)(deg|rad|°)(/m)?$")
-
-
-def parse_heading_error(text: str, what: str) -> tuple[float, float, float]:
-    """Parse a heading bound ``2deg+10%`` with an optional ``+0.5deg/m`` term.
-
-    Returns ``(a, b, c)``: ``a`` (rad), ``b`` (share of the rotation), ``c`` (rad per metre).
-
-    Examples
-    --------
-    >>> a, b, c = parse_heading_error("2deg+10%+1deg/m", "--odometry-error-theta")
-    >>> round(math.degrees(a), 9), b, round(math.degrees(c), 9)
-    (2.0, 0.1, 1.0)
-    >>> parse_heading_error("2+10%", "--odometry-error-theta")
-    Traceback (most recent call last):
-    ...
-    localizer.errors.InputError: --odometry-error-theta: '2' needs a unit (deg or rad), or % of the rotation
-    """
-    a = b = c = 0.0
-    s = str(text).strip().replace(" ", "")
-    if not s:
-        raise InputError("empty value", source=what)
-    for term in re.split(r"(?<=[\d.%a-z°])\+", s):
-        if term.endswith("%"):
-            try:
-                b += float(term[:-1]) / 100.0
-            except ValueError:
-                raise InputError(f"{term!r} is not a share (write e.g. 10%)", source=what) from None
-            continue
-        match = _HEADING_TERM.match(term)
-        if not match:
-            raise InputError(f"{term!r} needs a unit (deg or rad), or % of the rotation", source=what)
-        value = float(match.group(1))
-        rad = math.radians(value) if match.group(2) in ("deg", "°") else value
-        if match.group(3):
-            c += rad
-        else:
-            a += rad
-    if not all(math.isfinite(v) for v in (a, b, c)) or min(a, b, c) < 0:
-        raise InputError(f"{text!r} must be non-negative and finite", source=what)
-    return a, b, c

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from localizer.core.scan import BeamDefaults, Scan
+from localizer.core.selection import ScanSelection
 from localizer.errors import InputError
 from localizer.io import carmen
 from localizer.tracking.odometry import OdometryStep, relative_pose
@@ -52,19 +53,6 @@ class TrackStep:
     scan: Scan
     odometry: tuple[OdometryStep, ...]
     truth: Pose | None = None
-
-
-@dataclass(frozen=True)
-class ScanSelection:
-    """Which laser records to use: ``start:stop:step`` as in Python (``stop`` ``None`` = to the end)."""
-
-    start: int = 0
-    stop: int | None = None
-    step: int = 1
-
-    def indices(self, n: int) -> range:
-        """The selected indices among ``n`` records."""
-        return range(n)[slice(self.start, self.stop, self.step)]
 
 
 def _pose_tokens(tokens: list[str], at: int, source: str, item: str) -> Pose:

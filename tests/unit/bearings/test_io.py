@@ -240,7 +240,7 @@ def test_simulated_noise_outliers_and_field_of_view() -> None:
 def test_simulation_refuses_impossible_requests(kwargs: dict, words: str) -> None:
     args = {"pose": (5.0, 3.0, 0.0), "sigma": 0.01, "outliers": 0, "fov": None} | kwargs
     # The library names its parameters; the command line adds the "--".
-    with pytest.raises(InputError, match=words) as info:
+    with pytest.raises(InputError, match=words):
         simulate_bearings(
             room(), args["pose"], args["sigma"], args["outliers"], np.random.default_rng(0), fov=args["fov"]
         )

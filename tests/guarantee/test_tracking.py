@@ -16,8 +16,6 @@ import math
 
 import numpy as np
 import pytest
-from bruteforce import Checker
-from randmaps import random_pose, random_room
 from shapely.geometry import Point, Polygon
 
 from localizer.core.bounds import RangeErrorModel
@@ -40,6 +38,8 @@ from localizer.tracking.predict import predict_boxes, retrodict_boxes
 from localizer.tracking.regrid import Grid, cell_boxes, cover, decode, regrid
 from localizer.tracking.smooth import smooth
 from localizer.tracking.source import TrackStep
+from tests.support.bruteforce import Checker
+from tests.support.randmaps import random_pose, random_room
 
 ERR = OdometryErrorModel(0.03, 0.1, math.radians(2), 0.1, math.radians(1))
 RANGE = RangeErrorModel(0.02, 0.01)
