@@ -35,6 +35,7 @@ Inset = typer.Option(
     "--inset",
     help="ROS grids: move facets this far (m) into the occupied cells (half a cell: onto their centres).",
 )
+MapTopic = typer.Option(None, "--topic", help="ROS bag: the nav_msgs/OccupancyGrid topic [/map].")
 
 
 def _tolerance(text: str | None) -> float | None:
@@ -46,12 +47,12 @@ def _tolerance(text: str | None) -> float | None:
     return value
 
 
-def _grid_options(tolerance: str | None, min_cells: str, inset: str) -> GridImport:
+def _grid_options(tolerance: str | None, min_cells: str, inset: str, topic: str | None = None) -> GridImport:
     """How to trace a ROS grid, from the option texts."""
     value = parse_number(str(inset).strip().removesuffix("m"), "--inset")
     if value < 0:
         raise InputError(f"{inset!r} must not be negative", "--inset")
-    return GridImport(_tolerance(tolerance), parse_count(min_cells, "--min-cells", minimum=1), value)
+    return GridImport(_tolerance(tolerance), parse_count(min_cells, "--min-cells", minimum=1), value, topic)
 
 
 def map_yaml(m: Map, comments: list[str]) -> str:
@@ -87,10 +88,11 @@ def import_command(
     tolerance: str = Tolerance,
     min_cells: str = MinCells,
     inset: str = Inset,
+    topic: str = MapTopic,
     report_file: str = typer.Option(None, "--report", help="Also write the import report as JSON here."),
 ) -> None:
     """Turn a ROS occupancy grid (or a segment CSV) into a map YAML of facets; the report goes to stderr."""
-    grid = _grid_options(tolerance, min_cells, inset)
+    grid = _grid_options(tolerance, min_cells, inset, topic)
     # Both destinations are checked first, and both files written together at the end.
     check_destinations({"--output": output, "--report": report_file})
     m, report, kind = load_map_report(map_file, grid=grid)
@@ -116,9 +118,10 @@ def show_command(
     tolerance: str = Tolerance,
     min_cells: str = MinCells,
     inset: str = Inset,
+    topic: str = MapTopic,
 ) -> None:
     """Print a JSON summary of a map (name, facets, landmarks, bounds); --plot draws it."""
-    grid = _grid_options(tolerance, min_cells, inset)
+    grid = _grid_options(tolerance, min_cells, inset, topic)
     check_destinations({"--plot": plot})
     m, report, kind = load_map_report(map_file, grid=grid)
     xmin, xmax, ymin, ymax = m.bounds

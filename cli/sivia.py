@@ -6,7 +6,7 @@ import logging
 import sys
 
 import typer
-from localize_cli import options
+from localize_cli import options, ros
 from localize_cli.errors import state
 from localize_cli.values import (
     parse_angle,
@@ -20,7 +20,7 @@ from localize_cli.values import (
 from localizer.core.angles import wrap_turn_float
 from localizer.core.limits import MAX_RANGE
 from localizer.errors import InconsistentDataError, InputError
-from localizer.io.load import load_map, load_scan
+from localizer.io.load import load_map
 from localizer.io.outputs import OutputBatch, check_destinations
 from localizer.ranges.budget import TooManyTestsError
 from localizer.ranges.options import Progress, SiviaOptions
@@ -75,11 +75,13 @@ def sivia_command(
         help="Maximum range (m): readings with no return then say the beam is free (cone).",
     ),
     scan_index: str = typer.Option(
-        None, "--scan-index", help="Which laser record of a CARMEN log (0-based)."
+        None, "--scan-index", help="Which laser record of a CARMEN log, or scan of a ROS bag (0-based)."
     ),
     scan_time: str = typer.Option(
-        None, "--scan-time", help="The CARMEN laser record nearest this logger time."
+        None, "--scan-time", help="The CARMEN laser record (or bag scan) nearest this time (s)."
     ),
+    topic: str = ros.Topic,
+    base_frame: str = ros.BaseFrame,
     time_limit: str = typer.Option(
         None, "--time-limit", help="Stop after S seconds (result flagged incomplete)."
     ),
@@ -93,6 +95,8 @@ def sivia_command(
     ),
     plot: str = options.Plot,
     truth: str = options.Truth,
+    initialpose: str = ros.InitialPose,
+    hypotheses_poses: str = ros.HypothesesPoses,
     timings: bool = typer.Option(True, "--timings/--no-timings", help="Include wall times in the summary."),
 ) -> None:
     """Pave every pose consistent with the scan; one hypothesis per connected part."""
@@ -118,13 +122,23 @@ def sivia_command(
     search = parse_domain(domain) if domain is not None else None
     true_pose = parse_pose(truth, "--truth") if truth is not None else None
     # Every destination is checked before the solve, and every output written after it.
-    check_destinations({"--output": output, "--boxes": boxes, "--plot": plot})
+    check_destinations(
+        {
+            "--output": output,
+            "--boxes": boxes,
+            "--plot": plot,
+            "--initialpose": initialpose,
+            "--hypotheses-poses": hypotheses_poses,
+        }
+    )
     m = load_map(map_file)
-    scan = load_scan(
+    scan, bag_scan = ros.read_scan_input(
         scan_file,
         defaults,
-        index=None if scan_index is None else parse_count(scan_index, "--scan-index"),
-        time=None if scan_time is None else parse_number(scan_time, "--scan-time"),
+        None if scan_index is None else parse_count(scan_index, "--scan-index"),
+        None if scan_time is None else parse_number(scan_time, "--scan-time"),
+        topic,
+        base_frame,
     )
     for w in scan.warnings[:_WARNINGS_SHOWN]:
         log.warning(w)
@@ -146,6 +160,7 @@ def sivia_command(
         "range_error_default": range_error,
         "beam_width_default": beam_width,
         "angle_error": angle_error,
+        **ros.bag_inputs(bag_scan),
     }
     doc = summary(result, m, scan, inputs, timings=timings)
     if truth is not None and true_pose is not None:
@@ -163,6 +178,7 @@ def sivia_command(
             from localizer.plot.paving import localization_svg
 
             out.add(plot, localization_svg(result, m, scan, true_pose))
+        ros.add_pose_outputs(out, result, bag_scan, initialpose, hypotheses_poses)
         out.add(output, summary_json(doc) if fmt == "json" else summary_text(doc))
     if not result.hypotheses:
         raise InconsistentDataError(

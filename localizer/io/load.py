@@ -15,6 +15,7 @@ from localizer.core.scan import BeamDefaults, Scan
 from localizer.errors import InputError
 from localizer.io.carmen import looks_like_carmen, parse_carmen
 from localizer.io.mapfile import map_from_dict
+from localizer.io.rosbag import import_bag_map, is_bag, read_scan
 from localizer.io.rosgrid import ImportReport, import_ros_map_document, is_ros_map_document
 from localizer.io.scanfile import parse_scan_csv, parse_scan_json
 from localizer.io.segments import looks_like_segments_csv, map_from_segments_csv
@@ -36,11 +37,14 @@ class GridImport:
         Occupied regions of fewer cells are left out.
     inset
         Facets move this far (m) into the occupied cells.
+    topic
+        A ROS bag's ``nav_msgs/OccupancyGrid`` topic (``/map`` by default).
     """
 
     tolerance: float | None = None
     min_cells: int = 1
     inset: float = 0.0
+    topic: str | None = None
 
 
 def load_map_report(
@@ -64,6 +68,12 @@ def load_map_report(
     InputError
         If the file cannot be read or is not a valid map.
     """
+    g = grid or GridImport()
+    if stdin_text is None and is_bag(path):
+        m, report = import_bag_map(path, g.topic or "/map", g.tolerance, min_cells=g.min_cells, inset=g.inset)
+        return m, report, "ros-bag"
+    if g.topic is not None:
+        raise InputError("a map topic is read from a ROS bag only", str(path))
     text, source = read_text(path, stdin_text)
     if not text.strip():
         raise InputError("file is empty", source)
@@ -72,7 +82,6 @@ def load_map_report(
         return map_from_segments_csv(text, source, name=stem), None, "segments-csv"
     doc = load_yaml(text, source)
     if is_ros_map_document(doc):
-        g = grid or GridImport()
         base_dir = Path(source).parent if source != "<stdin>" else Path.cwd()
         m, report = import_ros_map_document(
             doc, source, base_dir, g.tolerance, min_cells=g.min_cells, inset=g.inset
@@ -130,13 +139,23 @@ def load_scan(
     *,
     index: int | None = None,
     time: float | None = None,
+    topic: str | None = None,
+    base_frame: str = "base_link",
 ) -> Scan:
-    """Read a scan file (``-`` for standard input).
+    """Read a scan file (``-`` for standard input), or one scan of a ROS bag.
 
     A name ending in ``.gz`` is gunzipped first; a name ending in ``.log`` or
     ``.log.gz`` is read as a CARMEN log whatever its first line. ``index`` and
-    ``time`` select a record of a CARMEN log (see :func:`parse_scan`).
+    ``time`` select a record of a CARMEN log (see :func:`parse_scan`) or a scan
+    of a bag's LaserScan ``topic``, whose laser is mounted on ``base_frame``
+    (see :func:`localizer.io.rosbag.read_scan`, which also gives its stamp and notes).
     """
+    if stdin_text is None and is_bag(path):
+        bag_scan = read_scan(path, defaults, topic=topic, index=index, time=time, base_frame=base_frame)
+        assert bag_scan.scan is not None
+        return bag_scan.scan
+    if topic is not None:
+        raise InputError("a topic only selects a scan in a ROS bag", str(path))
     name = str(path)
     if name != "-" and name.endswith(".gz"):
         text, source = read_gzip_text(name), name

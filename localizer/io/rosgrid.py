@@ -43,7 +43,7 @@ _REQUIRED_KEYS = ("image", "resolution", "origin", "occupied_thresh", "free_thre
 _MODES = ("trinary", "scale", "raw")
 _WHITESPACE = b" \t\r\n\x0b\x0c"
 # 10,000 x 10,000 cells (500 m at 5 cm): above building maps, and an import stays within a few GB.
-_MAX_CELLS = 100_000_000
+MAX_CELLS = 100_000_000
 # Cell sizes (m) beyond these are not a map of a building: a grid of them would
 # trace facets shorter than a micron, or larger than the coordinate range.
 _MIN_RESOLUTION = 1e-4
@@ -309,7 +309,7 @@ def read_pnm(data: bytes, source: str) -> tuple[np.ndarray, int]:
         header.append(int(match.group()))
         pos = match.end()
     width, height, maxval = header
-    if width < 1 or height < 1 or width * height > _MAX_CELLS:
+    if width < 1 or height < 1 or width * height > MAX_CELLS:
         raise InputError(f"unusable image size {width}x{height}", source)
     if not 1 <= maxval <= 65535:
         raise InputError(f"maxval {maxval} is not in 1..65535", source)
@@ -364,7 +364,7 @@ def read_grid_image(path: Path, source: str) -> tuple[np.ndarray, float]:
     if data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) >= 24:
         # The size is in the header: refuse a huge image before decoding it.
         width, height = int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
-        if width < 1 or height < 1 or width * height > _MAX_CELLS:
+        if width < 1 or height < 1 or width * height > MAX_CELLS:
             raise InputError(f"unusable image size {width}x{height}", name)
     import io
 
@@ -439,11 +439,34 @@ def import_ros_map_document(
     if not (math.isfinite(inset) and 0 <= inset <= 10 * info.resolution):
         raise InputError(f"{inset!r} must be between 0 and 10 cells ({10 * info.resolution:g} m)", "inset")
     pixels, maxval = read_grid_image(info.image, source)
+    return import_grid(
+        pixels, maxval, info, source, str(info.image), tol, min_cells=min_cells, inset=inset, name=name
+    )
+
+
+def import_grid(
+    pixels: np.ndarray,
+    maxval: float,
+    info: RosMapInfo,
+    source: str,
+    image: str,
+    tolerance: float,
+    *,
+    min_cells: int = 1,
+    inset: float = 0.0,
+    name: str | None = None,
+) -> tuple[Map, ImportReport]:
+    """Facets of a grid of pixel values (row 0 at the top), classified by ``info``'s rules.
+
+    ``image`` names where the pixels came from (a file, or a bag's map topic),
+    for the report and messages; the other parameters are those of :func:`import_ros_map`.
+    """
+    tol = tolerance
     occupied, free = classify_cells(pixels, maxval, info)
     try:
         facets, labels, stats = grid_to_facets(occupied, info.resolution, tol, min_cells, inset)
     except InputError as exc:
-        raise exc.located(str(info.image)) from None
+        raise exc.located(image) from None
     m = Map(
         name=name or (Path(source).stem if source != "<stdin>" else "map"),
         facets=_to_world(facets, info.origin),
@@ -451,7 +474,7 @@ def import_ros_map_document(
     )
     report = ImportReport(
         source=source,
-        image=str(info.image),
+        image=image,
         width=int(occupied.shape[1]),
         height=int(occupied.shape[0]),
         resolution=info.resolution,

@@ -14,9 +14,12 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
+
 from localizer.core.limits import MAX_ANGLE, MAX_BEAMS, MAX_MOUNT, MAX_RANGE
 from localizer.core.scan import BeamDefaults, RawBeam, Scan, build_scan
 from localizer.errors import InputError, short
+from localizer.io.laserscan import laserscan_scan
 
 _CSV_COLUMNS = {
     "range",
@@ -184,64 +187,41 @@ def parse_scan_csv(text: str, source: str, defaults: BeamDefaults) -> Scan:
 
 
 def _laserscan(doc: dict[str, Any], source: str, defaults: BeamDefaults) -> Scan:
+    """A LaserScan-shaped JSON object: its values checked here, its rules in :mod:`localizer.io.laserscan`."""
     for key in ("angle_min", "angle_increment", "ranges"):
         if key not in doc:
             raise InputError(f"LaserScan field {key!r} is missing", source)
-    angle_min = _json_number(doc, "angle_min", source)
-    inc = _json_number(doc, "angle_increment", source)
+    header = {
+        key: _json_number(doc, key, source)
+        for key in ("angle_min", "angle_increment", "range_min", "range_max", "angle_max")
+        if key in doc
+    }
     ranges = doc["ranges"]
     if not isinstance(ranges, list) or not ranges:
         raise InputError("'ranges' must be a non-empty list", source, "ranges")
     if len(ranges) > MAX_BEAMS:
         raise InputError(f"{len(ranges)} readings: at most {MAX_BEAMS}", source, "ranges")
-    range_min = _json_number(doc, "range_min", source) if "range_min" in doc else 0.0
-    range_max = _json_number(doc, "range_max", source) if "range_max" in doc else None
-    if range_min < 0:
-        raise InputError(f"{range_min!r} is negative", source, "range_min")
-    if range_max is not None and range_max <= range_min:
-        raise InputError("range_max must exceed range_min", source, "range_max")
-    if inc == 0:
-        raise InputError("angle_increment is zero", source, "angle_increment")
-    if abs(inc) > 2 * math.pi:
-        raise InputError(f"{inc!r} rad is more than a turn", source, "angle_increment")
-    last = angle_min + (len(ranges) - 1) * inc
-    if max(abs(angle_min), abs(last)) > MAX_ANGLE:
-        raise InputError(f"beam angles reach {max(abs(angle_min), abs(last)):.3g} rad", source, "angle_min")
-    if "angle_max" in doc:
-        angle_max = _json_number(doc, "angle_max", source)
-        count = (angle_max - angle_min) / inc + 1
-        expected = round(count) if abs(count) <= 2 * MAX_BEAMS else f"{count:.3g}"
-        if isinstance(expected, str) or abs(expected - len(ranges)) > 1:
-            raise InputError(
-                f"{len(ranges)} ranges, but angle_min/angle_max/angle_increment give {expected}",
-                source,
-                "ranges",
-            )
-    beams, warnings = [], []
+    values = np.empty(len(ranges))
     for k, r in enumerate(ranges):
-        item = f"ranges[{k}]"
         if r is None:
             r = math.nan
         if isinstance(r, str) and r.strip().lower() in ("inf", "+inf", "infinity", "-inf", "nan"):
             r = float(r)
         if isinstance(r, bool) or not isinstance(r, (int, float)):
-            raise InputError(f"{short(r)} is not a number", source, item)
+            raise InputError(f"{short(r)} is not a number", source, f"ranges[{k}]")
         if isinstance(r, int) and abs(r) > MAX_RANGE:  # an integer reading, maybe beyond floats
             r = 2 * MAX_RANGE if r > 0 else -2 * MAX_RANGE
-        r = float(r)
-        if math.isnan(r):
-            warnings.append(f"{source}: {item}: NaN reading dropped (REP 117: erroneous)")
-            continue
-        if r == -math.inf or (math.isfinite(r) and r < range_min):
-            warnings.append(f"{source}: {item}: reading below range_min dropped")
-            continue
-        if math.isfinite(r) and r > MAX_RANGE and (range_max is None or r < range_max):
-            raise InputError(f"{short(ranges[k])} is too large for a range in metres", source, item)
-        beam = RawBeam(range=r, angle=angle_min + k * inc)
-        beams.append(beam)
-    if not beams:
-        raise InputError("no valid readings", source, "ranges")
-    return build_scan(beams, defaults, range_max=range_max, warnings=warnings)
+        values[k] = float(r)
+    return laserscan_scan(
+        header["angle_min"],
+        header["angle_increment"],
+        values,
+        source,
+        defaults,
+        range_min=header.get("range_min", 0.0),
+        range_max=header.get("range_max"),
+        angle_max=header.get("angle_max"),
+    )
 
 
 def _json_number(doc: dict[str, Any], key: str, source: str) -> float:
