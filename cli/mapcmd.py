@@ -58,10 +58,11 @@ def import_command(
     tolerance: float | None = options.GridTolerance,
     min_cells: int = options.GridMinCells,
     inset: float = options.GridInset,
+    topic: str | None = options.MapTopic,
     report_file: str = typer.Option(None, "--report", help="Also write the import report as JSON here."),
 ) -> None:
     """Turn a ROS occupancy grid (or a segment CSV) into a map YAML of facets; the report goes to stderr."""
-    grid = GridImport(tolerance, min_cells, inset)
+    grid = GridImport(tolerance, min_cells, inset, topic)
     # Both destinations are checked first, and both files written together at the end.
     check_destinations({"--output": output, "--report": report_file})
     m, report, kind = load_map_report(map_file, grid=grid)
@@ -87,9 +88,10 @@ def show_command(
     tolerance: float | None = options.GridTolerance,
     min_cells: int = options.GridMinCells,
     inset: float = options.GridInset,
+    topic: str | None = options.MapTopic,
 ) -> None:
     """Print a JSON summary of a map (name, facets, landmarks, bounds); --plot draws it."""
-    grid = GridImport(tolerance, min_cells, inset)
+    grid = GridImport(tolerance, min_cells, inset, topic)
     check_destinations({"--plot": plot})
     m, report, kind = load_map_report(map_file, grid=grid)
     xmin, xmax, ymin, ymax = m.bounds

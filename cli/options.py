@@ -228,14 +228,14 @@ ScanIndex = option(
     "--scan-index",
     parse=count,
     metavar="N",
-    help="Which laser record of a CARMEN log (0-based).",
+    help="Which laser record of a CARMEN log, or scan of a ROS bag (0-based).",
 )
 ScanTime = option(
     None,
     "--scan-time",
     parse=values.parse_number,
     metavar="SECONDS",
-    help="The CARMEN laser record nearest this logger time.",
+    help="The CARMEN laser record (or bag scan) nearest this time (s).",
 )
 TimeLimit = option(
     None,
@@ -388,3 +388,6 @@ MaxCells = option(
     help="Bound on the predicted cells (the grid coarsens past it).",
 )
 Summary = typer.Option(None, "--summary", metavar="PATH", help="Write the run totals (JSON) to this file.")
+MapTopic = typer.Option(
+    None, "--topic", metavar="TOPIC", help="ROS bag: the nav_msgs/OccupancyGrid topic [/map]."
+)

@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 import typer
-from localize_cli import options, values
+from localize_cli import options, ros, values
 from localize_cli.errors import state
 from localize_cli.values import Pose
 
@@ -15,7 +15,7 @@ from localizer.core.angles import wrap_turn_float
 from localizer.core.bounds import Domain, OutlierAllowance, RangeErrorModel
 from localizer.core.scan import BeamDefaults
 from localizer.errors import InconsistentDataError, InputError
-from localizer.io.load import load_map, load_scan
+from localizer.io.load import load_map
 from localizer.io.outputs import OutputBatch, check_destinations
 from localizer.ranges.batch import used_mask
 from localizer.ranges.budget import TooManyTestsError
@@ -63,6 +63,8 @@ def sivia_command(
     range_max: float | None = options.RangeMax,
     scan_index: int | None = options.ScanIndex,
     scan_time: float | None = options.ScanTime,
+    topic: str | None = ros.Topic,
+    base_frame: str = ros.BaseFrame,
     time_limit: float | None = options.TimeLimit,
     max_boxes: int = options.MaxBoxes,
     output_format: str = options.Format,
@@ -70,6 +72,8 @@ def sivia_command(
     boxes: str | None = options.Boxes,
     plot: str | None = options.Plot,
     true_pose: Pose | None = options.Truth,
+    initialpose: str | None = ros.InitialPose,
+    hypotheses_poses: str | None = ros.HypothesesPoses,
     timings: bool = typer.Option(True, "--timings/--no-timings", help="Include wall times in the summary."),
 ) -> None:
     """Pave every pose consistent with the scan; one hypothesis per connected part."""
@@ -77,14 +81,17 @@ def sivia_command(
         raise InputError("only one of MAP and SCAN can be read from stdin", "-")
     defaults = BeamDefaults(range_error, beam_width, angle_error)
     # Every destination is checked before the solve, and every output written after it.
-    check_destinations({"--output": output, "--boxes": boxes, "--plot": plot})
-    m = load_map(map_file)
-    scan = load_scan(
-        scan_file,
-        defaults,
-        index=scan_index,
-        time=scan_time,
+    check_destinations(
+        {
+            "--output": output,
+            "--boxes": boxes,
+            "--plot": plot,
+            "--initialpose": initialpose,
+            "--hypotheses-poses": hypotheses_poses,
+        }
     )
+    m = load_map(map_file)
+    scan, bag_scan = ros.read_scan_input(scan_file, defaults, scan_index, scan_time, topic, base_frame)
     for w in scan.warnings[:_WARNINGS_SHOWN]:
         log.warning(w)
     if len(scan.warnings) > _WARNINGS_SHOWN:
@@ -114,6 +121,7 @@ def sivia_command(
         "range_error_default": values.format_range_error(range_error),
         "beam_width_default": values.format_angle(beam_width),
         "angle_error": values.format_angle(angle_error),
+        **ros.bag_inputs(bag_scan),
     }
     doc = summary(result, m, scan, inputs, timings=timings)
     if true_pose is not None:
@@ -129,6 +137,7 @@ def sivia_command(
             from localizer.plot.paving import localization_svg
 
             out.add(plot, localization_svg(result, m, scan, true_pose))
+        ros.add_pose_outputs(out, result, bag_scan, initialpose, hypotheses_poses)
         out.add(output, summary_json(doc) if output_format == "json" else summary_text(doc))
     if not result.hypotheses:
         raise InconsistentDataError(

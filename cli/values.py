@@ -289,6 +289,7 @@ def format_angle(radians: float) -> str:
     """
     return f"{math.degrees(radians):g}deg"
 
+
 _HEADING_TERM = re.compile(r"^([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)(deg|rad|°)(/m)?$")
 
 
