@@ -24,6 +24,7 @@ LAYERS = {
     "bearings": 5,
     "simulate": 6,
     "tracking": 6,
+    "batch": 6,
     "plot": 7,
     "": 8,
 }
