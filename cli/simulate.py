@@ -14,6 +14,7 @@ from localizer.core.bounds import RangeErrorModel
 from localizer.core.limits import MAX_BEAMS, MAX_MOUNT
 from localizer.core.scan import BeamDefaults
 from localizer.errors import InputError
+from localizer.io.bearingsfile import bearings_to_csv
 from localizer.io.load import load_map, load_scan
 from localizer.io.outputs import check_destination, write_text_atomic
 from localizer.io.scanfile import scan_to_csv
@@ -52,7 +53,8 @@ def simulate_command(
     if bearings:
         from localizer.simulate.bearings import simulate_bearings
 
-        text = simulate_bearings(m, (x, y, theta), sigma, n_out, rng, fov=fov)
+        sim = simulate_bearings(m, (x, y, theta), sigma, n_out, rng, fov=fov)
+        text = bearings_to_csv(sim.landmark_ids, sim.bearings, sim.sigma)
         write_text_atomic(output, text)
         return
     if not len(m.facets):

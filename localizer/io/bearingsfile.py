@@ -15,6 +15,8 @@ file, the line (CSV) or item (JSON) and what is wrong.
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import math
 from collections.abc import Sequence
@@ -303,3 +305,22 @@ def load_bearings(path: str, landmark_ids: Sequence[str], stdin_text: str | None
     """Read a bearings file (``-`` for standard input)."""
     text, source = read_text(path, stdin_text)
     return parse_bearings(text, source, landmark_ids)
+
+
+def bearings_to_csv(landmark_ids: Sequence[str], bearings: np.ndarray, sigma: float) -> str:
+    """A bearings CSV (``landmark,bearing_deg,sigma_deg``); an empty ``sigma_deg`` for exact bearings.
+
+    Examples
+    --------
+    >>> print(bearings_to_csv(("a", "b"), np.radians([0.0, 90.0]), 0.0), end="")
+    landmark,bearing_deg,sigma_deg
+    a,0.0,
+    b,90.0,
+    """
+    out = io.StringIO()
+    w = csv.writer(out, lineterminator="\n")
+    w.writerow(["landmark", "bearing_deg", "sigma_deg"])
+    sigma_text = repr(math.degrees(sigma)) if sigma > 0 else ""
+    for lid, b in zip(landmark_ids, bearings, strict=True):
+        w.writerow([lid, repr(math.degrees(float(b))), sigma_text])
+    return out.getvalue()

@@ -6,9 +6,8 @@ so that it feeds ``localize bearings`` unchanged.
 
 from __future__ import annotations
 
-import csv
-import io
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -41,6 +40,25 @@ def visible_landmarks(m: Map, pose: tuple[float, float, float], fov: float | Non
     return np.flatnonzero(seen)
 
 
+@dataclass(frozen=True)
+class SimulatedBearings:
+    """Bearings a camera would report: one per landmark seen.
+
+    Attributes
+    ----------
+    landmark_ids
+        The landmark each bearing is to.
+    bearings
+        ``(k,)`` bearings in the robot frame (rad, in ``(−π, π]``).
+    sigma
+        Standard deviation of their noise (rad); 0 for exact bearings.
+    """
+
+    landmark_ids: tuple[str, ...]
+    bearings: np.ndarray
+    sigma: float
+
+
 def simulate_bearings(
     m: Map,
     pose: tuple[float, float, float],
@@ -48,8 +66,8 @@ def simulate_bearings(
     outliers: int,
     rng: np.random.Generator,
     fov: float | None = None,
-) -> str:
-    """Bearings CSV to the landmarks of ``m`` seen from ``pose``.
+) -> SimulatedBearings:
+    """Bearings to the landmarks of ``m`` seen from ``pose``.
 
     Parameters
     ----------
@@ -70,8 +88,9 @@ def simulate_bearings(
 
     Returns
     -------
-    str
-        CSV text with columns ``landmark,bearing_deg,sigma_deg``.
+    SimulatedBearings
+        The bearings, in map order of the landmarks seen (write them with
+        :func:`localizer.io.bearingsfile.bearings_to_csv`).
 
     Raises
     ------
@@ -83,10 +102,9 @@ def simulate_bearings(
     --------
     >>> from localizer.io.mapfile import map_from_dict
     >>> m = map_from_dict({"landmarks": [{"id": "a", "x": 1, "y": 0}, {"id": "b", "x": 0, "y": 2}]})
-    >>> print(simulate_bearings(m, (0.0, 0.0, 0.0), 0.0, 0, np.random.default_rng(0)), end="")
-    landmark,bearing_deg,sigma_deg
-    a,0.0,
-    b,90.0,
+    >>> s = simulate_bearings(m, (0.0, 0.0, 0.0), 0.0, 0, np.random.default_rng(0))
+    >>> s.landmark_ids, np.degrees(s.bearings).tolist(), s.sigma
+    (('a', 'b'), [0.0, 90.0], 0.0)
     """
     if not len(m.landmarks):
         raise InputError("has no landmarks to take bearings to", f"map {m.name!r}")
@@ -116,10 +134,5 @@ def simulate_bearings(
                     break
                 value = rng.uniform(-half, half)
             noisy[k] = value
-    out = io.StringIO()
-    w = csv.writer(out, lineterminator="\n")
-    w.writerow(["landmark", "bearing_deg", "sigma_deg"])
-    sigma_text = repr(math.degrees(sigma)) if sigma > 0 else ""
-    for k, b in zip(seen, wrap_angle(noisy), strict=True):
-        w.writerow([m.landmark_ids[k], repr(math.degrees(float(b))), sigma_text])
-    return out.getvalue()
+    ids = tuple(m.landmark_ids[k] for k in seen)
+    return SimulatedBearings(ids, np.asarray(wrap_angle(noisy), dtype=float), float(sigma))

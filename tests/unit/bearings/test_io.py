@@ -20,11 +20,15 @@ from localizer.bearings.report import (
 )
 from localizer.bearings.solve import solve_batch, solve_bearings
 from localizer.errors import InputError
-from localizer.io.bearingsfile import parse_bearings
+from localizer.io.bearingsfile import bearings_to_csv, parse_bearings
 from localizer.io.mapfile import map_from_dict
-from localizer.simulate.bearings import simulate_bearings
+from localizer.simulate.bearings import SimulatedBearings, simulate_bearings
 
 IDS = ["L1", "L2", "L3", "L4"]
+
+
+def as_csv(sim: SimulatedBearings) -> str:
+    return bearings_to_csv(sim.landmark_ids, sim.bearings, sim.sigma)
 
 
 def room():
@@ -196,7 +200,7 @@ def test_default_sigma_fills_gaps_and_partial_sigmas_are_refused() -> None:
 def test_simulated_bearings_round_trip_to_the_pose() -> None:
     m = room()
     pose = (3.0, 2.0, math.radians(35.0))
-    text = simulate_bearings(m, pose, 0.0, 0, np.random.default_rng(1))
+    text = as_csv(simulate_bearings(m, pose, 0.0, 0, np.random.default_rng(1)))
     assert text.splitlines()[0] == "landmark,bearing_deg,sigma_deg"
     obs = parse_bearings(text, "sim.csv", m.landmark_ids)
     assert obs.landmark_ids == (tuple(m.landmark_ids),)
@@ -210,21 +214,25 @@ def test_simulated_noise_outliers_and_field_of_view() -> None:
     pose = (5.0, 3.0, 0.0)
     sigma = math.radians(1.0)
     noisy = parse_bearings(
-        simulate_bearings(m, pose, sigma, 0, np.random.default_rng(2)), "s", m.landmark_ids
+        as_csv(simulate_bearings(m, pose, sigma, 0, np.random.default_rng(2))), "s", m.landmark_ids
     )
     again = parse_bearings(
-        simulate_bearings(m, pose, sigma, 0, np.random.default_rng(2)), "s", m.landmark_ids
+        as_csv(simulate_bearings(m, pose, sigma, 0, np.random.default_rng(2))), "s", m.landmark_ids
     )
     np.testing.assert_array_equal(noisy.bearings, again.bearings)
     np.testing.assert_allclose(noisy.sigmas, sigma)
-    exact = parse_bearings(simulate_bearings(m, pose, 0.0, 0, np.random.default_rng(2)), "s", m.landmark_ids)
+    exact = parse_bearings(
+        as_csv(simulate_bearings(m, pose, 0.0, 0, np.random.default_rng(2))), "s", m.landmark_ids
+    )
     err = np.abs(np.angle(np.exp(1j * (noisy.bearings - exact.bearings))))
     assert 0 < err.max() < 5 * sigma
-    bad = parse_bearings(simulate_bearings(m, pose, sigma, 2, np.random.default_rng(3)), "s", m.landmark_ids)
+    bad = parse_bearings(
+        as_csv(simulate_bearings(m, pose, sigma, 2, np.random.default_rng(3))), "s", m.landmark_ids
+    )
     off = np.abs(np.angle(np.exp(1j * (bad.bearings - exact.bearings))))[0]
     assert (off >= math.radians(5.0)).sum() == 2
     # Facing east with a 90° field of view: only L2, L3 (at ±31°) are in view.
-    narrow = simulate_bearings(m, pose, 0.0, 0, np.random.default_rng(0), fov=math.radians(90))
+    narrow = as_csv(simulate_bearings(m, pose, 0.0, 0, np.random.default_rng(0), fov=math.radians(90)))
     assert [row.split(",")[0] for row in narrow.splitlines()[1:]] == ["L2", "L3"]
 
 
@@ -241,15 +249,22 @@ def test_simulation_refuses_impossible_requests(kwargs: dict, words: str) -> Non
     args = {"pose": (5.0, 3.0, 0.0), "sigma": 0.01, "outliers": 0, "fov": None} | kwargs
     # The library names its parameters; the command line adds the "--".
     with pytest.raises(InputError, match=words):
-        simulate_bearings(
-            room(), args["pose"], args["sigma"], args["outliers"], np.random.default_rng(0), fov=args["fov"]
+        as_csv(
+            simulate_bearings(
+                room(),
+                args["pose"],
+                args["sigma"],
+                args["outliers"],
+                np.random.default_rng(0),
+                fov=args["fov"],
+            )
         )
 
 
 def test_simulation_needs_landmarks() -> None:
     m = map_from_dict({"facets": [[0, 0, 1, 0]]})
     with pytest.raises(InputError, match="no landmarks"):
-        simulate_bearings(m, (0.5, 0.5, 0.0), 0.01, 0, np.random.default_rng(0))
+        as_csv(simulate_bearings(m, (0.5, 0.5, 0.0), 0.01, 0, np.random.default_rng(0)))
 
 
 # --------------------------------------------------------------------------- results
@@ -261,7 +276,7 @@ def solved_records():
     poses = [(3.0, 2.0, 0.3), (7.0, 4.0, 4.0)]
     lm, beta = [], []
     for p in poses:
-        obs = parse_bearings(simulate_bearings(m, p, 0.01, 0, rng), "s", m.landmark_ids)
+        obs = parse_bearings(as_csv(simulate_bearings(m, p, 0.01, 0, rng)), "s", m.landmark_ids)
         lm.append(obs.landmark_positions(m)[0])
         beta.append(obs.bearings[0])
     batch = solve_batch(np.array(lm), np.array(beta), sigmas=np.full((2, 5), 0.01))
