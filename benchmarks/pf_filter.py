@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from localizer.distfield import DistanceField, FacetGrid
+from localizer.distfield import FacetGrid, point_segment_distance
 
 #: ROS amcl defaults (``odom_alpha1..4``).
 AMCL_ALPHAS = (0.2, 0.2, 0.2, 0.2)
@@ -34,25 +34,53 @@ AMCL_ALPHAS = (0.2, 0.2, 0.2, 0.2)
 
 @dataclass(frozen=True)
 class LikelihoodField:
-    """Distance to the nearest wall on a grid, capped at ``max_dist`` (also off the grid)."""
+    """Distance to the nearest wall at the points of a grid, capped at ``max_dist`` (also off the grid).
 
-    field: DistanceField
+    Attributes
+    ----------
+    x0, y0
+        Position of grid point ``(0, 0)``.
+    step
+        Grid spacing (m).
+    dist
+        ``(ny, nx)`` distances.
+    max_dist
+        The cap (AMCL's ``laser_likelihood_max_dist``).
+    """
+
+    x0: float
+    y0: float
+    step: float
+    dist: np.ndarray
     max_dist: float
 
     @staticmethod
     def build(facets: np.ndarray, step: float = 0.05, max_dist: float = 2.0) -> LikelihoodField:
-        # A facet grid of cell max_dist makes the field exact up to max_dist and capped beyond: AMCL's field.
-        field = DistanceField.build(FacetGrid.build(facets, max_dist), step)
-        return LikelihoodField(field, max_dist)
+        """The field over the facets' extent padded by ``max_dist``, exact up to ``max_dist``."""
+        f = np.asarray(facets, dtype=float).reshape(-1, 4)
+        # Cells of max_dist: the 3 x 3 cells around a point hold every facet within max_dist of it.
+        grid = FacetGrid.build(f, max_dist)
+        xs = np.arange(f[:, 0::2].min() - max_dist, f[:, 0::2].max() + max_dist + step, step)
+        ys = np.arange(f[:, 1::2].min() - max_dist, f[:, 1::2].max() + max_dist + step, step)
+        gx, gy = np.meshgrid(xs, ys)
+        px, py = gx.ravel(), gy.ravel()
+        best = np.full(len(px), max_dist)
+        for q, j in grid.neighbourhood(px, py):
+            if len(q) == 0:
+                continue
+            d = point_segment_distance(px[q], py[q], f[j])
+            starts = np.flatnonzero(np.concatenate([[True], q[1:] != q[:-1]]))  # q is sorted
+            best[q[starts]] = np.minimum(best[q[starts]], np.minimum.reduceat(d, starts))
+        return LikelihoodField(float(xs[0]), float(ys[0]), float(step), best.reshape(gx.shape), max_dist)
 
     def distance(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        f = self.field
-        ny, nx = f.dist.shape
-        ix = np.rint((x - f.x0) / f.step).astype(np.int64)
-        iy = np.rint((y - f.y0) / f.step).astype(np.int64)
+        """The field at the grid points nearest ``(x, y)``; ``max_dist`` off the grid."""
+        ny, nx = self.dist.shape
+        ix = np.rint((x - self.x0) / self.step).astype(np.int64)
+        iy = np.rint((y - self.y0) / self.step).astype(np.int64)
         inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
-        d = np.full(x.shape, self.max_dist)
-        d[inside] = np.minimum(np.maximum(f.dist[iy[inside], ix[inside]], 0.0), self.max_dist)
+        d = np.full(np.shape(x), self.max_dist)
+        d[inside] = self.dist[iy[inside], ix[inside]]
         return d
 
 
