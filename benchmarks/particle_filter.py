@@ -178,40 +178,29 @@ def run(
         bad.append(err > WRONG_DIST or herr > WRONG_ANGLE)
     n = len(compact)
     jc = next((j for j in range(COMPACT_RUN - 1, n) if all(compact[j - COMPACT_RUN + 1 : j + 1])), None)
+    common = dict(
+        env=env.name,
+        start=spec,
+        particles=settings.particles,
+        alphas=alphas_name,
+        seed=seed,
+        records=n,
+        final_ok=not bad[-1],
+        ms_per_step=1e3 * elapsed / n,
+    )
     if jc is None:
         return RunResult(
-            env.name,
-            spec,
-            settings.particles,
-            alphas_name,
-            seed,
-            n,
-            False,
-            None,
-            None,
-            False,
-            0,
-            None,
-            not bad[-1],
-            1e3 * elapsed / n,
+            **common, converged=False, steps=None, metres=None, wrong=False, lost=0, tracked=None
         )
-    after = bad[jc:]
-    lost = sum(1 for j in range(1, len(after)) if after[j] and not after[j - 1])
+    after = bad[jc:]  # from the record where convergence is declared
     return RunResult(
-        env.name,
-        spec,
-        settings.particles,
-        alphas_name,
-        seed,
-        n,
-        True,
-        jc,
-        float(env.path[s0 + jc] - env.path[s0]),
-        after[0],
-        lost,
-        1.0 - sum(after) / len(after),
-        not bad[-1],
-        1e3 * elapsed / n,
+        **common,
+        converged=True,
+        steps=jc,
+        metres=float(env.path[s0 + jc] - env.path[s0]),
+        wrong=after[0],
+        lost=sum(1 for j in range(1, len(after)) if after[j] and not after[j - 1]),
+        tracked=1.0 - sum(after) / len(after),
     )
 
 
