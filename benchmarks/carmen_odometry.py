@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from localizer.core.angles import wrap_angle
 from localizer.errors import InputError
 
 
@@ -58,20 +59,8 @@ class OdometrySteps:
     def error(self) -> np.ndarray:
         """``(n, 3)`` measured minus corrected increment (heading wrapped to ``(-π, π]``)."""
         e = self.measured - self.corrected
-        e[:, 2] = wrap_pi(e[:, 2])
+        e[:, 2] = wrap_angle(e[:, 2])
         return e
-
-
-def wrap_pi(theta: np.ndarray | float) -> np.ndarray:
-    """Angles in ``(-π, π]``.
-
-    Examples
-    --------
-    >>> wrap_pi(np.array([np.pi, -np.pi, 3 * np.pi / 2])).round(6).tolist()
-    [3.141593, 3.141593, -1.570796]
-    """
-    t = np.asarray(theta, dtype=float)
-    return np.pi - np.mod(np.pi - t, 2 * np.pi)
 
 
 def relative_pose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -85,7 +74,7 @@ def relative_pose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     dx, dy = b[..., 0] - a[..., 0], b[..., 1] - a[..., 1]
     c, s = np.cos(a[..., 2]), np.sin(a[..., 2])
-    return np.stack([c * dx + s * dy, -s * dx + c * dy, wrap_pi(b[..., 2] - a[..., 2])], axis=-1)
+    return np.stack([c * dx + s * dy, -s * dx + c * dy, wrap_angle(b[..., 2] - a[..., 2])], axis=-1)
 
 
 def _floats(tokens: list[str], source: str, lineno: int, what: str) -> tuple[float, ...]:

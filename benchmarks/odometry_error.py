@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 from carmen_odometry import OdometrySteps, read_odometry_steps
 
-from localizer.carmen import read_gzip_text
+from localizer.io.text import read_gzip_text
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "radish"
 ENVS = ("aces", "freiburg-101")

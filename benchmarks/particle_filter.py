@@ -43,11 +43,13 @@ from pathlib import Path
 import numpy as np
 import yaml
 from carmen_odometry import read_odometry_steps
-from pf_filter import AMCL_ALPHAS, FilterSettings, LikelihoodField, ParticleFilter, summarise, wrap_pi
+from pf_filter import AMCL_ALPHAS, FilterSettings, LikelihoodField, ParticleFilter, summarise
 
-from localizer.carmen import read_carmen_log, read_gzip_text
-from localizer.rosmap import classify_cells, parse_ros_map_yaml, read_grid_image
-from localizer.segments_io import map_from_segments_csv
+from localizer.core.angles import wrap_angle
+from localizer.io.carmen import read_carmen_log
+from localizer.io.rosgrid import classify_cells, parse_ros_map_yaml, read_grid_image
+from localizer.io.segments import map_from_segments_csv
+from localizer.io.text import read_gzip_text
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "radish"
 RANGE_MAX = {"aces": 50.0, "freiburg-101": 81.91}
@@ -174,7 +176,7 @@ def run(
         else:
             compact.append(c.share_within >= cloud_share)
         err = math.hypot(c.mean[0] - env.poses[k, 0], c.mean[1] - env.poses[k, 1])
-        herr = abs(float(wrap_pi(np.array(c.mean[2] - env.poses[k, 2]))))
+        herr = abs(float(wrap_angle(np.array(c.mean[2] - env.poses[k, 2]))))
         bad.append(err > WRONG_DIST or herr > WRONG_ANGLE)
     n = len(compact)
     jc = next((j for j in range(COMPACT_RUN - 1, n) if all(compact[j - COMPACT_RUN + 1 : j + 1])), None)

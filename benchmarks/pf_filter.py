@@ -26,7 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from localizer.distfield import FacetGrid, point_segment_distance
+from localizer.core.angles import wrap_angle
+from localizer.geometry.distfield import FacetGrid, point_segment_distance
 
 #: ROS amcl defaults (``odom_alpha1..4``).
 AMCL_ALPHAS = (0.2, 0.2, 0.2, 0.2)
@@ -109,10 +110,6 @@ def subsample(n: int, max_beams: int) -> np.ndarray:
     return np.arange(0, n, step)[:max_beams]
 
 
-def wrap_pi(theta: np.ndarray) -> np.ndarray:
-    return np.pi - np.mod(np.pi - theta, 2 * np.pi)
-
-
 def sample_motion(
     particles: np.ndarray, increment: np.ndarray, alphas: tuple[float, ...], rng: np.random.Generator
 ) -> np.ndarray:
@@ -121,11 +118,11 @@ def sample_motion(
     a1, a2, a3, a4 = alphas
     trans = math.hypot(dx, dy)
     rot1 = math.atan2(dy, dx) if trans >= 0.01 else 0.0  # AMCL: no heading change for a turn in place
-    rot2 = float(wrap_pi(np.array(dth - rot1)))
+    rot2 = float(wrap_angle(np.array(dth - rot1)))
 
     # AMCL's noise ignores the direction of motion: driving backwards is not a half-turn.
     def _noise(r: float) -> float:
-        return min(abs(float(wrap_pi(np.array(r)))), abs(float(wrap_pi(np.array(r - math.pi)))))
+        return min(abs(float(wrap_angle(np.array(r)))), abs(float(wrap_angle(np.array(r - math.pi)))))
 
     n1, n2 = _noise(rot1), _noise(rot2)
     n = len(particles)
@@ -136,7 +133,7 @@ def sample_motion(
     heading = particles[:, 2] + r1
     out[:, 0] = particles[:, 0] + t * np.cos(heading)
     out[:, 1] = particles[:, 1] + t * np.sin(heading)
-    out[:, 2] = wrap_pi(heading + r2)
+    out[:, 2] = wrap_angle(heading + r2)
     return out
 
 
@@ -224,7 +221,7 @@ def summarise(particles: np.ndarray, weights: np.ndarray, radius: float, angle: 
     sx = math.sqrt(max(float(weights @ (x - mx) ** 2), 0.0))
     sy = math.sqrt(max(float(weights @ (y - my) ** 2), 0.0))
     st = math.sqrt(-2.0 * math.log(min(max(math.hypot(s, c), 1e-300), 1.0)))
-    near = (np.hypot(x - mx, y - my) <= radius) & (np.abs(wrap_pi(t - mt)) <= angle)
+    near = (np.hypot(x - mx, y - my) <= radius) & (np.abs(wrap_angle(t - mt)) <= angle)
     return CloudSummary(
         np.array([mx, my, mt]), np.array([sx, sy, st]), float(weights[near].sum()), effective_size(weights)
     )

@@ -106,7 +106,7 @@ def test_malformed_records_are_named(text: str, message: str) -> None:
 
 @pytest.mark.skipif(not (DATA / "aces-corrected.log.gz").is_file(), reason="Radish data folder absent")
 def test_aces_matches_the_data_readme() -> None:
-    from localizer.carmen import read_gzip_text
+    from localizer.io.text import read_gzip_text
 
     s = read_odometry_steps(read_gzip_text(str(DATA / "aces-corrected.log.gz")), "aces")
     e = s.error
