@@ -9,13 +9,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 
 from carmen_odometry import read_odometry_steps
 
 from localizer.errors import InputError
+from tests.support import paths
 
-DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "radish"
+DATA = paths.RADISH
 
 
 def compose(a: np.ndarray, u: np.ndarray) -> np.ndarray:
