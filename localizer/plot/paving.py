@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from localizer.core.map import Map
 from localizer.core.scan import Scan
-from localizer.io.outputs import write_text_atomic
 from localizer.plot.common import draw_map, draw_pose, new_figure, svg_text
 from localizer.ranges.pipeline import RangeLocalization
 from localizer.simulate.ranges import SensorLayout, world_beams
@@ -39,17 +37,6 @@ def _rects(
     coll = PolyCollection(verts, facecolors=color, edgecolors=color, linewidths=0.3, zorder=7)
     coll.set_rasterized(len(lo_x) > _RASTER_AFTER)
     ax.add_collection(coll)
-
-
-def plot_localization(
-    result: RangeLocalization,
-    m: Map,
-    scan: Scan,
-    path: str | Path,
-    truth: tuple[float, float, float] | None = None,
-) -> None:
-    """Write the SVG of :func:`localization_svg` to ``path`` (atomically)."""
-    write_text_atomic(path, localization_svg(result, m, scan, truth))
 
 
 def localization_svg(

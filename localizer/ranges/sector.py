@@ -190,16 +190,6 @@ def triple_frame(
     return TripleFrame(u, v, psi, sin_psi, cos_psi, theta, tx, ty)
 
 
-def never(
-    frame: TripleFrame, rho: Interval, length: np.ndarray, two_sided: np.ndarray | bool = False
-) -> np.ndarray:
-    """Mask of triples for which no pose's sector of radii ``rho`` meets the facet.
-
-    As :func:`never_radius`, without the radii.
-    """
-    return never_radius(frame, rho, length, two_sided)[0]
-
-
 def never_radius(
     frame: TripleFrame, rho: Interval, length: np.ndarray, two_sided: np.ndarray | bool = False
 ) -> tuple[np.ndarray, Interval]:
