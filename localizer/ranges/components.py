@@ -2,17 +2,20 @@
 
 Heading may be periodic: boxes touching across ``θ = θ_lo ≡ θ_lo + 2π`` connect.
 Candidate pairs come from a coarse grid over ``(y, θ)`` with a sort-and-sweep
-on ``x`` inside each cell; labels by union–find with pointer jumping, all
-vectorised over pairs.
+on ``x`` inside each cell; labels by union–find. The sweep and the merging run
+in compiled code when the extension is built (``_components.c``), else
+vectorised over pairs with numpy; both give the same labels.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterator
+from dataclasses import dataclass
 
 import numpy as np
 
 from localizer.core.angles import TWO_PI
+from localizer.core.compiled import compiled_function
 
 
 def _sorted_unique(a: np.ndarray) -> np.ndarray:
@@ -36,13 +39,23 @@ def _overlap(a: np.ndarray, b: np.ndarray, periodic: bool, tol: float) -> np.nda
     return ok & t_ok
 
 
-def _pair_chunks(
-    boxes: np.ndarray, periodic: bool, tol: float, max_cells: int
-) -> Iterator[tuple[np.ndarray, np.ndarray]]:
-    """Touching pairs, a few million at a time (repeats possible; see :func:`touching_pairs`)."""
-    k = len(boxes)
-    if k < 2:
-        return
+@dataclass(frozen=True)
+class _Registrations:
+    """Boxes registered in the cells of a coarse ``(y, θ)`` grid, sorted by cell, then by ``x_lo``.
+
+    ``box[r]`` lies in cell ``key[r]``; within a cell the boxes come in
+    increasing ``x_lo`` (ties in index order); ``last[r]`` is the last position
+    of the cell's run whose box may start before ``box[r]`` ends (its ``x``
+    candidates). ``big`` are the boxes meeting too many cells to register.
+    """
+
+    box: np.ndarray
+    key: np.ndarray
+    last: np.ndarray
+    big: np.ndarray
+
+
+def _register(boxes: np.ndarray, periodic: bool, tol: float, max_cells: int) -> _Registrations:
     widths = boxes[:, 1::2] - boxes[:, 0::2]
     gy = max(4 * float(np.median(widths[:, 1])), 1e-9)
     gt = max(4 * float(np.median(widths[:, 2])), 1e-9)
@@ -81,26 +94,48 @@ def _pair_chunks(
     code = key * span + rank_lo
     order = np.argsort(code, kind="stable")
     code_sorted = code[order]
-    box_sorted = box[order]
-    ends = np.searchsorted(code_sorted, (key * span + rank_hi)[order], side="right")
-    starts = np.arange(len(order)) + 1
-    counts = np.maximum(ends - starts, 0)
-    del key, rank_lo, rank_hi, box, local, cy, ct, code  # only the sorted forms are needed now
+    last = np.searchsorted(code_sorted, (key * span + rank_hi)[order], side="right")
+    return _Registrations(box[order], code_sorted // span, last, np.flatnonzero(big))
+
+
+def _pair_chunks(
+    boxes: np.ndarray, periodic: bool, tol: float, max_cells: int
+) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    """Touching pairs, a few million at a time (repeats possible; see :func:`touching_pairs`)."""
+    if len(boxes) < 2:
+        return
+    reg = _register(boxes, periodic, tol, max_cells)
+    yield from _registered_pairs(boxes, reg, periodic, tol)
+    yield from _big_pairs(boxes, reg.big, periodic, tol)
+
+
+def _registered_pairs(
+    boxes: np.ndarray, reg: _Registrations, periodic: bool, tol: float
+) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    """Touching pairs within the cells: each registration against the later ones of its x candidates."""
+    starts = np.arange(len(reg.box)) + 1
+    counts = np.maximum(reg.last - starts, 0)
     chunk = 2_000_000
     first = 0
     cum = np.cumsum(counts)
-    while first < len(order):
+    while first < len(reg.box):
         base = cum[first - 1] if first else 0
         last = max(int(np.searchsorted(cum, base + chunk, side="right")), first + 1)
         c = counts[first:last]
         e = np.repeat(np.arange(first, last), c)
         offs = np.arange(int(c.sum())) - np.repeat(np.cumsum(c) - c, c)
         f = starts[e] + offs
-        p, q = box_sorted[e], box_sorted[f]
+        p, q = reg.box[e], reg.box[f]
         ok = (p != q) & _overlap(boxes[p], boxes[q], periodic, tol)
         yield p[ok], q[ok]
         first = last
-    for g in np.flatnonzero(big):
+
+
+def _big_pairs(
+    boxes: np.ndarray, big: np.ndarray, periodic: bool, tol: float
+) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    """Touching pairs of the boxes too big to register, each compared with every box."""
+    for g in big:
         ok = _overlap(np.broadcast_to(boxes[g], boxes.shape), boxes, periodic, tol)
         ok[g] = False
         partners = np.flatnonzero(ok)
@@ -161,8 +196,19 @@ def label_touching(
     [0, 1, 0]
     """
     k = len(boxes)
-    parent = np.arange(k)
-    for p, q in _pair_chunks(boxes, periodic, tol, max_cells):
+    parent = np.arange(k, dtype=np.int64)
+    if k < 2:
+        return _labels(parent)
+    reg = _register(boxes, periodic, tol, max_cells)
+    sweep = compiled_function("localizer.ranges._components", "sweep")
+    if sweep is not None:
+        # The same pairs as the numpy path, tested and merged in compiled code.
+        sweep(np.ascontiguousarray(boxes, dtype=np.float64), reg.box, reg.key, parent, periodic, tol)
+        parent = _union(parent, np.zeros(0, np.int64), np.zeros(0, np.int64))
+    else:
+        for p, q in _registered_pairs(boxes, reg, periodic, tol):
+            parent = _union(parent, p, q)
+    for p, q in _big_pairs(boxes, reg.big, periodic, tol):
         parent = _union(parent, p, q)
     return _labels(parent)
 

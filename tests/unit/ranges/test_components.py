@@ -10,7 +10,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from localizer.ranges.components import label_components, touching_pairs
+from localizer.core.compiled import compiled_function
+from localizer.ranges import components
+from localizer.ranges.components import label_components, label_touching, touching_pairs
 from localizer.ranges.hypotheses import circular_mean, heading_arc
 
 TWO_PI = 2 * math.pi
@@ -260,6 +262,51 @@ def test_components_of_pavings_match_bfs(seed: int) -> None:
     p, q = touching_pairs(boxes, True)
     labels = label_components(len(boxes), p, q)
     assert np.array_equal(labels, bfs_labels(len(boxes), brute_pairs(boxes, True)))
+
+
+def numpy_labels(boxes: np.ndarray, periodic: bool, max_cells: int = 4096) -> np.ndarray:
+    """``label_touching`` on the numpy path, whatever is built."""
+    saved = components.compiled_function
+    components.compiled_function = lambda module, name: None
+    try:
+        return label_touching(boxes, periodic, max_cells=max_cells)
+    finally:
+        components.compiled_function = saved
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+@pytest.mark.parametrize("seed", range(4))
+def test_label_touching_matches_bfs(seed: int, periodic: bool) -> None:
+    rng = np.random.default_rng(70 + seed)
+    top = FULL_TURN_HI if periodic else 3.0
+    boxes = np.concatenate(
+        [
+            bisected_paving(rng, np.array([0.0, 4.0, 0.0, 2.5, 0.0, top]), 400, keep=0.4),
+            grid_boxes(rng, 60, periodic),
+        ]
+    )
+    expected = bfs_labels(len(boxes), brute_pairs(boxes, periodic))
+    assert np.array_equal(label_touching(boxes, periodic), expected)
+    # Boxes meeting many cells take the compare-with-everything path.
+    assert np.array_equal(label_touching(boxes, periodic, max_cells=2), expected)
+
+
+@pytest.mark.skipif(
+    compiled_function("localizer.ranges._components", "sweep") is None,
+    reason="the compiled components extension is not built (pip install -e . with a C compiler)",
+)
+@pytest.mark.parametrize("periodic", [False, True])
+@pytest.mark.parametrize("seed", range(3))
+def test_compiled_components_equal_the_numpy_ones(seed: int, periodic: bool) -> None:
+    rng = np.random.default_rng(90 + seed)
+    top = FULL_TURN_HI if periodic else 3.0
+    boxes = bisected_paving(rng, np.array([-2.0, 3.0, 1.0, 2.5, 0.0, top]), 6000, keep=0.5)
+    # Boxes written a turn apart, and ties in x_lo, exercise the seam and the sweep order.
+    shifted = boxes[: len(boxes) // 10].copy()
+    if periodic:
+        shifted[:, 4:] += TWO_PI
+    boxes = np.concatenate([boxes, shifted, boxes[:50]])
+    assert np.array_equal(label_touching(boxes, periodic), numpy_labels(boxes, periodic))
 
 
 # --- heading_arc ------------------------------------------------------------------------------------

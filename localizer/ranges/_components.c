@@ -1,0 +1,157 @@
+/* Connected components of touching boxes: the sweep and union-find of
+ * localizer.ranges.components in compiled form.
+ *
+ * The caller registers every box in the cells of a coarse (y, theta) grid and
+ * sorts the registrations by cell, boxes in increasing x_lo within a cell
+ * (a stable sort of boxes already in x_lo order). Here, within each cell, a
+ * sweep on x keeps the boxes whose x range may still meet the next one; every
+ * pair that overlaps or touches in all three dimensions (the same test as
+ * components._overlap, operation for operation) is merged. Roots are the
+ * smallest box index of their set, so labels follow the numpy path exactly.
+ *
+ * No floating-point result here decides anything beyond what the numpy path
+ * decides with the same operations in the same order (no FMA contraction:
+ * built with -ffp-contract=off).
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#define NPY_NO_DEPRECATED_API NPY_1_20_API_VERSION
+#include <numpy/arrayobject.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+static const double TWO_PI = 6.283185307179586; /* 2.0 * np.pi */
+
+/* np.mod for doubles: fmod, then shifted into the sign of the divisor. */
+static double np_mod(double a, double b) {
+    double mod = fmod(a, b);
+    if (!b) return mod;
+    double div = (a - mod) / b;
+    if (mod) {
+        if ((b < 0) != (mod < 0)) {
+            mod += b;
+            div -= 1.0;
+        }
+    } else {
+        mod = copysign(0.0, b);
+    }
+    (void)div;
+    return mod;
+}
+
+static int overlap(const double *a, const double *b, int periodic, double tol) {
+    if (!((a[0] <= b[1] + tol) && (b[0] <= a[1] + tol))) return 0;
+    if (!((a[2] <= b[3] + tol) && (b[2] <= a[3] + tol))) return 0;
+    if (!periodic) return (a[4] <= b[5] + tol) && (b[4] <= a[5] + tol);
+    double wa = a[5] - a[4], wb = b[5] - b[4];
+    double d = np_mod(b[4] - a[4], TWO_PI);
+    return (d <= wa + tol) || (TWO_PI - d <= wb + tol) || (wa >= TWO_PI) || (wb >= TWO_PI);
+}
+
+static npy_int64 find_root(npy_int64 *parent, npy_int64 v) {
+    npy_int64 r = v;
+    while (parent[r] != r) r = parent[r];
+    while (parent[v] != r) { /* path compression */
+        npy_int64 up = parent[v];
+        parent[v] = r;
+        v = up;
+    }
+    return r;
+}
+
+static void unite(npy_int64 *parent, npy_int64 p, npy_int64 q) {
+    npy_int64 rp = find_root(parent, p), rq = find_root(parent, q);
+    if (rp == rq) return;
+    if (rp < rq) parent[rq] = rp; else parent[rp] = rq;
+}
+
+/* sweep(boxes (k, 6) float64, reg_box (R,) int64, reg_key (R,) int64, parent (k,) int64,
+ *       periodic, tol) -> pairs tested; merges into parent in place. */
+static PyObject *sweep(PyObject *self, PyObject *args) {
+    PyArrayObject *boxes_o, *box_o, *key_o, *parent_o;
+    int periodic;
+    double tol;
+    if (!PyArg_ParseTuple(args, "O!O!O!O!pd", &PyArray_Type, &boxes_o, &PyArray_Type, &box_o,
+                          &PyArray_Type, &key_o, &PyArray_Type, &parent_o, &periodic, &tol))
+        return NULL;
+    if (PyArray_TYPE(boxes_o) != NPY_FLOAT64 || PyArray_NDIM(boxes_o) != 2 || PyArray_DIM(boxes_o, 1) != 6 ||
+        !PyArray_IS_C_CONTIGUOUS(boxes_o)) {
+        PyErr_SetString(PyExc_ValueError, "boxes must be a C-contiguous (k, 6) float64 array");
+        return NULL;
+    }
+    PyArrayObject *ints[3] = {box_o, key_o, parent_o};
+    for (int i = 0; i < 3; i++) {
+        if (PyArray_TYPE(ints[i]) != NPY_INT64 || PyArray_NDIM(ints[i]) != 1 || !PyArray_IS_C_CONTIGUOUS(ints[i])) {
+            PyErr_SetString(PyExc_ValueError, "index arrays must be C-contiguous 1-D int64");
+            return NULL;
+        }
+    }
+    if (!PyArray_ISWRITEABLE(parent_o)) {
+        PyErr_SetString(PyExc_ValueError, "parent must be writeable");
+        return NULL;
+    }
+    const npy_intp k = PyArray_DIM(boxes_o, 0), R = PyArray_DIM(box_o, 0);
+    if (PyArray_DIM(key_o, 0) != R || PyArray_DIM(parent_o, 0) != k) {
+        PyErr_SetString(PyExc_ValueError, "array lengths do not match");
+        return NULL;
+    }
+    const double *B = (const double *)PyArray_DATA(boxes_o);
+    const npy_int64 *reg = (const npy_int64 *)PyArray_DATA(box_o);
+    const npy_int64 *key = (const npy_int64 *)PyArray_DATA(key_o);
+    npy_int64 *parent = (npy_int64 *)PyArray_DATA(parent_o);
+    for (npy_intp r = 0; r < R; r++) {
+        if (reg[r] < 0 || reg[r] >= k) {
+            PyErr_SetString(PyExc_IndexError, "box index out of range");
+            return NULL;
+        }
+    }
+    for (npy_intp v = 0; v < k; v++) {
+        if (parent[v] < 0 || parent[v] >= k) {
+            PyErr_SetString(PyExc_IndexError, "parent index out of range");
+            return NULL;
+        }
+    }
+    npy_int64 *active = (npy_int64 *)malloc(sizeof(npy_int64) * (R > 0 ? R : 1));
+    if (!active) return PyErr_NoMemory();
+    long long tested = 0;
+    Py_BEGIN_ALLOW_THREADS
+    npy_intp start = 0;
+    while (start < R) {
+        npy_intp stop = start + 1;
+        while (stop < R && key[stop] == key[start]) stop++;
+        npy_intp n_active = 0;
+        for (npy_intp r = start; r < stop; r++) {
+            const npy_int64 b = reg[r];
+            const double *bb = B + 6 * b;
+            npy_intp kept = 0;
+            for (npy_intp a = 0; a < n_active; a++) {
+                const npy_int64 o = active[a];
+                const double *ob = B + 6 * o;
+                /* Boxes come in x_lo order: one that ends before this one starts ends before every later one. */
+                if (ob[1] + tol < bb[0]) continue;
+                active[kept++] = o;
+                tested++;
+                if (o != b && overlap(ob, bb, periodic, tol)) unite(parent, o, b);
+            }
+            n_active = kept;
+            active[n_active++] = b;
+        }
+        start = stop;
+    }
+    Py_END_ALLOW_THREADS
+    free(active);
+    return PyLong_FromLongLong(tested);
+}
+
+static PyMethodDef methods[] = {
+    {"sweep", sweep, METH_VARARGS, "Merge the touching boxes of each cell run into parent (union-find)."},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_components", NULL, -1, methods};
+
+PyMODINIT_FUNC PyInit__components(void) {
+    import_array();
+    return PyModule_Create(&module);
+}
