@@ -391,3 +391,6 @@ Summary = typer.Option(None, "--summary", metavar="PATH", help="Write the run to
 MapTopic = typer.Option(
     None, "--topic", metavar="TOPIC", help="ROS bag: the nav_msgs/OccupancyGrid topic [/map]."
 )
+OdomTopic = typer.Option(
+    "/odom", "--odom-topic", metavar="TOPIC", help="ROS bag: the nav_msgs/Odometry topic of the increments."
+)

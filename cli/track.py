@@ -9,7 +9,7 @@ import sys
 import time
 
 import typer
-from localize_cli import options
+from localize_cli import options, ros
 from localize_cli.errors import state
 from localize_cli.values import HeadingBound, Pose
 
@@ -20,12 +20,13 @@ from localizer.errors import InputError
 from localizer.io.carmen import looks_like_carmen
 from localizer.io.load import load_map
 from localizer.io.outputs import OutputBatch, check_destinations, clean_json, to_json
+from localizer.io.rosbag import is_bag
 from localizer.io.text import read_gzip_text, read_text
 from localizer.ranges.options import SiviaOptions
 from localizer.tracking.observer import LOST, InitialRegion, Observer, TrackOptions
 from localizer.tracking.odometry import OdometryErrorModel
 from localizer.tracking.report import record_json, totals
-from localizer.tracking.source import carmen_steps
+from localizer.tracking.source import bag_steps, carmen_steps
 
 log = logging.getLogger("localizer")
 
@@ -35,8 +36,6 @@ def _read_log(path: str) -> tuple[str, str]:
         text, source = read_gzip_text(path), path
     else:
         text, source = read_text(path)
-    if path.endswith((".bag", ".db3", ".mcap")):
-        raise InputError("ROS bags are not read by track yet: give a CARMEN log", source)
     if not looks_like_carmen(text) and not path.endswith((".log", ".log.gz")):
         raise InputError("not a CARMEN log (ODOM and FLASER or ROBOTLASER1 records)", source)
     return text, source
@@ -65,8 +64,13 @@ class _Progress:
 def track_command(
     map_file: str = typer.Argument(..., metavar="MAP", help="Map YAML, segment CSV or ROS map_server YAML."),
     log_file: str = typer.Argument(
-        ..., metavar="LOG", help="CARMEN log (.log or .log.gz) with ODOM and laser records."
+        ...,
+        metavar="LOG",
+        help="CARMEN log (.log, .log.gz) with ODOM and laser records, or a ROS bag (LaserScan, Odometry).",
     ),
+    topic: str | None = ros.Topic,
+    odom_topic: str = options.OdomTopic,
+    base_frame: str = ros.BaseFrame,
     odometry_error: RangeErrorModel = options.OdometryError,
     odometry_error_theta: HeadingBound = options.OdometryErrorTheta,
     outliers: OutlierAllowance = options.Outliers,
@@ -115,9 +119,18 @@ def track_command(
     selection = scans
     check_destinations({"--output": output, "--summary": summary, "--plot": plot})
     m = load_map(map_file)
-    text, source = _read_log(log_file)
-    steps = carmen_steps(text, source, defaults, selection)
-    del text
+    if is_bag(log_file):
+        steps, notes = bag_steps(
+            log_file, defaults, selection, topic=topic, odom_topic=odom_topic, base_frame=base_frame
+        )
+        for note in notes:
+            log.warning(note)
+        if truth_from_log:
+            log.warning("a ROS bag logs no reference pose: --truth-from-log has nothing to check")
+    else:
+        text, source = _read_log(log_file)
+        steps = carmen_steps(text, source, defaults, selection)
+        del text
     obs = Observer(m, topt)
     progress = _Progress(len(steps), not state.get("quiet", False))
     records = []

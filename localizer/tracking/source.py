@@ -1,7 +1,8 @@
 """Sources of tracking steps: a scan, the odometry since the previous scan, a time, a logged pose.
 
 The observer consumes any iterable of :class:`TrackStep`; :func:`carmen_steps`
-reads them from a CARMEN log (a ROS bag reader can be another source).
+reads them from a CARMEN log, :func:`bag_steps` from a ROS bag (a LaserScan
+topic and an Odometry topic).
 
 Odometry of a CARMEN log: between two laser records the ``ODOM x y theta …``
 records are the robot's odometry. The increment from laser record ``k`` to
@@ -23,7 +24,7 @@ import numpy as np
 from localizer.core.scan import BeamDefaults, Scan
 from localizer.core.selection import ScanSelection
 from localizer.errors import InputError
-from localizer.io import carmen
+from localizer.io import carmen, rosbag
 from localizer.tracking.odometry import OdometryStep, relative_pose
 
 Pose = tuple[float, float, float]
@@ -126,3 +127,70 @@ def carmen_steps(
         steps.append(TrackStep(k, rec.timestamp, scan, odometry, rec.pose))
         prev = k
     return steps
+
+
+def odometry_at(stamps_ns: np.ndarray, poses: np.ndarray, stamp_ns: int) -> Pose:
+    """The odometry pose at ``stamp_ns``, interpolated between the two messages around it.
+
+    Before the first message or after the last, the nearest one; the heading
+    is interpolated along the shorter arc.
+
+    Examples
+    --------
+    >>> s = np.array([0, 10]); p = np.array([[0.0, 0.0, 3.0], [1.0, 2.0, -3.0]])
+    >>> [round(v, 6) for v in odometry_at(s, p, 5)]
+    [0.5, 1.0, 3.141593]
+    """
+    j = int(np.searchsorted(stamps_ns, stamp_ns, side="right"))
+    if j == 0 or j == len(stamps_ns):
+        x, y, th = poses[0 if j == 0 else -1]
+        return float(x), float(y), float(th)
+    t0, t1 = int(stamps_ns[j - 1]), int(stamps_ns[j])
+    a, b = poses[j - 1], poses[j]
+    w = 0.0 if t1 == t0 else (stamp_ns - t0) / (t1 - t0)
+    turn = math.remainder(float(b[2] - a[2]), 2 * math.pi)
+    heading = math.remainder(float(a[2]) + w * turn, 2 * math.pi)
+    return float(a[0] + w * (b[0] - a[0])), float(a[1] + w * (b[1] - a[1])), heading
+
+
+def bag_steps(
+    path: str,
+    defaults: BeamDefaults,
+    selection: ScanSelection | None = None,
+    *,
+    topic: str | None = None,
+    odom_topic: str = "/odom",
+    base_frame: str = "base_link",
+) -> tuple[list[TrackStep], tuple[str, ...]]:
+    """The selected steps of a ROS bag: each scan with the odometry increments since the previous one.
+
+    The odometry pose of a scan is interpolated at its stamp between the two
+    odometry messages around it; the increment between two scans is the
+    second pose relative to the first, in the robot frame at the first (one
+    increment per pair of consecutive scans, so a subset chains them as for a
+    CARMEN log). Bags carry no reference pose: ``truth`` is ``None``.
+
+    Returns
+    -------
+    steps, notes
+        The steps, and what the reader noted about the laser's mount (one line each).
+
+    Raises
+    ------
+    InputError
+        For a bag, topic or message that cannot be read, or an empty selection.
+    """
+    odo = rosbag.read_odometry(path, odom_topic)
+    scans = list(rosbag.iter_scans(path, defaults, topic=topic, base_frame=base_frame))
+    chosen = list((selection or ScanSelection()).indices(len(scans)))
+    if not chosen:
+        raise InputError(f"the scan selection is empty: the bag has {len(scans)} scans", str(path))
+    at = [odometry_at(odo.stamps_ns, odo.poses, s.stamp_ns) for s in scans]
+    steps, prev = [], None
+    for k in chosen:
+        s = scans[k]
+        assert s.scan is not None  # iter_scans raises on a bad scan unless told to go on
+        odometry = () if prev is None else tuple(relative_pose(at[i], at[i + 1]) for i in range(prev, k))
+        steps.append(TrackStep(k, s.stamp_ns * 1e-9, s.scan, odometry, None))
+        prev = k
+    return steps, scans[0].notes
