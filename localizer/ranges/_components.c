@@ -144,8 +144,140 @@ static PyObject *sweep(PyObject *self, PyObject *args) {
     return PyLong_FromLongLong(tested);
 }
 
+
+typedef struct {
+    npy_int64 key;
+    double x_lo;
+    npy_int64 box;
+} Reg;
+
+static int reg_cmp(const void *pa, const void *pb) {
+    const Reg *a = (const Reg *)pa, *b = (const Reg *)pb;
+    if (a->key != b->key) return a->key < b->key ? -1 : 1;
+    if (a->x_lo != b->x_lo) return a->x_lo < b->x_lo ? -1 : 1;
+    return (a->box > b->box) - (a->box < b->box);
+}
+
+/* label(boxes (k, 6) float64, small (s,) int64 boxes to register, iy0, iy1, it0, it1 (k,) int64
+ *       cell ranges, nt (0: not periodic), parent (k,) int64, periodic, tol)
+ * Registers each small box in its cells, sorts by (cell, x_lo, box) and sweeps (as sweep()). */
+static PyObject *label(PyObject *self, PyObject *args) {
+    PyArrayObject *boxes_o, *small_o, *iy0_o, *iy1_o, *it0_o, *it1_o, *parent_o;
+    long long nt;
+    int periodic;
+    double tol;
+    if (!PyArg_ParseTuple(args, "O!O!O!O!O!O!LO!pd", &PyArray_Type, &boxes_o, &PyArray_Type, &small_o,
+                          &PyArray_Type, &iy0_o, &PyArray_Type, &iy1_o, &PyArray_Type, &it0_o, &PyArray_Type,
+                          &it1_o, &nt, &PyArray_Type, &parent_o, &periodic, &tol))
+        return NULL;
+    if (PyArray_TYPE(boxes_o) != NPY_FLOAT64 || PyArray_NDIM(boxes_o) != 2 || PyArray_DIM(boxes_o, 1) != 6 ||
+        !PyArray_IS_C_CONTIGUOUS(boxes_o)) {
+        PyErr_SetString(PyExc_ValueError, "boxes must be a C-contiguous (k, 6) float64 array");
+        return NULL;
+    }
+    const npy_intp k = PyArray_DIM(boxes_o, 0);
+    PyArrayObject *ints[6] = {small_o, iy0_o, iy1_o, it0_o, it1_o, parent_o};
+    for (int i = 0; i < 6; i++) {
+        if (PyArray_TYPE(ints[i]) != NPY_INT64 || PyArray_NDIM(ints[i]) != 1 || !PyArray_IS_C_CONTIGUOUS(ints[i]) ||
+            (i > 0 && PyArray_DIM(ints[i], 0) != k)) {
+            PyErr_SetString(PyExc_ValueError, "index arrays must be C-contiguous 1-D int64 of the right length");
+            return NULL;
+        }
+    }
+    if (!PyArray_ISWRITEABLE(parent_o)) {
+        PyErr_SetString(PyExc_ValueError, "parent must be writeable");
+        return NULL;
+    }
+    const double *B = (const double *)PyArray_DATA(boxes_o);
+    const npy_int64 *small = (const npy_int64 *)PyArray_DATA(small_o);
+    const npy_int64 *iy0 = (const npy_int64 *)PyArray_DATA(iy0_o), *iy1 = (const npy_int64 *)PyArray_DATA(iy1_o);
+    const npy_int64 *it0 = (const npy_int64 *)PyArray_DATA(it0_o), *it1 = (const npy_int64 *)PyArray_DATA(it1_o);
+    npy_int64 *parent = (npy_int64 *)PyArray_DATA(parent_o);
+    const npy_intp s = PyArray_DIM(small_o, 0);
+    for (npy_intp v = 0; v < k; v++) {
+        if (parent[v] < 0 || parent[v] >= k) {
+            PyErr_SetString(PyExc_IndexError, "parent index out of range");
+            return NULL;
+        }
+    }
+    npy_int64 R = 0, cy_min = 0, cy_max = 0, ct_min = 0;
+    int first = 1;
+    for (npy_intp i = 0; i < s; i++) {
+        const npy_int64 b = small[i];
+        if (b < 0 || b >= k || iy1[b] < iy0[b] || it1[b] < it0[b]) {
+            PyErr_SetString(PyExc_ValueError, "bad box index or cell range");
+            return NULL;
+        }
+        R += (iy1[b] - iy0[b] + 1) * (it1[b] - it0[b] + 1);
+        if (first || iy0[b] < cy_min) cy_min = iy0[b];
+        if (first || iy1[b] > cy_max) cy_max = iy1[b];
+        first = 0;
+    }
+    /* Heading cells, wrapped when periodic: their smallest value, for the keys. */
+    first = 1;
+    for (npy_intp i = 0; i < s; i++) {
+        const npy_int64 b = small[i];
+        for (npy_int64 ct = it0[b]; ct <= it1[b]; ct++) {
+            npy_int64 c = ct;
+            if (nt > 0) { c %= nt; if (c < 0) c += nt; }
+            if (first || c < ct_min) ct_min = c;
+            first = 0;
+        }
+    }
+    Reg *regs = (Reg *)malloc(sizeof(Reg) * (R > 0 ? R : 1));
+    npy_int64 *active = (npy_int64 *)malloc(sizeof(npy_int64) * (R > 0 ? R : 1));
+    if (!regs || !active) {
+        free(regs);
+        free(active);
+        return PyErr_NoMemory();
+    }
+    const npy_int64 ty_span = cy_max - cy_min + 1;
+    Py_BEGIN_ALLOW_THREADS
+    npy_intp r = 0;
+    for (npy_intp i = 0; i < s; i++) {
+        const npy_int64 b = small[i];
+        for (npy_int64 cy = iy0[b]; cy <= iy1[b]; cy++) {
+            for (npy_int64 ct = it0[b]; ct <= it1[b]; ct++) {
+                npy_int64 c = ct;
+                if (nt > 0) { c %= nt; if (c < 0) c += nt; }
+                regs[r].key = (c - ct_min) * ty_span + (cy - cy_min);
+                regs[r].x_lo = B[6 * b];
+                regs[r].box = b;
+                r++;
+            }
+        }
+    }
+    qsort(regs, (size_t)R, sizeof(Reg), reg_cmp);
+    npy_intp start = 0;
+    while (start < R) {
+        npy_intp stop = start + 1;
+        while (stop < R && regs[stop].key == regs[start].key) stop++;
+        npy_intp n_active = 0;
+        for (npy_intp q = start; q < stop; q++) {
+            const npy_int64 b = regs[q].box;
+            const double *bb = B + 6 * b;
+            npy_intp kept = 0;
+            for (npy_intp a = 0; a < n_active; a++) {
+                const npy_int64 o = active[a];
+                const double *ob = B + 6 * o;
+                if (ob[1] + tol < bb[0]) continue;
+                active[kept++] = o;
+                if (o != b && overlap(ob, bb, periodic, tol)) unite(parent, o, b);
+            }
+            n_active = kept;
+            active[n_active++] = b;
+        }
+        start = stop;
+    }
+    Py_END_ALLOW_THREADS
+    free(regs);
+    free(active);
+    return PyLong_FromLongLong((long long)R);
+}
+
 static PyMethodDef methods[] = {
     {"sweep", sweep, METH_VARARGS, "Merge the touching boxes of each cell run into parent (union-find)."},
+    {"label", label, METH_VARARGS, "Register boxes in their cells, sort, sweep and merge into parent."},
     {NULL, NULL, 0, NULL},
 };
 

@@ -55,12 +55,28 @@ class _Registrations:
     big: np.ndarray
 
 
-def _register(boxes: np.ndarray, periodic: bool, tol: float, max_cells: int) -> _Registrations:
+@dataclass(frozen=True)
+class _Cells:
+    """The cells of the coarse ``(y, θ)`` grid each box meets: rows ``iy0..iy1``, columns ``it0..it1``.
+
+    ``nt`` heading cells make a turn when headings are periodic (``0`` otherwise);
+    ``big`` marks the boxes meeting more than ``max_cells`` cells.
+    """
+
+    iy0: np.ndarray
+    iy1: np.ndarray
+    it0: np.ndarray
+    it1: np.ndarray
+    nt: int
+    big: np.ndarray
+
+
+def _cells(boxes: np.ndarray, periodic: bool, tol: float, max_cells: int) -> _Cells:
     widths = boxes[:, 1::2] - boxes[:, 0::2]
     gy = max(4 * float(np.median(widths[:, 1])), 1e-9)
     gt = max(4 * float(np.median(widths[:, 2])), 1e-9)
     y0, t0 = float(boxes[:, 2].min()), float(boxes[:, 4].min())
-    nt = None
+    nt = 0
     if periodic:
         # A whole number of heading cells per turn, so that cell indices wrap with it.
         nt = max(int(np.ceil(TWO_PI / gt)), 1)
@@ -72,11 +88,17 @@ def _register(boxes: np.ndarray, periodic: bool, tol: float, max_cells: int) -> 
     if periodic:
         # Heading cells wrap: a box at the seam registers on both sides.
         it1 = np.minimum(it1, it0 + nt - 1)
+    big = (iy1 - iy0 + 1) * (it1 - it0 + 1) > max_cells
+    return _Cells(iy0, iy1, it0, it1, nt, big)
+
+
+def _register(boxes: np.ndarray, periodic: bool, tol: float, max_cells: int) -> _Registrations:
+    cells = _cells(boxes, periodic, tol, max_cells)
+    iy0, iy1, it0, it1, nt = cells.iy0, cells.iy1, cells.it0, cells.it1, cells.nt
     ny = iy1 - iy0 + 1
     nth = it1 - it0 + 1
     ncell = ny * nth
-    big = ncell > max_cells
-    small = np.flatnonzero(~big)
+    small = np.flatnonzero(~cells.big)
     # Registrations (box, cell) for the small boxes.
     reps = ncell[small]
     box = np.repeat(small, reps)
@@ -95,7 +117,7 @@ def _register(boxes: np.ndarray, periodic: bool, tol: float, max_cells: int) -> 
     order = np.argsort(code, kind="stable")
     code_sorted = code[order]
     last = np.searchsorted(code_sorted, (key * span + rank_hi)[order], side="right")
-    return _Registrations(box[order], code_sorted // span, last, np.flatnonzero(big))
+    return _Registrations(box[order], code_sorted // span, last, np.flatnonzero(cells.big))
 
 
 def _pair_chunks(
@@ -199,16 +221,21 @@ def label_touching(
     parent = np.arange(k, dtype=np.int64)
     if k < 2:
         return _labels(parent)
-    reg = _register(boxes, periodic, tol, max_cells)
-    sweep = compiled_function("localizer.ranges._components", "sweep")
-    if sweep is not None:
-        # The same pairs as the numpy path, tested and merged in compiled code.
-        sweep(np.ascontiguousarray(boxes, dtype=np.float64), reg.box, reg.key, parent, periodic, tol)
+    compiled = compiled_function("localizer.ranges._components", "label")
+    if compiled is not None:
+        # The same cells and pairs as the numpy path, registered, swept and merged in compiled code.
+        cells = _cells(boxes, periodic, tol, max_cells)
+        small = np.flatnonzero(~cells.big)
+        b = np.ascontiguousarray(boxes, dtype=np.float64)
+        compiled(b, small, cells.iy0, cells.iy1, cells.it0, cells.it1, cells.nt, parent, periodic, tol)
         parent = _union(parent, np.zeros(0, np.int64), np.zeros(0, np.int64))
+        big = np.flatnonzero(cells.big)
     else:
+        reg = _register(boxes, periodic, tol, max_cells)
         for p, q in _registered_pairs(boxes, reg, periodic, tol):
             parent = _union(parent, p, q)
-    for p, q in _big_pairs(boxes, reg.big, periodic, tol):
+        big = reg.big
+    for p, q in _big_pairs(boxes, big, periodic, tol):
         parent = _union(parent, p, q)
     return _labels(parent)
 

@@ -292,7 +292,7 @@ def test_label_touching_matches_bfs(seed: int, periodic: bool) -> None:
 
 
 @pytest.mark.skipif(
-    compiled_function("localizer.ranges._components", "sweep") is None,
+    compiled_function("localizer.ranges._components", "label") is None,
     reason="the compiled components extension is not built (pip install -e . with a C compiler)",
 )
 @pytest.mark.parametrize("periodic", [False, True])
