@@ -1,0 +1,1 @@
+"""Plain data, no I/O: maps, scans, bound models, selections, angles and input limits."""

@@ -1,0 +1,1 @@
+"""Geometry with guarantees: outward-rounded intervals, ray casting, distance fields, grid tracing."""

@@ -1,0 +1,1 @@
+"""What a robot at a pose would measure (ranges, bearings); returns data."""
