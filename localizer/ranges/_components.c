@@ -1,9 +1,9 @@
 /* Connected components of touching boxes: the sweep and union-find of
  * localizer.ranges.components in compiled form.
  *
- * The caller registers every box in the cells of a coarse (y, theta) grid and
- * sorts the registrations by cell, boxes in increasing x_lo within a cell
- * (a stable sort of boxes already in x_lo order). Here, within each cell, a
+ * The caller gives the cells of a coarse (y, theta) grid each box meets; here
+ * every box is registered in its cells, the registrations are sorted by cell,
+ * then x_lo, then box index (the numpy path's order), and within each cell a
  * sweep on x keeps the boxes whose x range may still meet the next one; every
  * pair that overlaps or touches in all three dimensions (the same test as
  * components._overlap, operation for operation) is merged. Roots are the
@@ -66,85 +66,6 @@ static void unite(npy_int64 *parent, npy_int64 p, npy_int64 q) {
     if (rp < rq) parent[rq] = rp; else parent[rp] = rq;
 }
 
-/* sweep(boxes (k, 6) float64, reg_box (R,) int64, reg_key (R,) int64, parent (k,) int64,
- *       periodic, tol) -> pairs tested; merges into parent in place. */
-static PyObject *sweep(PyObject *self, PyObject *args) {
-    PyArrayObject *boxes_o, *box_o, *key_o, *parent_o;
-    int periodic;
-    double tol;
-    if (!PyArg_ParseTuple(args, "O!O!O!O!pd", &PyArray_Type, &boxes_o, &PyArray_Type, &box_o,
-                          &PyArray_Type, &key_o, &PyArray_Type, &parent_o, &periodic, &tol))
-        return NULL;
-    if (PyArray_TYPE(boxes_o) != NPY_FLOAT64 || PyArray_NDIM(boxes_o) != 2 || PyArray_DIM(boxes_o, 1) != 6 ||
-        !PyArray_IS_C_CONTIGUOUS(boxes_o)) {
-        PyErr_SetString(PyExc_ValueError, "boxes must be a C-contiguous (k, 6) float64 array");
-        return NULL;
-    }
-    PyArrayObject *ints[3] = {box_o, key_o, parent_o};
-    for (int i = 0; i < 3; i++) {
-        if (PyArray_TYPE(ints[i]) != NPY_INT64 || PyArray_NDIM(ints[i]) != 1 || !PyArray_IS_C_CONTIGUOUS(ints[i])) {
-            PyErr_SetString(PyExc_ValueError, "index arrays must be C-contiguous 1-D int64");
-            return NULL;
-        }
-    }
-    if (!PyArray_ISWRITEABLE(parent_o)) {
-        PyErr_SetString(PyExc_ValueError, "parent must be writeable");
-        return NULL;
-    }
-    const npy_intp k = PyArray_DIM(boxes_o, 0), R = PyArray_DIM(box_o, 0);
-    if (PyArray_DIM(key_o, 0) != R || PyArray_DIM(parent_o, 0) != k) {
-        PyErr_SetString(PyExc_ValueError, "array lengths do not match");
-        return NULL;
-    }
-    const double *B = (const double *)PyArray_DATA(boxes_o);
-    const npy_int64 *reg = (const npy_int64 *)PyArray_DATA(box_o);
-    const npy_int64 *key = (const npy_int64 *)PyArray_DATA(key_o);
-    npy_int64 *parent = (npy_int64 *)PyArray_DATA(parent_o);
-    for (npy_intp r = 0; r < R; r++) {
-        if (reg[r] < 0 || reg[r] >= k) {
-            PyErr_SetString(PyExc_IndexError, "box index out of range");
-            return NULL;
-        }
-    }
-    for (npy_intp v = 0; v < k; v++) {
-        if (parent[v] < 0 || parent[v] >= k) {
-            PyErr_SetString(PyExc_IndexError, "parent index out of range");
-            return NULL;
-        }
-    }
-    npy_int64 *active = (npy_int64 *)malloc(sizeof(npy_int64) * (R > 0 ? R : 1));
-    if (!active) return PyErr_NoMemory();
-    long long tested = 0;
-    Py_BEGIN_ALLOW_THREADS
-    npy_intp start = 0;
-    while (start < R) {
-        npy_intp stop = start + 1;
-        while (stop < R && key[stop] == key[start]) stop++;
-        npy_intp n_active = 0;
-        for (npy_intp r = start; r < stop; r++) {
-            const npy_int64 b = reg[r];
-            const double *bb = B + 6 * b;
-            npy_intp kept = 0;
-            for (npy_intp a = 0; a < n_active; a++) {
-                const npy_int64 o = active[a];
-                const double *ob = B + 6 * o;
-                /* Boxes come in x_lo order: one that ends before this one starts ends before every later one. */
-                if (ob[1] + tol < bb[0]) continue;
-                active[kept++] = o;
-                tested++;
-                if (o != b && overlap(ob, bb, periodic, tol)) unite(parent, o, b);
-            }
-            n_active = kept;
-            active[n_active++] = b;
-        }
-        start = stop;
-    }
-    Py_END_ALLOW_THREADS
-    free(active);
-    return PyLong_FromLongLong(tested);
-}
-
-
 typedef struct {
     npy_int64 key;
     double x_lo;
@@ -160,7 +81,7 @@ static int reg_cmp(const void *pa, const void *pb) {
 
 /* label(boxes (k, 6) float64, small (s,) int64 boxes to register, iy0, iy1, it0, it1 (k,) int64
  *       cell ranges, nt (0: not periodic), parent (k,) int64, periodic, tol)
- * Registers each small box in its cells, sorts by (cell, x_lo, box) and sweeps (as sweep()). */
+ * Registers each small box in its cells, sorts by (cell, x_lo, box), sweeps each cell on x and merges. */
 static PyObject *label(PyObject *self, PyObject *args) {
     PyArrayObject *boxes_o, *small_o, *iy0_o, *iy1_o, *it0_o, *it1_o, *parent_o;
     long long nt;
@@ -276,7 +197,6 @@ static PyObject *label(PyObject *self, PyObject *args) {
 }
 
 static PyMethodDef methods[] = {
-    {"sweep", sweep, METH_VARARGS, "Merge the touching boxes of each cell run into parent (union-find)."},
     {"label", label, METH_VARARGS, "Register boxes in their cells, sort, sweep and merge into parent."},
     {NULL, NULL, 0, NULL},
 };
