@@ -391,3 +391,23 @@ Summary = typer.Option(None, "--summary", metavar="PATH", help="Write the run to
 MapTopic = typer.Option(
     None, "--topic", metavar="TOPIC", help="ROS bag: the nav_msgs/OccupancyGrid topic [/map]."
 )
+
+# --- sivia over a whole log (batches) ---------------------------------------------------------
+
+AllScans = typer.Option(False, "--all-scans", help="Localize every scan of the log or bag (JSON Lines).")
+Jobs = option(
+    None,
+    "--jobs",
+    parse=at_least_one,
+    metavar="N",
+    help="Cores to use: worker processes for a batch [the machine's cores].",
+)
+DaskAddress = typer.Option(
+    None,
+    "--dask",
+    metavar="ADDRESS",
+    help="Run a batch on this Dask scheduler (tcp://host:8786); needs localize[dask].",
+)
+Resume = typer.Option(
+    False, "--resume", help="Skip the scans already in the output file, and append the others."
+)

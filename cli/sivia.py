@@ -8,12 +8,14 @@ import sys
 import numpy as np
 import typer
 from localize_cli import options, ros, values
+from localize_cli.batch import BatchRequest, refuse_batch_options, refuse_single_scan_options, run_batch
 from localize_cli.errors import state
 from localize_cli.values import Pose
 
 from localizer.core.angles import wrap_turn_float
 from localizer.core.bounds import Domain, OutlierAllowance, RangeErrorModel
 from localizer.core.scan import BeamDefaults
+from localizer.core.selection import ScanSelection
 from localizer.errors import InconsistentDataError, InputError
 from localizer.io.load import load_map
 from localizer.io.outputs import OutputBatch, check_destinations
@@ -75,11 +77,76 @@ def sivia_command(
     initialpose: str | None = ros.InitialPose,
     hypotheses_poses: str | None = ros.HypothesesPoses,
     timings: bool = typer.Option(True, "--timings/--no-timings", help="Include wall times in the summary."),
+    all_scans: bool = options.AllScans,
+    scans: ScanSelection | None = options.Scans,
+    jobs: int | None = options.Jobs,
+    dask: str | None = options.DaskAddress,
+    resume: bool = options.Resume,
+    summary_file: str | None = options.Summary,
+    truth_from_log: bool = options.TruthFromLog,
 ) -> None:
     """Pave every pose consistent with the scan; one hypothesis per connected part."""
     if map_file == "-" and scan_file == "-":
         raise InputError("only one of MAP and SCAN can be read from stdin", "-")
     defaults = BeamDefaults(range_error, beam_width, angle_error)
+    inputs = {
+        "map_file": map_file,
+        "scan_file": scan_file,
+        "model": model,
+        "range_error_default": values.format_range_error(range_error),
+        "beam_width_default": values.format_angle(beam_width),
+        "angle_error": values.format_angle(angle_error),
+    }
+    if all_scans or scans is not None:
+        refuse_single_scan_options(
+            {
+                "--scan-index": scan_index is not None,
+                "--scan-time": scan_time is not None,
+                "--format": output_format != "json",
+                "--boxes": boxes is not None,
+                "--plot": plot is not None,
+                "--truth": true_pose is not None,
+                "--initialpose": initialpose is not None,
+                "--hypotheses-poses": hypotheses_poses is not None,
+            }
+        )
+        opts = SiviaOptions(
+            eps=eps,
+            eps_theta=eps_theta,
+            max_boxes=max_boxes,
+            time_limit=time_limit,
+            model=model,
+            range_max=range_max,
+        )
+        request = BatchRequest(
+            map_file,
+            scan_file,
+            scans or ScanSelection(),
+            defaults,
+            outliers,
+            domain,
+            opts,
+            inputs,
+            topic,
+            base_frame,
+            output,
+            summary_file,
+            jobs,
+            dask,
+            resume,
+            truth_from_log,
+            timings,
+        )
+        return run_batch(request)
+    refuse_batch_options(
+        {
+            "--jobs": jobs is not None,
+            "--dask": dask is not None,
+            "--resume": resume,
+            "--summary": summary_file is not None,
+            "--truth-from-log": truth_from_log,
+        }
+    )
     # Every destination is checked before the solve, and every output written after it.
     check_destinations(
         {
@@ -114,16 +181,7 @@ def sivia_command(
             "stopped early (%s): the paving is a valid outer approximation, not refined to --eps",
             result.paving.stats.stop_reason,
         )
-    inputs = {
-        "map_file": map_file,
-        "scan_file": scan_file,
-        "model": model,
-        "range_error_default": values.format_range_error(range_error),
-        "beam_width_default": values.format_angle(beam_width),
-        "angle_error": values.format_angle(angle_error),
-        **ros.bag_inputs(bag_scan),
-    }
-    doc = summary(result, m, scan, inputs, timings=timings)
+    doc = summary(result, m, scan, {**inputs, **ros.bag_inputs(bag_scan)}, timings=timings)
     if true_pose is not None:
         doc["truth"] = {
             "pose": {"x": true_pose[0], "y": true_pose[1], "theta": wrap_turn_float(true_pose[2])},
