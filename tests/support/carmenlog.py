@@ -46,7 +46,8 @@ def write_log(path: Path, n: int = 5, beams: int = 16, seed: int = 3, bad: tuple
     )
     lines = ["PARAM robot_front_laser_max 6.0 nohost 0"]
     for s in range(n):
-        pose = (1.0 + 0.4 * s, 1.0 + 0.1 * s, 0.2 + 0.1 * s)
+        k = s % 10  # along the room and back to the start: every pose sees walls
+        pose = (1.0 + 0.4 * k, 1.0 + 0.1 * k, 0.2 + 0.1 * k)
         scan, _ = simulate_scan(m.facets, layout, pose, RangeErrorModel(0.02, 0.01), rng, max_range=6.0)
         r = np.where(np.isfinite(scan.ranges), np.round(scan.ranges, 6), 6.0)
         p = " ".join(f"{v:.9f}" for v in pose)
