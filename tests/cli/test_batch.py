@@ -160,3 +160,38 @@ def test_a_dask_cluster_gives_the_local_output(files, reference: str, tmp_path: 
         res = run(batch(room, log, "--truth-from-log", "--dask", cluster.scheduler_address, "-o", str(out)))
     assert res.exit_code == 0, res.stderr
     assert out.read_text() == reference
+
+
+def test_a_ros_bag_batch_gives_each_scan_of_the_topic(files, tmp_path: Path) -> None:
+    """The log's scans as LaserScan messages: the same sets as the CARMEN batch, the bag echoed."""
+    import numpy as np
+
+    from localizer.io.carmen import read_carmen_log
+    from tests.support import bagwriter
+
+    room, log, _ = files
+    records = read_carmen_log(Path(log).read_text(), log).records[:3]
+    msgs = [
+        (
+            k * 10**9 + 1,
+            bagwriter.laserscan(
+                (k + 1) * 10**9, r.ranges, float(r.angles[0]), float(r.angles[1] - r.angles[0]), range_max=6.0
+            ),
+        )
+        for k, r in enumerate(records)
+    ]
+    bag = bagwriter.write_bag(tmp_path, "run", "ros1", {"/scan": ("sensor_msgs/msg/LaserScan", msgs)})
+    res = run(batch(room, str(bag), "--jobs", "1"))
+    assert res.exit_code == 0, res.stderr
+    recs = [json.loads(ln) for ln in res.stdout.splitlines()]
+    assert [(r["scan"], r["t"], r["inputs"]["scan_topic"]) for r in recs] == [
+        (0, 1.0, "/scan"),
+        (1, 2.0, "/scan"),
+        (2, 3.0, "/scan"),
+    ]
+    carmen = [json.loads(ln) for ln in run(batch(room, log, "--scans", "0:3")).stdout.splitlines()]
+    for a, b in zip(recs, carmen, strict=True):
+        assert a["stats"]["inside_boxes"] == b["stats"]["inside_boxes"]
+        assert np.isclose(a["stats"]["outer_volume"], b["stats"]["outer_volume"])
+    res = run(batch(room, str(bag), "--truth-from-log"))
+    assert res.exit_code == 2 and "--truth-from-log: ROS bags have no logged pose" in res.stderr
