@@ -394,3 +394,23 @@ MapTopic = typer.Option(
 OdomTopic = typer.Option(
     "/odom", "--odom-topic", metavar="TOPIC", help="ROS bag: the nav_msgs/Odometry topic of the increments."
 )
+
+# --- sivia over a whole log (batches) ---------------------------------------------------------
+
+AllScans = typer.Option(False, "--all-scans", help="Localize every scan of the log or bag (JSON Lines).")
+Jobs = option(
+    None,
+    "--jobs",
+    parse=at_least_one,
+    metavar="N",
+    help="Cores to use: worker processes for a batch [the machine's cores].",
+)
+DaskAddress = typer.Option(
+    None,
+    "--dask",
+    metavar="ADDRESS",
+    help="Run a batch on this Dask scheduler (tcp://host:8786); needs localize[dask].",
+)
+Resume = typer.Option(
+    False, "--resume", help="Skip the scans already in the output file, and append the others."
+)
