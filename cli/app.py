@@ -4,13 +4,41 @@ from __future__ import annotations
 
 import logging
 import sys
+from importlib.metadata import PackageNotFoundError, version
+from typing import Any
 
 import typer
 from localize_cli.errors import LocalizeGroup, handles_errors, state
 
+#: The global flags, accepted before or after the subcommand.
+_GLOBAL_FLAGS = frozenset({"-q", "--quiet", "-v", "--verbose", "-vv", "-vvv", "--debug"})
+
+
+class _Group(LocalizeGroup):
+    """The command group, with the global flags also accepted after the subcommand."""
+
+    def parse_args(self, ctx: Any, args: list[str]) -> list[str]:
+        # `localize sivia ... -q` is as natural as `localize -q sivia ...`: the global
+        # flags (which take no value) are moved before the subcommand; `--` ends the search.
+        end = args.index("--") if "--" in args else len(args)
+        flags = [a for a in args[:end] if a in _GLOBAL_FLAGS]
+        rest = [a for a in args[:end] if a not in _GLOBAL_FLAGS]
+        return super().parse_args(ctx, flags + rest + args[end:])
+
+
+def _version(value: bool) -> None:
+    if value:
+        try:
+            text = version("localize")
+        except PackageNotFoundError:  # running from a source tree that is not installed
+            text = "unknown"
+        sys.stdout.write(f"localize {text}\n")
+        raise typer.Exit(0)
+
+
 app = typer.Typer(
     name="localize",
-    cls=LocalizeGroup,
+    cls=_Group,
     help="Where is the robot? Guaranteed pose sets from ranges (sivia), poses from bearings.",
     no_args_is_help=True,
     add_completion=False,
@@ -25,6 +53,9 @@ def _global(
     verbose: int = typer.Option(0, "--verbose", "-v", count=True, help="More log output on stderr."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Only errors on stderr."),
     debug: bool = typer.Option(False, "--debug", help="Show tracebacks for errors."),
+    show_version: bool = typer.Option(
+        False, "--version", callback=_version, is_eager=True, help="Print the version and exit."
+    ),
 ) -> None:
     """Global options, shared by every subcommand."""
     state["debug"] = debug

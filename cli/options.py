@@ -153,14 +153,15 @@ RangeError = option(
     "--range-error",
     parse=values.parse_range_error,
     metavar="BOUND",
-    help="Range error bound where the scan gives none: 2% (of the reading), 0.05 (metres) or 0.03+1%.",
+    help="Range error bound where the scan gives none (all beams with --override-bounds): 2% (of the "
+    "reading), 0.05 or 5cm (a bare number is metres: 5 is 5 m) or 0.03+1%.",
 )
 BeamWidth = option(
     "20deg",
     "--beam-width",
     parse=aperture,
     metavar="ANGLE",
-    help="Full beam aperture where the scan gives none.",
+    help="Full beam aperture where the scan gives none (all beams with --override-bounds).",
 )
 AngleError = option(
     "0deg",
@@ -184,13 +185,22 @@ Format = option(
     help="Summary format on stdout: json or text.",
 )
 Output = typer.Option("-", "--output", "-o", metavar="PATH", help="Where to write the result; - is stdout.")
-Plot = typer.Option(None, "--plot", metavar="PATH", help="Write an SVG plot to this file.")
+def svg_path(text: str, what: str) -> str:
+    """A plot destination: an SVG file (the plots are SVG text; another suffix would mislabel it)."""
+    suffix = text.rsplit(".", 1)[-1].lower() if "." in text.rsplit("/", 1)[-1] else ""
+    if suffix != "svg":
+        raise InputError(f"{text!r}: plots are written as SVG; name the file *.svg", what)
+    return text
+
+
+Plot = option(None, "--plot", parse=svg_path, metavar="PATH.svg", help="Write an SVG plot to this file.")
 Truth = option(
     None,
     "--truth",
     parse=values.parse_pose,
     metavar="X,Y,THETA",
-    help="A known pose: drawn, and reported as covered or not (THETA rad, or 30deg).",
+    help="A known pose: the summary says whether the result covers it (truth.in_outer_approximation), "
+    "and the plot draws it (THETA rad, or 30deg).",
 )
 Seed = typer.Option(0, "--seed", metavar="N", help="Random seed (outputs are reproducible for a given seed).")
 

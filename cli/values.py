@@ -79,7 +79,7 @@ def parse_angle(text: str, what: str = "angle", default_unit: str | None = None)
 
 
 def parse_range_error(text: str, what: str = "--range-error") -> RangeErrorModel:
-    """Parse ``2%``, ``0.05`` (metres) or ``0.03+1%`` (absolute plus relative).
+    """Parse ``2%``, ``0.05`` (metres; ``5cm``, ``50mm``) or ``0.03+1%`` (absolute plus relative).
 
     Examples
     --------
@@ -89,8 +89,8 @@ def parse_range_error(text: str, what: str = "--range-error") -> RangeErrorModel
     RangeErrorModel(absolute=0.05, relative=0.0)
     >>> parse_range_error("0.03+1%")
     RangeErrorModel(absolute=0.03, relative=0.01)
-    >>> parse_range_error("0.03m+1%")
-    RangeErrorModel(absolute=0.03, relative=0.01)
+    >>> parse_range_error("0.03m+1%"), parse_range_error("5cm")
+    (RangeErrorModel(absolute=0.03, relative=0.01), RangeErrorModel(absolute=0.05, relative=0.0))
     >>> parse_range_error("-2%")
     Traceback (most recent call last):
     ...
@@ -107,7 +107,7 @@ def parse_range_error(text: str, what: str = "--range-error") -> RangeErrorModel
         if term.endswith("%"):
             relative += parse_number(term[:-1], what) / 100.0
         else:
-            absolute += parse_number(term.removesuffix("m"), what)
+            absolute += parse_length(term, what)
     if absolute < 0 or relative < 0:
         raise InputError(f"{text!r} must not be negative", source=what)
     if relative >= 1:
@@ -171,6 +171,12 @@ def _parse_pair(text: str, what: str, angle: bool) -> tuple[float, float]:
         # A unit written once, on the upper bound, applies to both: 0:360deg.
         unit_match = re.search(r"(deg|rad|°)\s*$", parts[1])
         unit = unit_match.group(1) if unit_match else None
+        if unit is None and not re.search(r"(deg|rad|°)\s*$", parts[0]):
+            # The documented form writes the unit once, on the upper bound.
+            lo_text, hi_text = parts[0].strip(), parts[1].strip()
+            raise InputError(
+                f"{text!r} needs a unit: write {lo_text}:{hi_text}deg or {lo_text}:{hi_text}rad", source=what
+            )
         lo = parse_angle(parts[0], what, default_unit=unit)
         hi = parse_angle(parts[1], what)
     else:
@@ -192,6 +198,10 @@ def parse_domain(text: str, what: str = "--domain") -> Domain:
     Domain(x=(-0.5, 4.5), y=(-0.5, 3.0), theta=None)
     >>> d = parse_domain("0:1,0:2,0:90deg"); round(d.theta[1], 6)
     1.570796
+    >>> parse_domain("0:6,0:4,0:90")
+    Traceback (most recent call last):
+    ...
+    localizer.errors.InputError: --domain: '0:90' needs a unit: write 0:90deg or 0:90rad
     >>> parse_domain("1:0,0:1")
     Traceback (most recent call last):
     ...
@@ -220,7 +230,8 @@ def parse_pose(text: str, what: str = "--pose") -> Pose:
     """Parse ``X,Y,THETA``; ``THETA`` is radians unless written with ``deg``.
 
     A bare heading is radians so that a pose printed by ``localize`` (always
-    radians) can be pasted back.
+    radians) can be pasted back; a bare heading beyond a full turn is refused
+    (``45`` is almost surely meant as ``45deg``).
 
     Examples
     --------
@@ -230,6 +241,10 @@ def parse_pose(text: str, what: str = "--pose") -> Pose:
     Traceback (most recent call last):
     ...
     localizer.errors.InputError: --pose: '1,2' is not X,Y,THETA
+    >>> parse_pose("1.5,1.0,45")
+    Traceback (most recent call last):
+    ...
+    localizer.errors.InputError: --pose: heading '45' is more than a turn in radians: write 45deg for degrees
     """
     parts = str(text).split(",")
     if len(parts) != 3:
@@ -239,6 +254,12 @@ def parse_pose(text: str, what: str = "--pose") -> Pose:
     if max(abs(x), abs(y)) > MAX_COORD:
         raise InputError(f"{text!r} is out of range (|x|, |y| at most {MAX_COORD:g} m)", source=what)
     theta = parse_angle(parts[2], what, default_unit="rad")
+    if abs(theta) > 2 * math.pi and _ANGLE_RE.match(parts[2]).group(2) is None:  # type: ignore[union-attr]
+        # A bare 45 is far more likely 45 degrees than seven turns and a bit.
+        bare = parts[2].strip()
+        raise InputError(
+            f"heading {bare!r} is more than a turn in radians: write {bare}deg for degrees", source=what
+        )
     return Pose(x, y, theta)
 
 

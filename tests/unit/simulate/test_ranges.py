@@ -246,7 +246,7 @@ def test_noise_uses_the_bound_and_zero_noise_is_exact() -> None:
     assert used.max() > 0.9  # the noise spreads over the whole bound, not a sliver of it
     exact, _ = simulate_scan(ROOM, layout, pose, RangeErrorModel(0.0, 0.05), rng, noise=0.0)
     assert np.array_equal(exact.ranges, true)
-    with pytest.raises(InputError, match="^noise: "):
+    with pytest.raises(InputError, match=r"^noise: "):
         simulate_scan(ROOM, layout, pose, RangeErrorModel(0, 0.02), rng, noise=1.5)
 
 
@@ -301,7 +301,7 @@ def test_outliers_count_and_kind(kind: str) -> None:
 
 def test_too_many_outliers() -> None:
     layout = sonar_ring(8)
-    with pytest.raises(InputError, match="^outliers: only"):
+    with pytest.raises(InputError, match=r"^outliers: only"):
         simulate_scan(
             ROOM, layout, (2, 1.5, 0), RangeErrorModel(0, 0.02), np.random.default_rng(0), outliers=9
         )
