@@ -14,7 +14,7 @@ from localizer.core.bounds import RangeErrorModel
 from localizer.core.limits import MAX_BEAMS, MAX_MOUNT
 from localizer.core.scan import BeamDefaults
 from localizer.errors import InputError
-from localizer.io.load import load_map, load_scan
+from localizer.io.load import load_map, load_sensor_layout
 from localizer.io.outputs import check_destination, write_text_atomic
 from localizer.io.scanfile import scan_to_csv
 from localizer.simulate.ranges import layout_from_scan, simulate_scan, sonar_ring
@@ -67,7 +67,7 @@ def simulate_command(
             raise InputError(f"{ring_radius!r} m is not the radius of a robot", "--ring-radius")
         layout = sonar_ring(count, radius, width)
     else:
-        layout = layout_from_scan(load_scan(sensors, BeamDefaults(beam_width=width)))
+        layout = layout_from_scan(load_sensor_layout(sensors, BeamDefaults(beam_width=width)))
     scan, corrupted = simulate_scan(
         m.facets,
         layout,

@@ -52,6 +52,8 @@ class Scan:
         Maximum range of the sensor, when known.
     warnings
         Readings dropped as invalid, one message each.
+    notes
+        Warnings about the scan as a whole (nothing dropped), one message each.
     """
 
     ranges: np.ndarray
@@ -62,6 +64,7 @@ class Scan:
     sensors: tuple[str, ...] = ()
     range_max: float | None = None
     warnings: tuple[str, ...] = ()
+    notes: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if not self.sensors:
@@ -107,6 +110,7 @@ def build_scan(
     defaults: BeamDefaults,
     range_max: float | None = None,
     warnings: Sequence[str] = (),
+    notes: Sequence[str] = (),
 ) -> Scan:
     """Assemble a :class:`Scan`, filling in per-beam defaults."""
     n = len(beams)
@@ -133,4 +137,5 @@ def build_scan(
         sensors=tuple(b.sensor if b.sensor is not None else f"beam{k}" for k, b in enumerate(beams)),
         range_max=range_max,
         warnings=tuple(warnings),
+        notes=tuple(notes),
     )

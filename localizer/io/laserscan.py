@@ -9,6 +9,12 @@ keep their REP 117 meanings:
 - ``NaN``: an erroneous reading, dropped with a warning;
 - ``-inf``, or a reading below ``range_min``: too close to measure, dropped with a warning.
 
+These are the rules of every scan format (the CSV and ``{"beams": [...]}``
+readers drop a NaN reading with the same warning). Angles are radians; a scan
+whose beams span more than a turn is refused as written in degrees.
+``angle_max`` may differ from ``angle_min + (n − 1) · angle_increment`` by one
+increment either way (drivers round it differently); a count further off is refused.
+
 ``time_increment`` and ``scan_time`` are not used: a scan is taken as seen from
 one pose, so the robot's motion during a sweep (a few centimetres at walking
 speed for a 40 Hz laser) must fit within the range error bound.
@@ -141,6 +147,14 @@ def laserscan_scan(
     if abs(inc) > 2 * math.pi:
         raise InputError(f"{inc!r} rad is more than a turn", source, f"{where}angle_increment")
     last = angle_min + (n - 1) * inc
+    span = abs(angle_max - angle_min) if angle_max is not None and math.isfinite(angle_max) else 0.0
+    if max(abs(last - angle_min), span) > 2 * math.pi + 1e-6:
+        raise InputError(
+            f"beam angles span {max(abs(last - angle_min), span):.4g} rad, more than a turn: in degrees? "
+            "(a LaserScan gives radians)",
+            source,
+            f"{where}angle_increment",
+        )
     if max(abs(angle_min), abs(last)) > MAX_ANGLE:
         raise InputError(
             f"beam angles reach {max(abs(angle_min), abs(last)):.3g} rad", source, f"{where}angle_min"

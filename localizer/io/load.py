@@ -166,3 +166,18 @@ def load_scan(
             raise InputError("file is empty", source)
         return parse_carmen(text, source, defaults, index=index, time=time)[0]
     return parse_scan(text, source, defaults, index=index, time=time)
+
+
+def load_sensor_layout(path: str, defaults: BeamDefaults, stdin_text: str | None = None) -> Scan:
+    """Read a sensor layout: a scan file whose ranges are ignored, where a CSV may leave out ``range``.
+
+    The layout CSV of the README (``x,y,angle_deg,beam_width_deg,sensor``) is one;
+    any scan (CSV, JSON, a CARMEN log, a bag) serves as well.
+    """
+    name = str(path)
+    if stdin_text is not None or not (is_bag(path) or name.endswith((".gz", ".log"))):
+        text, source = read_text(path, stdin_text)
+        if text.strip() and not looks_like_carmen(text) and not text.lstrip().startswith(("{", "[")):
+            return parse_scan_csv(text, source, defaults, layout=True)
+        return parse_scan(text, source, defaults)
+    return load_scan(path, defaults)

@@ -3,6 +3,10 @@
 Every beam carries its own mount, direction, range, error bound and aperture;
 columns a file leaves out take the defaults the caller passes (the CLI's
 ``--range-error`` and ``--beam-width``).
+
+Readings follow REP 117 in every format, as :mod:`localizer.io.laserscan`
+states once: ``inf`` is no return, ``nan`` an erroneous reading, dropped with a
+warning. An empty ``range`` cell (or ``null`` in a beam object) is no return too.
 """
 
 from __future__ import annotations
@@ -50,12 +54,17 @@ def _field_number(text: Any, source: str, item: str, name: str, allow_missing: b
     return value
 
 
-def _check_beam(raw: dict[str, Any], source: str, item: str) -> RawBeam:
-    """Validate one beam record (CSV row or JSON object) into a :class:`RawBeam`."""
+def _check_beam(raw: dict[str, Any], source: str, item: str) -> RawBeam | str:
+    """Validate one beam record (CSV row or JSON object) into a :class:`RawBeam`.
+
+    A NaN reading (REP 117: erroneous) gives the warning that drops it instead.
+    """
     if "range" not in raw:
         raise InputError("range is missing", source, item)
     rng = _field_number(raw.get("range"), source, item, "range", allow_missing=True)
-    rng = math.inf if rng is None or math.isnan(rng) else rng
+    if rng is not None and math.isnan(rng):
+        return f"{source}: {item}: NaN reading dropped (REP 117: erroneous; inf means no return)"
+    rng = math.inf if rng is None else rng
     if rng < 0:
         raise InputError(f"range {short(raw['range'])} is negative", source, item)
     if math.isfinite(rng) and rng > MAX_RANGE:
@@ -155,14 +164,62 @@ def check_csv_header(
         raise InputError(f"column {one_of[0]} or {one_of[1]} is required", source, where)
 
 
-def parse_scan_csv(text: str, source: str, defaults: BeamDefaults) -> Scan:
-    """Parse the CSV beam list of SPEC.md.
+def _collect(
+    records: list[tuple[str, dict[str, Any]]], source: str, defaults: BeamDefaults, empty: str
+) -> Scan:
+    """The scan of checked beam records ``(item, fields)``: NaN readings dropped, degrees checked."""
+    beams: list[RawBeam] = []
+    warnings: list[str] = []
+    for k, (item, raw) in enumerate(records):
+        beam = _check_beam(raw, source, item)
+        if isinstance(beam, str):
+            warnings.append(beam)
+            continue
+        # A beam keeps the name of its place in the file when an earlier one is dropped.
+        beam.sensor = f"beam{k}" if beam.sensor is None else beam.sensor
+        beams.append(beam)
+    if not beams:
+        raise InputError(empty, source)
+    degrees = [float(raw["angle_deg"]) for _, raw in records if raw.get("angle_deg") not in (None, "")]
+    return build_scan(beams, defaults, warnings=warnings, notes=degrees_note(degrees, source))
+
+
+def degrees_note(angles_deg: list[float], source: str) -> list[str]:
+    """A warning when ``angle_deg`` values look like radians: all within ±π over a wide field.
 
     Examples
     --------
-    >>> s = parse_scan_csv("range,angle_deg\\n1.5,90\\n,0\\n", "s.csv", BeamDefaults())
+    >>> degrees_note([-1.5, 0.0, 1.5], "s.csv")
+    [...radians? write the column as angle_rad']
+    >>> degrees_note([-90.0, 0.0, 90.0], "s.csv"), degrees_note([-0.5, 0.0, 0.5], "s.csv")
+    ([], [])
+    """
+    if len(angles_deg) < 3:
+        return []
+    lo, hi = min(angles_deg), max(angles_deg)
+    # Read as radians, the values would span more than a quarter turn; read as degrees
+    # (as the column says) the whole scan would fit in a few degrees.
+    if max(abs(lo), abs(hi)) <= math.pi + 1e-6 and hi - lo >= math.pi / 2:
+        return [
+            f"{source}: angle_deg: every value lies within ±{math.pi:.4f} ({lo:g} to {hi:g}): "
+            "radians? write the column as angle_rad"
+        ]
+    return []
+
+
+def parse_scan_csv(text: str, source: str, defaults: BeamDefaults, *, layout: bool = False) -> Scan:
+    """Parse the CSV beam list of SPEC.md.
+
+    With ``layout``, the file is a sensor layout: the ``range`` column may be
+    left out (every beam then reads no return).
+
+    Examples
+    --------
+    >>> s = parse_scan_csv("range,angle_deg\\n1.5,90\\n,0\\ninf,10\\nnan,20\\n", "s.csv", BeamDefaults())
     >>> s.ranges.tolist(), round(float(s.angles[0]), 4), round(float(s.range_errors[0]), 4)
-    ([1.5, inf], 1.5708, 0.03)
+    ([1.5, inf, inf], 1.5708, 0.03)
+    >>> s.warnings
+    ('s.csv: line 5: NaN reading dropped (REP 117: erroneous; inf means no return)',)
     >>> parse_scan_csv("range,angle\\n1,2\\n", "s.csv", BeamDefaults())
     Traceback (most recent call last):
     ...
@@ -172,18 +229,27 @@ def parse_scan_csv(text: str, source: str, defaults: BeamDefaults) -> Scan:
     if not rows:
         raise InputError("file is empty", source)
     header_line, header = rows[0][0], [h.strip() for h in rows[0][1]]
+    no_range = layout and "range" not in header
     check_csv_header(
-        header, sorted(_CSV_COLUMNS), "range", ("angle_deg", "angle_rad"), source, f"line {header_line}"
+        [*header, "range"] if no_range else header,
+        sorted(_CSV_COLUMNS),
+        "range",
+        ("angle_deg", "angle_rad"),
+        source,
+        f"line {header_line}",
     )
-    beams = []
+    records = []
     for lineno, row in rows[1:]:
         item = f"line {lineno}"
         if len(row) != len(header):
             raise InputError(f"{len(row)} fields, header has {len(header)}", source, item)
-        beams.append(_check_beam(dict(zip(header, (c.strip() for c in row), strict=True)), source, item))
-    if not beams:
+        raw = dict(zip(header, (c.strip() for c in row), strict=True))
+        if no_range:
+            raw["range"] = ""
+        records.append((item, raw))
+    if not records:
         raise InputError("no beams (only a header)", source)
-    return build_scan(beams, defaults)
+    return _collect(records, source, defaults, "no valid readings (every range is NaN)")
 
 
 def _laserscan(doc: dict[str, Any], source: str, defaults: BeamDefaults) -> Scan:
@@ -277,7 +343,7 @@ def parse_scan_json(text: str, source: str, defaults: BeamDefaults) -> Scan:
         raise InputError("'beams' must be a non-empty list", source, "beams")
     if len(beams_raw) > MAX_BEAMS:
         raise InputError(f"{len(beams_raw)} beams: at most {MAX_BEAMS}", source, "beams")
-    beams = []
+    records = []
     for k, b in enumerate(beams_raw):
         item = f"beams[{k}]"
         if not isinstance(b, dict):
@@ -285,8 +351,8 @@ def parse_scan_json(text: str, source: str, defaults: BeamDefaults) -> Scan:
         extra = set(b) - _CSV_COLUMNS
         if extra:
             raise InputError(f"unknown field {sorted(extra)[0]!r}", source, item)
-        beams.append(_check_beam(b, source, item))
-    return build_scan(beams, defaults)
+        records.append((item, b))
+    return _collect(records, source, defaults, "no valid readings (every range is NaN)")
 
 
 def scan_to_csv(scan: Scan) -> str:

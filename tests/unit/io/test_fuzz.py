@@ -643,7 +643,7 @@ OPTION_CASES = [
     (["--outliers", "-1"], "--outliers: '-1' must be at least 0"),
     (["--max-boxes", "0"], "--max-boxes: '0' must be at least 1"),
     (["--domain", "1:0,0:1"], "--domain: '1:0': lower bound is not below upper bound"),
-    (["--domain", "0:1,0:1,0:1"], "--domain: '0' needs a unit"),
+    (["--domain", "0:1,0:1,0:1"], "--domain: '0:1' needs a unit: write 0:1deg or 0:1rad"),
     (["--domain", "0:1,0:1,0:400deg"], "spans more than a full turn"),
     (["--domain", "0:1e9,0:1"], "--domain: '0:1e9' is out of range"),
     (["--domain", "0:1"], "is not x0:x1,y0:y1[,t0:t1]"),

@@ -41,19 +41,21 @@ def same(a: np.ndarray, b: np.ndarray) -> bool:
 
 
 def test_csv_defaults_and_no_return() -> None:
+    # REP 117 in a CSV too: inf (or an empty cell) is no return, NaN an erroneous reading, dropped.
     s = parse("range,angle_deg\n1.5,90\n,0\ninf,45\nnan,30\n2.0,-90\n")
-    assert len(s) == 5
-    assert s.ranges.tolist() == [1.5, math.inf, math.inf, math.inf, 2.0]
-    assert s.has_return.tolist() == [True, False, False, False, True]
-    assert np.allclose(s.angles, np.radians([90, 0, 45, 30, -90]))
-    assert np.array_equal(s.mounts, np.zeros((5, 2)))
+    assert len(s) == 4
+    assert s.ranges.tolist() == [1.5, math.inf, math.inf, 2.0]
+    assert s.has_return.tolist() == [True, False, False, True]
+    assert np.allclose(s.angles, np.radians([90, 0, 45, -90]))
+    assert np.array_equal(s.mounts, np.zeros((4, 2)))
     assert np.allclose(s.half_widths, math.radians(5))
     # δ = absolute + relative · d where the file gives none; undefined without a return.
     assert s.range_errors[0] == pytest.approx(0.01 + 0.02 * 1.5)
-    assert s.range_errors[4] == pytest.approx(0.01 + 0.02 * 2.0)
-    assert np.isnan(s.range_errors[1:4]).all()
-    assert s.sensors == ("beam0", "beam1", "beam2", "beam3", "beam4")
-    assert s.range_max is None and s.warnings == ()
+    assert s.range_errors[3] == pytest.approx(0.01 + 0.02 * 2.0)
+    assert np.isnan(s.range_errors[1:3]).all()
+    assert s.sensors == ("beam0", "beam1", "beam2", "beam4")
+    assert s.range_max is None
+    assert len(s.warnings) == 1 and "line 5" in s.warnings[0] and "NaN" in s.warnings[0]
 
 
 def test_csv_per_beam_columns_override_defaults() -> None:
