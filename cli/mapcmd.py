@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import sys
 
 import typer
@@ -14,6 +15,8 @@ from localizer.io.load import GridImport, load_map_report
 from localizer.io.mapfile import map_to_dict
 from localizer.io.outputs import OutputBatch, check_destinations, to_json
 from localizer.io.rosgrid import ImportReport
+
+log = logging.getLogger("localizer")
 
 map_app = typer.Typer(
     name="map",
@@ -94,6 +97,8 @@ def show_command(
     grid = GridImport(tolerance, min_cells, inset, topic)
     check_destinations({"--plot": plot})
     m, report, kind = load_map_report(map_file, grid=grid)
+    for w in m.warnings:
+        log.warning(w)
     xmin, xmax, ymin, ymax = m.bounds
     doc = {
         "name": m.name,
@@ -110,6 +115,8 @@ def show_command(
     }
     if report is not None:
         doc["import"] = report.to_dict()
+    if m.warnings:
+        doc["warnings"] = list(m.warnings)
     with OutputBatch() as out:
         if plot is not None:
             from localizer.plot.map import map_svg

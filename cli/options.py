@@ -163,6 +163,11 @@ BeamWidth = option(
     metavar="ANGLE",
     help="Full beam aperture where the scan gives none (all beams with --override-bounds).",
 )
+OverrideBounds = typer.Option(
+    False,
+    "--override-bounds",
+    help="Apply --range-error and --beam-width to every beam, even where the scan file gives its own.",
+)
 AngleError = option(
     "0deg",
     "--angle-error",

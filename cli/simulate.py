@@ -8,6 +8,7 @@ import re
 import numpy as np
 import typer
 from localize_cli import options
+from localize_cli.given import given
 from localize_cli.values import Pose, parse_count
 
 from localizer.core.bounds import RangeErrorModel
@@ -23,6 +24,7 @@ log = logging.getLogger("localizer")
 
 
 def simulate_command(
+    ctx: typer.Context,
     map_file: str = typer.Argument(..., metavar="MAP", help="Map YAML (- for stdin)."),
     pose: Pose = options.Pose,
     sensors: str = typer.Option("24", "--sensors", help="Number of sensors in a ring, or a layout CSV file."),
@@ -48,6 +50,12 @@ def simulate_command(
     n_out = outliers
     check_destination(output, "--output")
     m = load_map(map_file)
+    for w in m.warnings:
+        log.warning(w)
+    if not bearings:
+        for name, flag in (("sigma", "--sigma"), ("fov", "--fov")):
+            if given(ctx, name):
+                log.warning("%s is not used: it applies with --bearings only", flag)
     rng = np.random.default_rng(seed)
     if bearings:
         from localizer.simulate.bearings import simulate_bearings
@@ -67,7 +75,15 @@ def simulate_command(
             raise InputError(f"{ring_radius!r} m is not the radius of a robot", "--ring-radius")
         layout = sonar_ring(count, radius, width)
     else:
-        layout = layout_from_scan(load_sensor_layout(sensors, BeamDefaults(beam_width=width)))
+        layout_scan = load_sensor_layout(sensors, BeamDefaults(beam_width=width))
+        if given(ctx, "beam_width") and layout_scan.file_beam_widths:
+            log.warning(
+                "--beam-width applies to %d of %d sensors: the others have a beam_width column in %s",
+                len(layout_scan) - layout_scan.file_beam_widths,
+                len(layout_scan),
+                sensors,
+            )
+        layout = layout_from_scan(layout_scan)
     scan, corrupted = simulate_scan(
         m.facets,
         layout,
@@ -80,5 +96,7 @@ def simulate_command(
         outliers=n_out,
         outlier_kind=outlier_kind,
     )
+    for note in scan.notes:
+        log.warning(note)
     log.info("simulated %d readings, %d corrupted", len(scan), int(corrupted.sum()))
     write_text_atomic(output, scan_to_csv(scan))

@@ -9,6 +9,7 @@ import numpy as np
 import typer
 from localize_cli import options, ros, values
 from localize_cli.errors import state
+from localize_cli.given import unused_bound_options
 from localize_cli.values import Pose
 
 from localizer.core.angles import wrap_turn_float
@@ -46,6 +47,7 @@ class _ProgressPrinter:
 
 
 def sivia_command(
+    ctx: typer.Context,
     map_file: str = typer.Argument(
         ..., metavar="MAP", help="Map YAML, segment CSV or ROS map_server YAML; - for stdin."
     ),
@@ -54,6 +56,7 @@ def sivia_command(
     ),
     range_error: RangeErrorModel = options.RangeError,
     beam_width: float = options.BeamWidth,
+    override_bounds: bool = options.OverrideBounds,
     angle_error: float = options.AngleError,
     outliers: OutlierAllowance = options.Outliers,
     domain: Domain | None = options.SearchDomain,
@@ -79,7 +82,7 @@ def sivia_command(
     """Pave every pose consistent with the scan; one hypothesis per connected part."""
     if map_file == "-" and scan_file == "-":
         raise InputError("only one of MAP and SCAN can be read from stdin", "-")
-    defaults = BeamDefaults(range_error, beam_width, angle_error)
+    defaults = BeamDefaults(range_error, beam_width, angle_error, override=override_bounds)
     # Every destination is checked before the solve, and every output written after it.
     check_destinations(
         {
@@ -91,11 +94,15 @@ def sivia_command(
         }
     )
     m = load_map(map_file)
+    m_notes = list(m.warnings)
     scan, bag_scan = ros.read_scan_input(scan_file, defaults, scan_index, scan_time, topic, base_frame)
     for w in scan.warnings[:_WARNINGS_SHOWN]:
         log.warning(w)
     if len(scan.warnings) > _WARNINGS_SHOWN:
         log.warning("... and %d more readings dropped", len(scan.warnings) - _WARNINGS_SHOWN)
+    notes = [*m_notes, *scan.notes, *unused_bound_options(ctx, scan)]
+    for note in notes:
+        log.warning(note)
     opts = SiviaOptions(
         eps=eps,
         eps_theta=eps_theta,
@@ -121,9 +128,10 @@ def sivia_command(
         "range_error_default": values.format_range_error(range_error),
         "beam_width_default": values.format_angle(beam_width),
         "angle_error": values.format_angle(angle_error),
+        "override_bounds": override_bounds,
         **ros.bag_inputs(bag_scan),
     }
-    doc = summary(result, m, scan, inputs, timings=timings)
+    doc = summary(result, m, scan, inputs, timings=timings, notes=notes)
     if true_pose is not None:
         doc["truth"] = {
             "pose": {"x": true_pose[0], "y": true_pose[1], "theta": wrap_turn_float(true_pose[2])},
@@ -141,5 +149,7 @@ def sivia_command(
         out.add(output, summary_json(doc) if output_format == "json" else summary_text(doc))
     if not result.hypotheses:
         raise InconsistentDataError(
-            "no pose is consistent with the readings: allow more --outliers or widen the error bounds"
+            "no pose is consistent with the readings: allow more --outliers or widen the error bounds, "
+            "and check the facet orientation (a facet reflects on the left of A→B; `localize map show` "
+            "warns about facets facing no free space)"
         )

@@ -28,6 +28,8 @@ class Map:
         Landmark identifiers, unique.
     landmarks
         ``(k, 2)`` float array of landmark positions.
+    warnings
+        What the loader found suspicious (facets facing no free space), one message each.
     """
 
     name: str
@@ -35,6 +37,7 @@ class Map:
     facet_labels: tuple[str, ...] = ()
     landmark_ids: tuple[str, ...] = ()
     landmarks: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    warnings: tuple[str, ...] = ()
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:

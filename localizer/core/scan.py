@@ -23,11 +23,14 @@ class BeamDefaults:
         Full aperture ``2γ`` in radians, where a beam has no ``beam_width_*``.
     angle_error
         Extra uncertainty on each beam's direction (radians), added to ``γ``.
+    override
+        Use ``range_error`` and ``beam_width`` for every beam, even where the file gives a value.
     """
 
     range_error: RangeErrorModel = field(default_factory=lambda: RangeErrorModel(0.0, 0.02))
     beam_width: float = math.radians(20.0)
     angle_error: float = 0.0
+    override: bool = False
 
 
 @dataclass(frozen=True)
@@ -54,6 +57,9 @@ class Scan:
         Readings dropped as invalid, one message each.
     notes
         Warnings about the scan as a whole (nothing dropped), one message each.
+    file_range_errors, file_beam_widths
+        How many beams took their range error, and their aperture, from the file
+        (the others took the defaults).
     """
 
     ranges: np.ndarray
@@ -65,6 +71,8 @@ class Scan:
     range_max: float | None = None
     warnings: tuple[str, ...] = ()
     notes: tuple[str, ...] = ()
+    file_range_errors: int = 0
+    file_beam_widths: int = 0
 
     def __post_init__(self) -> None:
         if not self.sensors:
@@ -120,11 +128,18 @@ def build_scan(
         # REP 117: a reading at or above range_max is "no return", not a distance.
         finite &= ranges < range_max
         ranges = np.where(finite, ranges, np.inf)
+    # The file's value wins where it gives one, unless the defaults are to override it.
+    own_width = [b.beam_width is not None and not defaults.override for b in beams]
+    own_error = [b.range_error is not None and not defaults.override for b in beams]
     width = np.array(
-        [defaults.beam_width if b.beam_width is None else b.beam_width for b in beams], dtype=float
+        [b.beam_width if own else defaults.beam_width for b, own in zip(beams, own_width, strict=True)],
+        dtype=float,
     ).reshape(n)
     err = np.array(
-        [defaults.range_error.bound(b.range) if b.range_error is None else b.range_error for b in beams],
+        [
+            b.range_error if own else defaults.range_error.bound(b.range)
+            for b, own in zip(beams, own_error, strict=True)
+        ],
         dtype=float,
     ).reshape(n)
     err = np.where(finite, err, np.nan)
@@ -138,4 +153,8 @@ def build_scan(
         range_max=range_max,
         warnings=tuple(warnings),
         notes=tuple(notes),
+        file_range_errors=int(
+            sum(own and np.isfinite(b.range) for b, own in zip(beams, own_error, strict=True))
+        ),
+        file_beam_widths=int(sum(own_width)),
     )

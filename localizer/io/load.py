@@ -7,12 +7,13 @@ Each format's reader lives in its own module; this one only picks the reader.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from localizer.core.map import Map
 from localizer.core.scan import BeamDefaults, Scan
 from localizer.errors import InputError
+from localizer.geometry.facing import orientation_warnings
 from localizer.io.carmen import looks_like_carmen, parse_carmen
 from localizer.io.mapfile import map_from_dict
 from localizer.io.rosbag import import_bag_map, is_bag, read_scan
@@ -48,6 +49,23 @@ class GridImport:
 
 
 def load_map_report(
+    path: str | Path, stdin_text: str | None = None, grid: GridImport | None = None
+) -> tuple[Map, ImportReport | None, str]:
+    """Read a map in any supported form (``-`` for standard input); see :func:`_read_map`.
+
+    The map's ``warnings`` name the facets that face no free space
+    (:func:`localizer.geometry.facing.orientation_warnings`), whatever the format.
+    """
+    m, report, kind = _read_map(path, stdin_text, grid)
+    source = "<stdin>" if stdin_text is not None or str(path) == "-" else str(path)
+    return (
+        replace(m, warnings=(*m.warnings, *orientation_warnings(m.facets, m.facet_labels, source))),
+        report,
+        kind,
+    )
+
+
+def _read_map(
     path: str | Path, stdin_text: str | None = None, grid: GridImport | None = None
 ) -> tuple[Map, ImportReport | None, str]:
     """Read a map in any supported form (``-`` for standard input).

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -29,7 +29,12 @@ def _pose(p: np.ndarray) -> dict[str, float]:
 
 
 def summary(
-    result: RangeLocalization, m: Map, scan: Scan, inputs: dict[str, Any], timings: bool = True
+    result: RangeLocalization,
+    m: Map,
+    scan: Scan,
+    inputs: dict[str, Any],
+    timings: bool = True,
+    notes: Sequence[str] = (),
 ) -> dict[str, Any]:
     """The JSON-ready summary of a run.
 
@@ -43,6 +48,9 @@ def summary(
         Echo of the inputs (file names, options), put under ``"inputs"``.
     timings
         Include wall times (leave out for byte-identical outputs).
+    notes
+        Warnings about the run as a whole (options not used, the map, the scan),
+        listed in ``inputs.warnings`` before the readings dropped.
     """
     pav = result.paving
     hyps = []
@@ -108,7 +116,7 @@ def summary(
             "beams_used": int(scan.has_return.sum()),
             "no_return": int((~scan.has_return).sum()),
             "readings_dropped": len(scan.warnings),
-            "warnings": list(scan.warnings[:_WARNINGS_LISTED]),
+            "warnings": [*notes, *scan.warnings[:_WARNINGS_LISTED]],
             "domain": {"x": [d[0], d[1]], "y": [d[2], d[3]], "theta": [d[4], d[5]]},
             "eps": result.options.eps,
             "eps_theta": result.options.eps_theta,

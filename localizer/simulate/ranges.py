@@ -16,7 +16,7 @@ import numpy as np
 from localizer.core.bounds import RangeErrorModel
 from localizer.core.scan import Scan
 from localizer.errors import OptionError
-from localizer.geometry.raycast import cast_rays, nearest_in_cone
+from localizer.simulate.visibility import visible_ranges
 
 
 @dataclass(frozen=True)
@@ -79,13 +79,38 @@ def world_beams(layout: SensorLayout, pose: tuple[float, float, float]) -> tuple
 def true_ranges(
     facets: np.ndarray, layout: SensorLayout, pose: tuple[float, float, float], model: str = "sector"
 ) -> np.ndarray:
-    """Noise-free readings at ``pose``: central ray, or first echo in the cone."""
+    """Noise-free readings at ``pose`` (central ray, or first echo in the cone), as the solver sees facets."""
+    return true_ranges_checked(facets, layout, pose, model)[0]
+
+
+def true_ranges_checked(
+    facets: np.ndarray, layout: SensorLayout, pose: tuple[float, float, float], model: str = "sector"
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`true_ranges`, and ``(n,)`` which beams first meet a facet from behind (:mod:`.visibility`)."""
     origins, directions = world_beams(layout, pose)
-    if model == "cone":
-        dist, _ = nearest_in_cone(facets, origins, directions, layout.half_widths)
-    else:
-        dist, _ = cast_rays(facets, origins, directions)
-    return dist
+    return visible_ranges(facets, origins, directions, layout.half_widths, model)
+
+
+def pose_warnings(
+    facets: np.ndarray, names: tuple[str, ...], from_behind: np.ndarray, pose: tuple[float, float, float]
+) -> list[str]:
+    """A warning when the pose is outside the map, or beams first meet a facet from behind."""
+    k = np.flatnonzero(from_behind)
+    if len(facets):
+        lo, hi = facets.reshape(-1, 2, 2).min(axis=(0, 1)), facets.reshape(-1, 2, 2).max(axis=(0, 1))
+        if not (lo[0] <= pose[0] <= hi[0] and lo[1] <= pose[1] <= hi[1]):
+            return [
+                f"pose ({pose[0]:g}, {pose[1]:g}) is outside the map (x {lo[0]:g} to {hi[0]:g}, "
+                f"y {lo[1]:g} to {hi[1]:g}); sivia searches the map's bounds by default"
+            ]
+    if not len(k):
+        return []
+    listed = ", ".join(names[i] for i in k[:5]) + (f" and {len(k) - 5} more" if len(k) > 5 else "")
+    return [
+        f"pose ({pose[0]:g}, {pose[1]:g}) is not in free space: {len(k)} of {len(from_behind)} beams "
+        f"({listed}) first meet a facet from behind (the pose is inside an obstacle or outside the map, "
+        "or those facets face the wrong way); sivia cannot explain such readings"
+    ]
 
 
 def simulate_scan(
@@ -132,11 +157,12 @@ def simulate_scan(
     Returns
     -------
     scan, corrupted
-        The scan and a boolean mask of the corrupted beams.
+        The scan and a boolean mask of the corrupted beams; ``scan.notes`` warns
+        when beams meet a facet from behind first (the pose is not in free space).
     """
     if not 0 <= noise <= 1:
         raise OptionError("noise fraction must be in [0, 1]", "noise")
-    true = true_ranges(facets, layout, pose, model)
+    true, from_behind = true_ranges_checked(facets, layout, pose, model)
     n = len(true)
     has_return = np.isfinite(true) & (true < max_range)
     rel, ab = range_error.relative, range_error.absolute
@@ -173,5 +199,6 @@ def simulate_scan(
         range_errors=errors,
         sensors=layout.names,
         range_max=max_range,
+        notes=tuple(pose_warnings(np.asarray(facets, dtype=float), layout.names, from_behind, pose)),
     )
     return scan, corrupted

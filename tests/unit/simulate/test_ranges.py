@@ -259,7 +259,12 @@ def test_simulated_scan_matches_ray_casting() -> None:
     c, s = math.cos(pose[2]), math.sin(pose[2])
     expected = np.array(pose[:2]) + layout.mounts @ np.array([[c, s], [-s, c]])
     assert np.allclose(origins, expected)
-    dist, _ = cast_rays(ROOM, origins, directions)
+    # The solver's visibility rule: a beam sees only the facets whose left side faces its sensor.
+    dist = np.empty(len(origins))
+    for k, (o, d) in enumerate(zip(origins, directions, strict=True)):
+        a, b = ROOM[:, :2] - o, ROOM[:, 2:] - o
+        seen = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0] >= 0
+        dist[k] = cast_rays(ROOM[seen], o[None], np.array([d]))[0][0]
     assert np.array_equal(scan.ranges, dist)
     assert np.array_equal(scan.angles, layout.angles) and scan.sensors == layout.names
 
