@@ -135,16 +135,29 @@ def summary_json(doc: dict[str, Any]) -> str:
 def summary_text(doc: dict[str, Any]) -> str:
     """The summary as a table for people."""
     st, inp = doc["stats"], doc["inputs"]
+    read = inp["beams"] + inp["readings_dropped"]
+    used = f"{inp['beams_used']} of {_plural(read, 'reading')} used"
+    if inp["no_return"]:
+        used += f", {inp['no_return']} with no return"
+    if inp["readings_dropped"]:
+        first = [w for w in inp["warnings"] if "dropped" in w][:1]
+        used += f", {inp['readings_dropped']} dropped" + (f": {first[0]}" if first else "")
     lines = [
-        f"map {inp['map']} ({inp['facets']} facets), {inp['beams_used']} of {inp['beams']} readings used, "
-        f"outliers allowed {inp['outliers']}",
+        f"map {inp['map']} ({_plural(inp['facets'], 'facet')}), {used}; "
+        f"{_plural(inp['outliers'], 'outlier')} allowed",
         f"paving: {'complete' if st['complete'] else 'INCOMPLETE (' + st['stop_reason'] + ')'}, "
         f"{st['boxes_processed']} boxes processed, {st['inside_boxes']} inside, "
         f"{st['boundary_boxes']} boundary"
         + (f", {st['solver_time_s']:.3f} s" if "solver_time_s" in st else ""),
         f"volume: outer {st['outer_volume']:.6g} m²·rad, inside {st['inside_volume']:.6g} m²·rad",
-        "",
     ]
+    lines += [f"warning: {w}" for w in inp["warnings"] if "dropped" not in w]
+    if "truth" in doc:
+        t = doc["truth"]
+        p = t["pose"]
+        verdict = "covered" if t["in_outer_approximation"] else "NOT COVERED: outside inside ∪ boundary"
+        lines.append(f"truth ({p['x']:g}, {p['y']:g}, {math.degrees(p['theta']):.2f}°): {verdict}")
+    lines.append("")
     if not doc["hypotheses"]:
         lines.append(
             "no feasible pose: the readings cannot be explained (allow more outliers or wider bounds)"
@@ -158,13 +171,31 @@ def summary_text(doc: dict[str, Any]) -> str:
             p, b = h["pose"], h["bounds"]
             t0 = math.degrees(b["theta"]["from"])
             t1 = t0 + math.degrees(b["theta"]["width"])
+            mark = " " if h["pose_feasible"] else "*"
             lines.append(
-                f"{h['id']:>3}  {p['x']:8.3f} {p['y']:8.3f} {math.degrees(p['theta']):8.2f}   "
+                f"{h['id']:>3}{mark} {p['x']:8.3f} {p['y']:8.3f} {math.degrees(p['theta']):8.2f}   "
                 f"{b['x'][0]:8.3f}:{b['x'][1]:<8.3f} {b['y'][0]:8.3f}:{b['y'][1]:<8.3f} "
                 f"{t0:7.1f}:{t1:<7.1f} {h['volume']:10.3g} {h['boxes']['inside']:6d} "
                 f"{h['boxes']['boundary']:6d} {len(h['outliers']):5d}"
             )
+        n = sum(not h["pose_feasible"] for h in doc["hypotheses"])
+        if n:
+            lines.append(
+                f"* pose_feasible: false ({_plural(n, 'hypothesis', 'hypotheses')}): no point tried in the "
+                "part explains enough readings; its pose is a centre, not a checked pose"
+            )
     return "\n".join(lines) + "\n"
+
+
+def _plural(n: int, one: str, many: str | None = None) -> str:
+    """``1 reading``, ``2 readings``.
+
+    Examples
+    --------
+    >>> _plural(1, "facet"), _plural(38, "facet"), _plural(2, "hypothesis", "hypotheses")
+    ('1 facet', '38 facets', '2 hypotheses')
+    """
+    return f"{n} {one if n == 1 else (many or one + 's')}"
 
 
 BOX_COLUMNS = ("x_lo", "x_hi", "y_lo", "y_hi", "theta_lo", "theta_hi", "status", "component")
