@@ -54,9 +54,15 @@ def load_map_report(
     """Read a map in any supported form (``-`` for standard input); see :func:`_read_map`.
 
     The map's ``warnings`` name the facets that face no free space
-    (:func:`localizer.geometry.facing.orientation_warnings`), whatever the format.
+    (:func:`localizer.geometry.facing.orientation_warnings`); the check is for
+    map YAML, where orientation is the user's (ROS grids are traced facing their
+    free cells, segment lists are two-sided).
     """
     m, report, kind = _read_map(path, stdin_text, grid)
+    if kind != "yaml":
+        # Traced grids face their free cells by construction (the outside of an outer wall faces
+        # the unmapped world, as it should), and segment lists are two-sided: nothing to check.
+        return m, report, kind
     source = "<stdin>" if stdin_text is not None or str(path) == "-" else str(path)
     return (
         replace(m, warnings=(*m.warnings, *orientation_warnings(m.facets, m.facet_labels, source))),
