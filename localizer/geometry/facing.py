@@ -57,9 +57,8 @@ def facing_no_free_space(facets: np.ndarray) -> np.ndarray:
     """
     f = np.asarray(facets, dtype=float).reshape(-1, 4)
     m = len(f)
-    flagged = np.zeros(m, dtype=bool)
     if m == 0 or m > MAX_CHECKED_FACETS:
-        return flagged
+        return np.zeros(m, dtype=bool)
     reverse = {tuple(r) for r in f[:, [2, 3, 0, 1]].tolist()}
     two_sided = np.array([tuple(r) in reverse for r in f.tolist()])
     d = f[:, 2:] - f[:, :2]
@@ -68,15 +67,26 @@ def facing_no_free_space(facets: np.ndarray) -> np.ndarray:
     start = 0.5 * (f[:, :2] + f[:, 2:]) + _STEP * length[:, None] * np.stack(
         [np.cos(normal), np.sin(normal)], axis=1
     )
-    bad = np.ones(m, dtype=bool)
+    all_bad = np.ones(m, dtype=bool)
+    back_hit = np.zeros(m, dtype=bool)
+    hits: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # (from facet, facet met, met from behind)
     chunk = max(1, 2_000_000 // max(m, 1))
     for probe in _PROBES:
         for lo in range(0, m, chunk):
-            sl = slice(lo, min(m, lo + chunk))
-            idx, front = _first_hits(f, start[sl], normal[sl] + probe, np.arange(m)[sl])
-            bad[sl] &= (idx < 0) | ~front
-    flagged = bad & ~two_sided
-    return flagged
+            rows = np.arange(lo, min(m, lo + chunk))
+            idx, front = _first_hits(f, start[rows], normal[rows] + probe, rows)
+            all_bad[rows] &= (idx < 0) | ~front
+            back_hit[rows] |= (idx >= 0) & ~front
+            hits.append((rows, idx, (idx >= 0) & ~front))
+    if all_bad.all() and not two_sided.any():
+        return np.ones(m, dtype=bool)  # inside out: every facet faces away from the map
+    # A facet met from behind by a probe that started in free space has free space at its back.
+    seen_from_behind = np.zeros(m, dtype=bool)
+    for rows, idx, behind in hits:
+        sel = behind & ~all_bad[rows]
+        seen_from_behind[idx[sel]] = True
+    # A facet whose probes all start inside an obstacle (some meet a facet's back) faces none.
+    return ((all_bad & back_hit) | seen_from_behind) & ~two_sided
 
 
 def orientation_warnings(facets: np.ndarray, labels: tuple[str, ...], source: str) -> list[str]:

@@ -127,3 +127,14 @@ def test_simulated_ranges_respect_facet_orientation():
     front = true_ranges(wall, sonar_ring(1), (0.0, 0.0, 0.0))
     back = true_ranges(wall, sonar_ring(1), (2.0, 0.0, np.pi))
     assert front.tolist() == [1.0] and back.tolist() == [np.inf]
+
+
+def test_pillar_listed_the_wrong_way_is_named(tmp_path):
+    # Counter-clockwise, a pillar reflects into itself; seen from the room it shows its back.
+    path = tmp_path / "pillar.yaml"
+    path.write_text(
+        "free_space:\n  - [[0, 0], [4, 0], [4, 3], [0, 3]]\n"
+        "facets:\n  - [1, 1, 2, 1]\n  - [2, 1, 2, 2]\n  - [2, 2, 1, 2]\n  - [1, 2, 1, 1]\n"
+    )
+    res = run(["map", "show", str(path)])
+    assert "4 facets face no free space (facets[0], facets[1], facets[2] and 1 more)" in res.stderr
