@@ -1,5 +1,5 @@
 # An office floor of 10 m x 8 m: an outer wall with a recess, two pillars, and
-# interior partitions with doorways (two-sided walls). 40 facets.
+# interior partitions with doorways (two-sided walls). 38 facets.
 name: office
 units: m
 free_space:
