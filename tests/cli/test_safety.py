@@ -150,7 +150,7 @@ def test_a_bad_destination_is_refused_before_the_solve(tmp_path: Path) -> None:
     ("extra", "message"),
     [
         (["--boxes", "-"], "standard output is already taken by --output"),
-        (["--boxes", "{d}/x.csv", "--plot", "{d}/x.csv"], "the same file is already taken by --boxes"),
+        (["--boxes", "{d}/x.svg", "--plot", "{d}/x.svg"], "the same file is already taken by --boxes"),
         (["--boxes", "{d}"], "is a folder, not a file"),
     ],
 )
