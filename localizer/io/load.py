@@ -7,12 +7,13 @@ Each format's reader lives in its own module; this one only picks the reader.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from localizer.core.map import Map
 from localizer.core.scan import BeamDefaults, Scan
 from localizer.errors import InputError
+from localizer.geometry.facing import orientation_warnings
 from localizer.io.carmen import looks_like_carmen, parse_carmen
 from localizer.io.mapfile import map_from_dict
 from localizer.io.rosbag import import_bag_map, is_bag, read_scan
@@ -48,6 +49,29 @@ class GridImport:
 
 
 def load_map_report(
+    path: str | Path, stdin_text: str | None = None, grid: GridImport | None = None
+) -> tuple[Map, ImportReport | None, str]:
+    """Read a map in any supported form (``-`` for standard input); see :func:`_read_map`.
+
+    The map's ``warnings`` name the facets that face no free space
+    (:func:`localizer.geometry.facing.orientation_warnings`); the check is for
+    map YAML, where orientation is the user's (ROS grids are traced facing their
+    free cells, segment lists are two-sided).
+    """
+    m, report, kind = _read_map(path, stdin_text, grid)
+    if kind != "yaml":
+        # Traced grids face their free cells by construction (the outside of an outer wall faces
+        # the unmapped world, as it should), and segment lists are two-sided: nothing to check.
+        return m, report, kind
+    source = "<stdin>" if stdin_text is not None or str(path) == "-" else str(path)
+    return (
+        replace(m, warnings=(*m.warnings, *orientation_warnings(m.facets, m.facet_labels, source))),
+        report,
+        kind,
+    )
+
+
+def _read_map(
     path: str | Path, stdin_text: str | None = None, grid: GridImport | None = None
 ) -> tuple[Map, ImportReport | None, str]:
     """Read a map in any supported form (``-`` for standard input).
@@ -166,3 +190,18 @@ def load_scan(
             raise InputError("file is empty", source)
         return parse_carmen(text, source, defaults, index=index, time=time)[0]
     return parse_scan(text, source, defaults, index=index, time=time)
+
+
+def load_sensor_layout(path: str, defaults: BeamDefaults, stdin_text: str | None = None) -> Scan:
+    """Read a sensor layout: a scan file whose ranges are ignored, where a CSV may leave out ``range``.
+
+    The layout CSV of the README (``x,y,angle_deg,beam_width_deg,sensor``) is one;
+    any scan (CSV, JSON, a CARMEN log, a bag) serves as well.
+    """
+    name = str(path)
+    if stdin_text is not None or not (is_bag(path) or name.endswith((".gz", ".log"))):
+        text, source = read_text(path, stdin_text)
+        if text.strip() and not looks_like_carmen(text) and not text.lstrip().startswith(("{", "[")):
+            return parse_scan_csv(text, source, defaults, layout=True)
+        return parse_scan(text, source, defaults)
+    return load_scan(path, defaults)
