@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -32,16 +33,35 @@ def plot_map(m: Map, path: str | Path, title: str | None = None, normals: bool =
     write_text_atomic(path, map_svg(m, title, normals))
 
 
-def map_svg(m: Map, title: str | None = None, normals: bool = False) -> str:
-    """An SVG of ``m``; with ``normals``, a tick on the reflecting side of each facet."""
-    fig, axes = new_figure()
+def map_figure(m: Map, title: str | None = None, normals: bool = False) -> Any:
+    """The figure of ``m``, sized to its shape, with a light grid; with
+    ``normals``, a tick on the reflecting side of each facet."""
+    xmin, xmax, ymin, ymax = m.bounds
+    aspect = (ymax - ymin) / max(xmax - xmin, 1e-9)
+    # Sized to the map so that a long corridor is not a line in a square of white.
+    width = 6.5 if aspect <= 1 else max(6.5 / aspect, 3.5)
+    fig, axes = new_figure(width=width, height=min(max(width * aspect, 2.5), 9.0) + 0.8)
+    fig.set_layout_engine("constrained")
     ax = axes[0]
+    ax.set_gid("map")
     draw_map(ax, m)
     if normals and len(m.facets):
         from matplotlib.collections import LineCollection
 
-        xmin, xmax, ymin, ymax = m.bounds
         ticks = facet_normal_ticks(m.facets, 0.006 * max(xmax - xmin, ymax - ymin, 1e-6))
         ax.add_collection(LineCollection(ticks, colors="tab:red", linewidths=0.6, zorder=3))
-    ax.set_title(title if title is not None else f"{m.name}: {len(m.facets)} facets")
-    return svg_text(fig)
+    ax.grid(True, color="0.9", lw=0.5, zorder=0)
+    ax.set_axisbelow(True)
+    text = f"{m.name}: {len(m.facets)} facets"
+    if len(m.landmarks):
+        text += f", {len(m.landmarks)} landmarks"
+    text += f", {xmax - xmin:.3g} × {ymax - ymin:.3g} m"
+    if normals:
+        text += " (red ticks: reflecting side)"
+    ax.set_title(title if title is not None else text, fontsize=10)
+    return fig
+
+
+def map_svg(m: Map, title: str | None = None, normals: bool = False) -> str:
+    """An SVG of ``m`` (see :func:`map_figure`)."""
+    return svg_text(map_figure(m, title, normals))
