@@ -46,7 +46,7 @@ _ZOOM_BELOW = 0.2
 #: Labels of hypotheses closer than this share of the map's extent are merged ("0, 3").
 _MERGE_LABELS = 0.03
 # Past this many boxes the patches are rasterised inside the SVG to keep it small.
-_RASTER_AFTER = 4000
+_RASTER_AFTER = 1000
 _PANEL_SIZE = 3.4
 
 
@@ -143,6 +143,23 @@ def _draw_scan(ax: Any, scan: Scan, h: Hypothesis, color: str) -> np.ndarray:
     return ends[good]
 
 
+def _facets_in_view(ax: Any, m: Map, color: str) -> None:
+    """The facets that cross the view (limits already set): a panel of a large map draws a few."""
+    from matplotlib.collections import LineCollection
+
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    f = m.facets.reshape(-1, 4)
+    near = (
+        (np.minimum(f[:, 0], f[:, 2]) <= x1)
+        & (np.maximum(f[:, 0], f[:, 2]) >= x0)
+        & (np.minimum(f[:, 1], f[:, 3]) <= y1)
+        & (np.maximum(f[:, 1], f[:, 3]) >= y0)
+    )
+    ax.add_collection(LineCollection(f[near].reshape(-1, 2, 2), colors=color, linewidths=1.2, zorder=2))
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+
+
 def _heading_wedge(ax: Any, h: Hypothesis, radius: float, color: str) -> None:
     """The component's heading arc as a wedge at its pose."""
     from matplotlib.patches import Wedge
@@ -189,11 +206,11 @@ def _panel(
     h = result.hypotheses[k]
     color = SERIES_COLORS[k % len(SERIES_COLORS)]
     ax.set_gid(f"panel-{k}")
-    draw_map(ax, m, color="0.35")
     fitted = _draw_scan(ax, scan, h, color)
     pose_xy = np.asarray(h.pose[:2], dtype=float)
     pts = np.vstack([fitted, pose_xy[None, :], [[h.x[0], h.y[0]], [h.x[1], h.y[1]]]])
     side = _square_limits(ax, pts.min(axis=0), pts.max(axis=0), 0.06)
+    _facets_in_view(ax, m, "0.35")
     pav = result.paving
     mine = result.labels == k
     boxes, inside = pav.boxes[mine], pav.inside[mine]
