@@ -2,7 +2,10 @@
 
 A bearings file has one observation per row: ``landmark`` (an id of the map),
 ``bearing_deg`` or ``bearing_rad`` (robot frame, counter-clockwise), optional
-``sigma_deg``/``sigma_rad`` and optional ``scan``. Rows sharing a ``scan`` id
+``sigma_deg``/``sigma_rad``, optional ``range`` (m) and ``range_error`` (m) to
+the same landmark, and optional ``scan``. With unknown association
+(``anonymous``) the ``landmark`` column may be absent and its values need not
+be map ids: they are kept as labels only. Rows sharing a ``scan`` id
 form one scan; all scans of a file are solved as one batch. In CSV, blank
 lines and lines starting with ``#`` are skipped.
 
@@ -28,8 +31,9 @@ from localizer.errors import InputError
 from localizer.io.scanfile import check_csv_header, read_csv_rows
 from localizer.io.text import read_text
 
-COLUMNS = ("landmark", "bearing_deg", "bearing_rad", "sigma_deg", "sigma_rad", "scan")
+COLUMNS = ("landmark", "bearing_deg", "bearing_rad", "sigma_deg", "sigma_rad", "range", "range_error", "scan")
 _MAX_DEG = 1e6
+_MAX_RANGE = 1e6
 
 
 @dataclass(frozen=True)
@@ -54,6 +58,8 @@ class BearingScans:
         ``(B, N)`` which entries hold an observation.
     where
         ``(B, N)`` where each observation came from: ``"line 4"`` or ``"bearings[3]"``.
+    ranges, range_errors
+        ``(B, N)`` range to the landmark and its bound (m); NaN where not given.
     """
 
     source: str
@@ -64,6 +70,8 @@ class BearingScans:
     sigmas: np.ndarray
     mask: np.ndarray
     where: np.ndarray
+    ranges: np.ndarray | None = None
+    range_errors: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.bearings)
@@ -130,11 +138,17 @@ def _landmark_id(value: Any, source: str, item: str) -> str:
 
 
 def _observation(
-    raw: dict[str, Any], source: str, item: str, known: dict[str, int]
-) -> tuple[str | None, str, int, float, float]:
-    """Validate one row/item: ``(scan, landmark, map index, bearing rad, sigma rad or NaN)``."""
-    lid = _landmark_id(raw.get("landmark"), source, item)
-    if lid not in known:
+    raw: dict[str, Any], source: str, item: str, known: dict[str, int], anonymous: bool = False
+) -> tuple[str | None, str, int, float, float, float, float]:
+    """Validate one row/item: ``(scan, landmark, map index, bearing rad, sigma rad or NaN, range, bound)``.
+
+    ``anonymous``: the landmark is a free label (``"?"`` when absent), index ``-1``.
+    """
+    if anonymous:
+        lid = "?" if raw.get("landmark") in (None, "") else _landmark_id(raw.get("landmark"), source, item)
+    else:
+        lid = _landmark_id(raw.get("landmark"), source, item)
+    if not anonymous and lid not in known:
         shown = ", ".join(list(known)[:10]) + (", ..." if len(known) > 10 else "")
         raise InputError(f"unknown landmark {lid!r} (the map has {shown})", source, item)
     deg = _number(raw.get("bearing_deg"), source, item, "bearing_deg")
@@ -163,11 +177,31 @@ def _observation(
         if isinstance(value, float) and value.is_integer():
             value = int(value)
         scan = str(value).strip()
-    return scan, lid, known[lid], float(bearing), math.nan if sigma is None else float(sigma)
+    rng = _number(raw.get("range"), source, item, "range")
+    if rng is not None and not 0 < rng <= _MAX_RANGE:
+        raise InputError(f"range must be positive and at most {_MAX_RANGE:g} m", source, item)
+    rerr = _number(raw.get("range_error"), source, item, "range_error")
+    if rerr is not None and rerr < 0:
+        raise InputError("range_error must not be negative", source, item)
+    if rerr is not None and rng is None:
+        raise InputError("range_error is given without a range", source, item)
+    return (
+        scan,
+        lid,
+        known.get(lid, -1) if anonymous else known[lid],
+        float(bearing),
+        math.nan if sigma is None else float(sigma),
+        math.nan if rng is None else float(rng),
+        math.nan if rerr is None else float(rerr),
+    )
 
 
 def _group(
-    rows: list[tuple[str | None, str, int, float, float]], wheres: list[str], source: str, has_scan: bool
+    rows: list[tuple[str | None, str, int, float, float, float, float]],
+    wheres: list[str],
+    source: str,
+    has_scan: bool,
+    anonymous: bool = False,
 ) -> BearingScans:
     """Group validated observations into padded scan arrays; reject repeated landmarks."""
     order: dict[str | None, int] = {}
@@ -183,12 +217,14 @@ def _group(
     sigmas = np.full((nb, width), np.nan)
     mask = np.zeros((nb, width), dtype=bool)
     where = np.full((nb, width), "", dtype=object)
+    ranges = np.full((nb, width), np.nan)
+    range_errors = np.full((nb, width), np.nan)
     ids: list[tuple[str, ...]] = []
     for b, group in enumerate(members):
         seen: dict[str, str] = {}
         for j, k in enumerate(group):
-            scan, lid, idx, bearing, sigma = rows[k]
-            if lid in seen:
+            scan, lid, idx, bearing, sigma, ranges[b, j], range_errors[b, j] = rows[k]
+            if lid in seen and not anonymous:
                 in_scan = f" of scan {scan!r}" if has_scan else ""
                 raise InputError(
                     f"landmark {lid!r} appears twice{in_scan} (first at {seen[lid]})", source, wheres[k]
@@ -203,10 +239,14 @@ def _group(
             )
         ids.append(tuple(rows[k][1] for k in group))
     scan_ids = tuple(str(s) for s in order) if has_scan else None
-    return BearingScans(source, scan_ids, tuple(ids), index, bearings, sigmas, mask, where)
+    return BearingScans(
+        source, scan_ids, tuple(ids), index, bearings, sigmas, mask, where, ranges, range_errors
+    )
 
 
-def parse_bearings_csv(text: str, source: str, landmark_ids: Sequence[str]) -> BearingScans:
+def parse_bearings_csv(
+    text: str, source: str, landmark_ids: Sequence[str], anonymous: bool = False
+) -> BearingScans:
     """Parse the CSV bearings of SPEC.md against the map's landmark ids.
 
     Examples
@@ -226,7 +266,9 @@ def parse_bearings_csv(text: str, source: str, landmark_ids: Sequence[str]) -> B
     header_line, header_row = numbered[0]
     header = [h.strip() for h in header_row]
     where = f"line {header_line}"
-    check_csv_header(header, COLUMNS, "landmark", ("bearing_deg", "bearing_rad"), source, where)
+    # Without association the landmark column is optional: check it as if present.
+    checked = header if not anonymous or "landmark" in header else ["landmark", *header]
+    check_csv_header(checked, COLUMNS, "landmark", ("bearing_deg", "bearing_rad"), source, where)
     known = {lid: k for k, lid in enumerate(landmark_ids)}
     rows, wheres = [], []
     for lineno, row in numbered[1:]:
@@ -234,14 +276,16 @@ def parse_bearings_csv(text: str, source: str, landmark_ids: Sequence[str]) -> B
         if len(row) != len(header):
             raise InputError(f"{len(row)} fields, header has {len(header)}", source, item)
         raw = {h: c.strip() for h, c in zip(header, row, strict=True)}
-        rows.append(_observation(raw, source, item, known))
+        rows.append(_observation(raw, source, item, known, anonymous))
         wheres.append(item)
     if not rows:
         raise InputError("no bearings (only a header)", source)
-    return _group(rows, wheres, source, "scan" in header)
+    return _group(rows, wheres, source, "scan" in header, anonymous)
 
 
-def parse_bearings_json(text: str, source: str, landmark_ids: Sequence[str]) -> BearingScans:
+def parse_bearings_json(
+    text: str, source: str, landmark_ids: Sequence[str], anonymous: bool = False
+) -> BearingScans:
     """Parse ``{"bearings": [...]}`` against the map's landmark ids.
 
     Examples
@@ -277,15 +321,17 @@ def parse_bearings_json(text: str, source: str, landmark_ids: Sequence[str]) -> 
             )
         if has_scan and "scan" not in it:
             raise InputError("scan is missing (other bearings have one)", source, item)
-        for key in ("bearing_deg", "bearing_rad", "sigma_deg", "sigma_rad"):
+        for key in ("bearing_deg", "bearing_rad", "sigma_deg", "sigma_rad", "range", "range_error"):
             if isinstance(it.get(key), str):
                 raise InputError(f"{key} must be a number, not a string", source, item)
-        rows.append(_observation(it, source, item, known))
+        rows.append(_observation(it, source, item, known, anonymous))
         wheres.append(item)
-    return _group(rows, wheres, source, has_scan)
+    return _group(rows, wheres, source, has_scan, anonymous)
 
 
-def parse_bearings(text: str, source: str, landmark_ids: Sequence[str]) -> BearingScans:
+def parse_bearings(
+    text: str, source: str, landmark_ids: Sequence[str], anonymous: bool = False
+) -> BearingScans:
     """Parse bearings: JSON when the text starts with ``{``, CSV otherwise."""
     if not text.strip():
         raise InputError("file is empty", source)
@@ -295,11 +341,13 @@ def parse_bearings(text: str, source: str, landmark_ids: Sequence[str]) -> Beari
     if head.startswith("["):
         raise InputError('a JSON bearings file must be an object: {"bearings": [...]}', source)
     if head.startswith("{"):
-        return parse_bearings_json(text, source, landmark_ids)
-    return parse_bearings_csv(text, source, landmark_ids)
+        return parse_bearings_json(text, source, landmark_ids, anonymous)
+    return parse_bearings_csv(text, source, landmark_ids, anonymous)
 
 
-def load_bearings(path: str, landmark_ids: Sequence[str], stdin_text: str | None = None) -> BearingScans:
-    """Read a bearings file (``-`` for standard input)."""
+def load_bearings(
+    path: str, landmark_ids: Sequence[str], stdin_text: str | None = None, anonymous: bool = False
+) -> BearingScans:
+    """Read a bearings file (``-`` for standard input); ``anonymous``: landmarks are labels only."""
     text, source = read_text(path, stdin_text)
-    return parse_bearings(text, source, landmark_ids)
+    return parse_bearings(text, source, landmark_ids, anonymous)
