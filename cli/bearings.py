@@ -14,7 +14,8 @@ from collections import Counter
 
 import typer
 from localize_cli import options
-from localize_cli.values import Pose, parse_count
+from localize_cli.bearingset import SetRequest, run_guaranteed
+from localize_cli.values import Pose, parse_allowance, parse_count
 
 from localizer.bearings.report import (
     records_to_csv,
@@ -26,6 +27,7 @@ from localizer.bearings.report import (
 from localizer.bearings.results import CHI2_ALPHA, METHODS, BearingSolution
 from localizer.bearings.robust import solve_robust_batch
 from localizer.bearings.solve import solve_batch
+from localizer.core.bounds import Domain, RangeErrorModel
 from localizer.errors import InconsistentDataError, InputError
 from localizer.io.bearingsfile import load_bearings
 from localizer.io.load import load_map
@@ -73,16 +75,52 @@ def bearings_command(
     output: str = options.Output,
     plot: str | None = options.Plot,
     truth_pose: Pose | None = options.Truth,
+    guaranteed: bool = options.Guaranteed,
+    bearing_error: float | None = options.BearingError,
+    anonymous: bool = options.Anonymous,
+    range_error: RangeErrorModel = options.RangeError,
+    domain: Domain | None = options.SearchDomain,
+    eps: float = options.Eps,
+    eps_theta: float = options.EpsTheta,
+    time_limit: float | None = options.TimeLimit,
+    max_boxes: int = options.MaxBoxes,
+    boxes: str | None = options.Boxes,
+    timings: bool = typer.Option(True, "--timings/--no-timings", help="Include wall times (--guaranteed)."),
 ) -> None:
-    """Pose from bearings to landmarks of MAP (Shimshoni's near-optimal linear method)."""
+    """Pose from bearings to landmarks of MAP (Shimshoni's near-optimal linear method), or with
+    --guaranteed every pose consistent with them."""
     if method not in METHODS:
         raise InputError(f"{method!r} is not one of {', '.join(METHODS)}", "--method")
     sigma_rad = sigma
-    max_outliers = _parse_outliers(outliers)
     if map_file == "-" and bearings_file == "-":
         raise InputError("only one of MAP and BEARINGS can be standard input", "-")
     if plot is not None and not str(plot).lower().endswith(".svg"):
         raise InputError(f"{plot!r}: the plot is SVG, give a name ending in .svg", "--plot")
+    if not guaranteed:
+        for flag, given in (("--bearing-error", bearing_error is not None), ("--anonymous", anonymous),
+                            ("--boxes", boxes is not None)):
+            if given:
+                raise InputError(f"{flag} needs --guaranteed", flag)
+    else:
+        if bearing_error is None:
+            raise InputError(
+                "give the bound on each bearing's error, e.g. --bearing-error 2deg", "--bearing-error"
+            )
+        if str(outliers).strip().lower() == "auto":
+            raise InputError("with --guaranteed give a number of outliers (N or P%), not auto", "--outliers")
+        request = SetRequest(
+            bearing_error, parse_allowance(outliers), range_error, domain, eps, eps_theta, max_boxes,
+            time_limit, method, timings,
+        )
+        check_destinations({"--output": output, "--plot": plot, "--boxes": boxes})
+        m = load_map(map_file)
+        if not m.landmark_ids:
+            raise InputError("map has no landmarks to take bearings to", map_file)
+        obs = load_bearings(bearings_file, m.landmark_ids, anonymous=anonymous).with_default_sigma(sigma_rad)
+        inputs = {"map_file": map_file, "bearings_file": obs.source, "anonymous": anonymous, "method": method}
+        run_guaranteed(m, obs, request, anonymous, inputs, output, output_format, boxes, plot, truth_pose)
+        return
+    max_outliers = _parse_outliers(outliers)
     check_destinations({"--output": output, "--plot": plot})
 
     m = load_map(map_file)

@@ -391,3 +391,19 @@ Summary = typer.Option(None, "--summary", metavar="PATH", help="Write the run to
 MapTopic = typer.Option(
     None, "--topic", metavar="TOPIC", help="ROS bag: the nav_msgs/OccupancyGrid topic [/map]."
 )
+
+# --- bearings: guaranteed sets ----------------------------------------------------------------
+
+Guaranteed = typer.Option(
+    False, "--guaranteed", help="Every pose consistent with the bearings within --bearing-error (a paving)."
+)
+BearingError = option(
+    None,
+    "--bearing-error",
+    parse=bearing_sigma,
+    metavar="ANGLE",
+    help="Bound on each bearing's error, e.g. 2deg (with --guaranteed).",
+)
+Anonymous = typer.Option(
+    False, "--anonymous", help="Unknown association: any landmark may explain a bearing (with --guaranteed)."
+)

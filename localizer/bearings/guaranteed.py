@@ -148,10 +148,14 @@ def pave_bearings(
         f = stack.pop()
         if len(f.boxes) > opts.batch:
             # Depth first, one batch at a time: the frontier stays small.
-            stack.append(_Frontier(f.boxes[opts.batch :], f.status[opts.batch :], f.cand[opts.batch :],
-                                   f.depth[opts.batch :]))
-            f = _Frontier(f.boxes[: opts.batch], f.status[: opts.batch], f.cand[: opts.batch],
-                          f.depth[: opts.batch])
+            stack.append(
+                _Frontier(
+                    f.boxes[opts.batch :], f.status[opts.batch :], f.cand[opts.batch :], f.depth[opts.batch :]
+                )
+            )
+            f = _Frontier(
+                f.boxes[: opts.batch], f.status[: opts.batch], f.cand[: opts.batch], f.depth[: opts.batch]
+            )
         if processed >= opts.max_boxes or (
             opts.time_limit is not None and time.perf_counter() - t0 > opts.time_limit
         ):
