@@ -26,15 +26,18 @@ from tests.support.bearingcheck import explained
 OFFSETS = (0.0, 0.0, 1000.0, -25000.0)
 
 
-def _problem(seed: int, anonymous: bool, with_range: bool):
-    """A random layout, pose and measurement set, with the truth and the allowance."""
+def _problem(seed: int, anonymous: bool, with_range: bool, generous: bool = False):
+    """A random layout, pose and measurement set, with the truth and the allowance.
+
+    ``generous`` bounds (4–8°) make inside boxes likely at a coarse precision.
+    """
     rng = np.random.default_rng(seed)
     off = float(OFFSETS[seed % len(OFFSETS)])
     k = int(rng.integers(3, 9))
     size = float(rng.uniform(5, 20))
     lm = rng.uniform(0, size, (k, 2)) + off
     pose = np.array([*(rng.uniform(0.2 * size, 0.8 * size, 2) + off), rng.uniform(0, 2 * math.pi)])
-    delta = math.radians(float(rng.uniform(0.3, 5.0)))
+    delta = math.radians(float(rng.uniform(4.0, 8.0) if generous else rng.uniform(0.3, 5.0)))
     dist = np.hypot(lm[:, 0] - pose[0], lm[:, 1] - pose[1])
     true_bearing = np.arctan2(lm[:, 1] - pose[1], lm[:, 0] - pose[0]) - pose[2]
     beta = true_bearing + rng.uniform(-0.999, 0.999, k) * delta
@@ -66,19 +69,27 @@ def _problem(seed: int, anonymous: bool, with_range: bool):
 
 def _check(c: BearingConstraints, pose: np.ndarray, slack: float) -> int:
     return int(
-        explained(pose, c.landmarks, c.bearings, c.bearing_error, c.candidates, c.ranges, c.range_error, slack)
-        .sum()
+        explained(
+            pose, c.landmarks, c.bearings, c.bearing_error, c.candidates, c.ranges, c.range_error, slack
+        ).sum()
     )
 
 
-CASES = [(seed, anon, rng_) for seed in range(12) for anon in (False, True) for rng_ in (False, True)]
+CASES = [
+    (seed, anon, rng_, False) for seed in range(12) for anon in (False, True) for rng_ in (False, True)
+] + [(seed, anon, False, True) for seed in range(12, 20) for anon in (False, True)]
 
 
-@pytest.mark.parametrize(("seed", "anonymous", "with_range"), CASES)
-def test_truth_covered_and_inside_feasible(seed: int, anonymous: bool, with_range: bool) -> None:
-    c, pose, n_o, domain = _problem(seed, anonymous, with_range)
-    opts = SetOptions(eps=0.25, eps_theta=math.radians(3), outliers=n_o, max_boxes=400_000)
+@pytest.mark.parametrize(("seed", "anonymous", "with_range", "generous"), CASES)
+def test_truth_covered_and_inside_feasible(
+    seed: int, anonymous: bool, with_range: bool, generous: bool
+) -> None:
+    c, pose, n_o, domain = _problem(seed, anonymous, with_range, generous)
+    eps = 0.1 if generous else 0.25
+    opts = SetOptions(eps=eps, eps_theta=math.radians(3), outliers=n_o, max_boxes=400_000)
     pav = pave_bearings(c, domain, opts)
+    if generous:
+        assert pav.inside.any(), "no inside box to check"
     need = len(c) - n_o
     # The truth is feasible by construction, and the checker agrees.
     assert _check(c, pose, slack=1e-9) >= need
@@ -103,7 +114,7 @@ def test_hypothesis_matching_names_the_right_landmarks(seed: int) -> None:
     c, pose, n_o, domain = _problem(seed, anonymous=True, with_range=True)
     k = len(c.landmarks)
     pav = pave_bearings(c, domain, SetOptions(eps=0.1, eps_theta=math.radians(2), outliers=n_o))
-    hyps, labels = find_set_hypotheses(pav, c, n_o)
+    hyps, _ = find_set_hypotheses(pav, c, n_o)
     home = [h for h in hyps if h.x[0] <= pose[0] <= h.x[1] and h.y[0] <= pose[1] <= h.y[1]]
     assert home
     h = min(home, key=lambda h: math.hypot(h.pose[0] - pose[0], h.pose[1] - pose[1]))
