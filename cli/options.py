@@ -429,3 +429,19 @@ DaskAddress = typer.Option(
 Resume = typer.Option(
     False, "--resume", help="Skip the scans already in the output file, and append the others."
 )
+
+# --- bearings: guaranteed sets ----------------------------------------------------------------
+
+Guaranteed = typer.Option(
+    False, "--guaranteed", help="Every pose consistent with the bearings within --bearing-error (a paving)."
+)
+BearingError = option(
+    None,
+    "--bearing-error",
+    parse=bearing_sigma,
+    metavar="ANGLE",
+    help="Bound on each bearing's error, e.g. 2deg (with --guaranteed).",
+)
+Anonymous = typer.Option(
+    False, "--anonymous", help="Unknown association: any landmark may explain a bearing (with --guaranteed)."
+)

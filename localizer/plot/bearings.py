@@ -11,14 +11,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from localizer.bearings.results import BearingSolution
 from localizer.core.map import Map
-from localizer.io.outputs import write_text_atomic
 from localizer.plot.common import TRUTH_COLOR, draw_map, draw_pose, draw_scale_bar, nice_length, svg_text
 
 #: Radius of the 95 % confidence ellipse of a 2-D Gaussian, in standard deviations.
@@ -309,14 +307,3 @@ def bearings_svg(
 ) -> str:
     """:func:`bearings_figure` as deterministic SVG text."""
     return svg_text(bearings_figure(m, solutions, truth, title))
-
-
-def plot_bearings(
-    m: Map,
-    solutions: Sequence[tuple[BearingSolution, np.ndarray, np.ndarray]],
-    path: str | Path,
-    truth: Sequence[float] | None = None,
-    title: str | None = None,
-) -> None:
-    """Write the SVG of :func:`bearings_svg` to ``path`` (atomically)."""
-    write_text_atomic(path, bearings_svg(m, solutions, truth, title))
