@@ -244,6 +244,13 @@ TimeLimit = option(
     metavar="SECONDS",
     help="Stop after S seconds (result flagged incomplete).",
 )
+Jobs = option(
+    None,
+    "--jobs",
+    parse=at_least_one,
+    metavar="N",
+    help="Threads of the compiled core (default: every core); the result does not depend on it.",
+)
 MaxBoxes = option(
     "5000000",
     "--max-boxes",

@@ -65,6 +65,7 @@ def sivia_command(
     scan_time: float | None = options.ScanTime,
     time_limit: float | None = options.TimeLimit,
     max_boxes: int = options.MaxBoxes,
+    jobs: int | None = options.Jobs,
     output_format: str = options.Format,
     output: str = options.Output,
     boxes: str | None = options.Boxes,
@@ -97,6 +98,7 @@ def sivia_command(
         time_limit=time_limit,
         model=model,
         range_max=range_max,
+        jobs=jobs,
     )
     try:
         result = localize_ranges(m, scan, domain, opts, _ProgressPrinter(not state.get("quiet", False)))

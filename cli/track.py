@@ -92,6 +92,7 @@ def track_command(
     scans: ScanSelection | None = options.Scans,
     time_limit: float | None = options.ScanTimeLimit,
     max_cells: int = options.MaxCells,
+    jobs: int | None = options.Jobs,
     summary: str | None = options.Summary,
     plot: str | None = options.Plot,
     output: str = options.Output,
@@ -100,7 +101,9 @@ def track_command(
     """Track the robot through a log: one guaranteed pose set per scan (JSON Lines)."""
     defaults = BeamDefaults(range_error, beam_width, angle_error)
     a, b, c = odometry_error_theta
-    sopt = SiviaOptions(eps=eps, eps_theta=eps_theta, model=model, range_max=range_max, time_limit=time_limit)
+    sopt = SiviaOptions(
+        eps=eps, eps_theta=eps_theta, model=model, range_max=range_max, time_limit=time_limit, jobs=jobs
+    )
     region = None if init is None else InitialRegion(init, init_radius, init_theta_radius)
     topt = TrackOptions(
         sivia=sopt,

@@ -104,6 +104,12 @@ class SiviaOptions:
         (off: plain bisection). Needs ``contract``. ``None``: on from
         :data:`CELLS_FROM_FACETS` (on the shipped examples of 5–38 facets its count cost more
         than it saved: 0.8–0.9× the time).
+    engine
+        ``"auto"``, ``"compiled"`` or ``"numpy"`` (:mod:`localizer.ranges.engine`):
+        the same decisions either way, the compiled core faster.
+    jobs
+        Threads of the compiled core; ``None``: every core this process may use.
+        The paving does not depend on it.
     """
 
     eps: float = 0.02
@@ -122,6 +128,8 @@ class SiviaOptions:
     lazy: bool | None = None
     enum_radius: float = 4.0
     cells: bool | None = None
+    engine: str = "auto"
+    jobs: int | None = None
 
 
 @dataclass(frozen=True)

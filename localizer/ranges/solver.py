@@ -18,7 +18,7 @@ import numpy as np
 from localizer.core.angles import TWO_PI
 from localizer.core.scan import Scan
 from localizer.errors import InputError, OptionError
-from localizer.ranges import cellgrid
+from localizer.ranges import cellgrid, compiled, engine
 from localizer.ranges.batch import beam_table, bisect, root_batch, split_batch, split_cells
 from localizer.ranges.evaluate import build_field, evaluate
 from localizer.ranges.options import Progress, SiviaOptions, uses_cells, uses_field, uses_lazy
@@ -102,6 +102,9 @@ def sivia(
     opt = replace(opt, cells=uses_cells(opt, m))
     field = build_field(facets, opt.enum_radius) if use_field else None
     boxes0 = None if start_boxes is None else np.array(start_boxes, dtype=float).reshape(-1, 6)
+    run = evaluate
+    if engine.resolve_engine(opt.engine) == "compiled":
+        run = compiled.evaluator(bt, table, engine.resolve_jobs(opt.jobs))
     root = root_batch(domain, bt, m, boxes=boxes0, lazy=lazy)
     stack = [root]
     kept_boxes: list[np.ndarray] = []
@@ -118,7 +121,7 @@ def sivia(
             continue
         processed += len(batch.boxes)
         max_depth = max(max_depth, batch.depth)
-        inside, undecided, tested = evaluate(batch, bt, table, n, n_o, opt, field)
+        inside, undecided, tested = run(batch, bt, table, n, n_o, opt, field)
         pair_tests += tested
         small = np.all((batch.boxes[:, 1::2] - batch.boxes[:, 0::2]) <= scale, axis=1)
         final = undecided & small

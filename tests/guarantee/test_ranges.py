@@ -20,6 +20,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from localizer.core.bounds import RangeErrorModel
+from localizer.ranges import engine as engines
 from localizer.ranges.options import SiviaOptions
 from localizer.ranges.solver import sivia
 from localizer.simulate.ranges import simulate_scan, sonar_ring
@@ -29,7 +30,7 @@ from tests.support.randmaps import random_pose, random_room
 SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
-def _problem(seed: int, corrupt: bool, model: str = "sector", generous: bool = False):
+def _problem(seed: int, corrupt: bool, model: str = "sector", generous: bool = False, engine: str = "numpy"):
     """A random localization problem; ``generous`` bounds make inside boxes likely."""
     rng = np.random.default_rng(seed)
     offset = float(rng.choice([0.0, 0.0, 1000.0, -25000.0]))
@@ -77,7 +78,9 @@ def _problem(seed: int, corrupt: bool, model: str = "sector", generous: bool = F
         domain = np.array([x - half, x + half, y - half, y + half, tc - 0.6, tc + 0.4])
     eps, eps_theta = (0.02, math.radians(2)) if generous else (0.05, math.radians(3))
     # The cell grid is on by default only on large maps: force it on these small ones.
-    opts = SiviaOptions(eps=eps, eps_theta=eps_theta, outliers=outliers, model=model, cells=True)
+    opts = SiviaOptions(
+        eps=eps, eps_theta=eps_theta, outliers=outliers, model=model, cells=True, engine=engine
+    )
     return m, pose, scan, domain, opts, rng
 
 
@@ -88,14 +91,26 @@ def _theta_in_domain(t: float, domain: np.ndarray) -> float:
 
 
 MODELS = pytest.mark.parametrize("model", ["sector", "cone"])
+# Both engines: the numpy reference and the compiled core (when built).
+ENGINES = pytest.mark.parametrize(
+    "engine",
+    [
+        "numpy",
+        pytest.param(
+            "compiled",
+            marks=pytest.mark.skipif(not engines.available(), reason="localizer.ranges._kernel is not built"),
+        ),
+    ],
+)
 
 
+@ENGINES
 @MODELS
 @pytest.mark.parametrize("corrupt", [False, True], ids=["clean", "with-outliers"])
 @SETTINGS
 @given(seed=st.integers(0, 2**31 - 1))
-def test_true_pose_is_never_lost(seed: int, corrupt: bool, model: str) -> None:
-    m, pose, scan, domain, opts, _ = _problem(seed, corrupt, model)
+def test_true_pose_is_never_lost(seed: int, corrupt: bool, model: str, engine: str) -> None:
+    m, pose, scan, domain, opts, _ = _problem(seed, corrupt, model, engine=engine)
     checker = Checker(m.facets)
     # The simulated readings are not inconsistent at the true pose (checks the test data).
     assert checker.feasible(np.array(pose), scan, opts.outliers, "loose", model)
@@ -104,11 +119,12 @@ def test_true_pose_is_never_lost(seed: int, corrupt: bool, model: str) -> None:
     assert paving.contains(np.array([pose]))[0], f"true pose {pose} lost (seed {seed})"
 
 
+@ENGINES
 @MODELS
 @SETTINGS
 @given(seed=st.integers(0, 2**31 - 1))
-def test_every_feasible_sample_is_covered(seed: int, model: str) -> None:
-    m, pose, scan, domain, opts, rng = _problem(seed, bool(seed % 2), model)
+def test_every_feasible_sample_is_covered(seed: int, model: str, engine: str) -> None:
+    m, pose, scan, domain, opts, rng = _problem(seed, bool(seed % 2), model, engine=engine)
     checker = Checker(m.facets)
     paving = sivia(m.facets, scan, domain, opts)
     lo, hi = domain[0::2], domain[1::2]
@@ -123,11 +139,13 @@ def test_every_feasible_sample_is_covered(seed: int, model: str) -> None:
             assert not checker.feasible(q, scan, opts.outliers, "strict", model), f"feasible {q} not covered"
 
 
+@ENGINES
 @MODELS
 @SETTINGS
 @given(seed=st.integers(0, 2**31 - 1))
-def test_inside_boxes_are_feasible(seed: int, model: str) -> None:
-    m, _, scan, domain, opts, rng = _problem(seed, bool(seed % 3 == 1), model, generous=seed % 2 == 0)
+def test_inside_boxes_are_feasible(seed: int, model: str, engine: str) -> None:
+    generous = seed % 2 == 0
+    m, _, scan, domain, opts, rng = _problem(seed, bool(seed % 3 == 1), model, generous, engine)
     checker = Checker(m.facets)
     paving = sivia(m.facets, scan, domain, opts)
     inside = paving.boxes[paving.inside]
@@ -142,12 +160,13 @@ def test_inside_boxes_are_feasible(seed: int, model: str) -> None:
             )
 
 
+@ENGINES
 @MODELS
-def test_inside_boxes_exist_on_an_easy_problem(model: str) -> None:
+def test_inside_boxes_exist_on_an_easy_problem(model: str, engine: str) -> None:
     """Guards the soundness test above against passing vacuously."""
     count = 0
     for seed in range(10):
-        m, _, scan, domain, opts, _ = _problem(seed, False, model, generous=True)
+        m, _, scan, domain, opts, _ = _problem(seed, False, model, generous=True, engine=engine)
         count += int(sivia(m.facets, scan, domain, opts).inside.sum())
     assert count > 0
 
@@ -170,6 +189,7 @@ def test_checker_modes_bracket_each_other() -> None:
                 assert loose or not strict
 
 
+@ENGINES
 @MODELS
 @pytest.mark.parametrize(
     "bounds",
@@ -182,10 +202,10 @@ def test_checker_modes_bracket_each_other() -> None:
 )
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 2**31 - 1))
-def test_large_map_machinery_keeps_the_guarantee(seed: int, model: str, bounds: dict) -> None:
+def test_large_map_machinery_keeps_the_guarantee(seed: int, model: str, bounds: dict, engine: str) -> None:
     """The distance field, disc bounds and lazily listed candidates (used on big maps) lose nothing; nor
     does plain bisection without the cell grid (the default on small maps)."""
-    m, pose, scan, domain, opts, rng = _problem(seed, bool(seed % 2), model)
+    m, pose, scan, domain, opts, rng = _problem(seed, bool(seed % 2), model, engine=engine)
     opts = dataclasses.replace(opts, **bounds)
     checker = Checker(m.facets)
     paving = sivia(m.facets, scan, domain, opts)

@@ -1,0 +1,989 @@
+/*
+ * Compiled core of the range engine (localizer.ranges._kernel): the per-triple tests of ranges.evaluate.
+ *
+ * Each function here is a port, operation for operation, of the numpy
+ * reference in interval.py, sector.py and cellgrid.py: the same float
+ * operations in the same order, rounded to nearest, each interval bound then
+ * widened outwards by the same relative step (interval._down / _up), and the
+ * same absolute slacks after libm's sin, cos, atan, acos and asin (1e-14 on
+ * values of magnitude at most pi, 1e-12 on angles: glibc documents errors of
+ * a few ulps at most, about 1e-16 here). Built with -ffp-contract=off so that
+ * no multiply-add is fused, and without fast-math: the results are the
+ * numpy engine's up to libm's last bits.
+ *
+ * A triple (box, beam, facet, kind) is evaluated independently of every
+ * other one, so the loops run over threads (OpenMP) with the GIL released,
+ * and their output does not depend on the number of threads.
+ */
+#define _GNU_SOURCE /* sincos */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#define NPY_NO_DEPRECATED_API NPY_1_7_API_VERSION
+#include <numpy/arrayobject.h>
+
+#include <float.h>
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+/* ---- constants (interval.py, sector.py, cellgrid.py) ---- */
+#define REL 4.440892098500626e-16 /* 2^-51 */
+#define TINY 1e-300
+#define TRIG_SLACK 1e-14
+#define EXTREMUM_SLACK 1e-9
+#define TURN_REL 8.881784197001252e-16 /* 2^-50 */
+#define ETA 1e-9
+#define ANGLE_SLACK 1e-12
+#define GRID 4
+#define INDEX_SLACK 1e-6
+
+static const double PI = 3.141592653589793;
+static const double TWO_PI = 6.283185307179586;
+static double TWO_PI_LO, TWO_PI_HI; /* interval.two_pi(), set at import */
+static uint64_t RANGE_MASKS[3][GRID][GRID];
+
+/* Layout of the per-beam and per-facet tables passed from Python. */
+enum { B_MOUNT_R, B_MOUNT_PHI, B_ALPHA, B_GAMMA, B_RHO_LO, B_RHO_HI, B_FREE_HI, B_COLS };
+enum { F_AX, F_AY, F_BX, F_BY, F_LEN, F_ANGLE, F_COS_LO, F_COS_HI, F_SIN_LO, F_SIN_HI, F_COLS };
+/* Per triple frame, as sector.TripleFrame: lo, hi of each field. */
+enum { T_U, T_V, T_PSI, T_SIN, T_COS, T_THETA, T_TX, T_TY, T_FIELDS };
+
+typedef struct {
+    double lo, hi;
+} iv_t;
+
+/* numpy's minimum / maximum: a NaN in either argument propagates. */
+static inline double npmin(double a, double b) { return (a < b || a != a) ? a : b; }
+static inline double npmax(double a, double b) { return (a > b || a != a) ? a : b; }
+static inline double clip(double a, double lo, double hi) { return npmin(npmax(a, lo), hi); }
+
+static inline double dn(double a) {
+    double step = fabs(a);
+    step *= REL;
+    step += TINY;
+    if (a == INFINITY) return DBL_MAX;
+    return a - step;
+}
+
+static inline double up(double a) {
+    double step = fabs(a);
+    step *= REL;
+    step += TINY;
+    if (a == -INFINITY) return -DBL_MAX;
+    return a + step;
+}
+
+static inline iv_t mk(double lo, double hi) {
+    iv_t r = {lo, hi};
+    return r;
+}
+static inline iv_t pt(double a) { return mk(a, a); }
+static inline iv_t add(iv_t a, iv_t b) { return mk(dn(a.lo + b.lo), up(a.hi + b.hi)); }
+static inline iv_t sub(iv_t a, iv_t b) { return mk(dn(a.lo - b.hi), up(a.hi - b.lo)); }
+static inline iv_t neg(iv_t a) { return mk(-a.hi, -a.lo); }
+static inline double mid(iv_t a) { return 0.5 * (a.lo + a.hi); }
+
+static inline iv_t mul(iv_t a, iv_t b) {
+    double p1 = a.lo * b.lo, p2 = a.lo * b.hi, p3 = a.hi * b.lo, p4 = a.hi * b.hi;
+    double lo = npmin(npmin(p1, p2), npmin(p3, p4));
+    double hi = npmax(npmax(p1, p2), npmax(p3, p4));
+    return mk(dn(lo), up(hi));
+}
+
+static inline iv_t scale(iv_t a, double k) {
+    double p = a.lo * k, q = a.hi * k;
+    return mk(dn(npmin(p, q)), up(npmax(p, q)));
+}
+
+static inline iv_t inter(iv_t a, iv_t b) { return mk(npmax(a.lo, b.lo), npmin(a.hi, b.hi)); }
+
+static inline iv_t sqr(iv_t a) {
+    double lo2 = a.lo * a.lo, hi2 = a.hi * a.hi;
+    int straddles = (a.lo <= 0) && (a.hi >= 0);
+    double lo = straddles ? 0.0 : dn(npmin(lo2, hi2));
+    double hi = up(npmax(lo2, hi2));
+    return mk(npmax(lo, 0.0), hi);
+}
+
+static inline iv_t isqrt(iv_t a) {
+    double lo = sqrt(npmax(a.lo, 0.0));
+    double hi = sqrt(npmax(a.hi, 0.0));
+    return mk(npmax(dn(lo), 0.0), up(hi));
+}
+
+static inline iv_t iatan(iv_t a) { return mk(atan(a.lo) - TRIG_SLACK, atan(a.hi) + TRIG_SLACK); }
+
+static inline iv_t divide_positive(iv_t a, iv_t b) {
+    int pos = b.lo > 0;
+    double sl = pos ? b.lo : 1.0, sh = pos ? b.hi : 1.0;
+    double q0 = a.lo / sl, q1 = a.lo / sh, q2 = a.hi / sl, q3 = a.hi / sh;
+    double lo = npmin(npmin(q0, q1), npmin(q2, q3));
+    double hi = npmax(npmax(q0, q1), npmax(q2, q3));
+    return mk(pos ? dn(lo) : -INFINITY, pos ? up(hi) : INFINITY);
+}
+
+/* Python's / numpy's float modulo: the result has the sign of the divisor. */
+static inline double npmod(double a, double b) {
+    double m = fmod(a, b);
+    if (m != 0 && ((b < 0) != (m < 0))) m += b;
+    return m;
+}
+
+/* npmod(k, 4) for an integer-valued k: k - 4 floor(k / 4) is exact (a power-of-two divisor). */
+static inline double mod4(double k) {
+    double m = k - 4.0 * floor(k * 0.25);
+    return m == 0 ? 0.0 : m;
+}
+
+static inline int contains_shifted(iv_t a, double phase) {
+    double q_lo = (a.lo - phase) / TWO_PI;
+    double q_hi = (a.hi - phase) / TWO_PI;
+    double k_lo = ceil(q_lo - (EXTREMUM_SLACK + TURN_REL * fabs(q_lo)));
+    double k_hi = floor(q_hi + (EXTREMUM_SLACK + TURN_REL * fabs(q_hi)));
+    return k_lo <= k_hi;
+}
+
+static inline int is_full(iv_t a) {
+    return !((a.hi - a.lo) < TWO_PI) || !isfinite(a.lo) || !isfinite(a.hi);
+}
+
+/* interval._trig: sin (is_sin) or cos of any interval. */
+static inline iv_t trig(iv_t a, int is_sin) {
+    double v1 = is_sin ? sin(a.lo) : cos(a.lo), v2 = is_sin ? sin(a.hi) : cos(a.hi);
+    double pmax = is_sin ? 0.5 * PI : 0.0, pmin = is_sin ? -0.5 * PI : PI;
+    double lo = npmin(v1, v2) - TRIG_SLACK, hi = npmax(v1, v2) + TRIG_SLACK;
+    int full = is_full(a);
+    if (full || contains_shifted(a, pmax)) hi = 1.0;
+    if (full || contains_shifted(a, pmin)) lo = -1.0;
+    return mk(clip(lo, -1.0, 1.0), clip(hi, -1.0, 1.0));
+}
+
+/* trig() of the point interval [a, a], cos and sin at once (one sincos call, the same values). */
+static inline void trig_point(double a, iv_t *c, iv_t *s) {
+    double sv, cv;
+    sincos(a, &sv, &cv);
+    iv_t p = pt(a);
+    int full = is_full(p);
+    double lo = cv - TRIG_SLACK, hi = cv + TRIG_SLACK;
+    if (full || contains_shifted(p, 0.0)) hi = 1.0;
+    if (full || contains_shifted(p, PI)) lo = -1.0;
+    *c = mk(clip(lo, -1.0, 1.0), clip(hi, -1.0, 1.0));
+    lo = sv - TRIG_SLACK;
+    hi = sv + TRIG_SLACK;
+    if (full || contains_shifted(p, 0.5 * PI)) hi = 1.0;
+    if (full || contains_shifted(p, -0.5 * PI)) lo = -1.0;
+    *s = mk(clip(lo, -1.0, 1.0), clip(hi, -1.0, 1.0));
+}
+
+/* interval.cos_sin: both enclosures from the multiples of pi/2 inside the interval. */
+static inline void cos_sin(iv_t a, iv_t *c, iv_t *s) {
+    int full = is_full(a);
+    double quarter = 0.5 * PI;
+    double q_lo = a.lo / quarter, q_hi = a.hi / quarter;
+    double k_lo = ceil(q_lo - (EXTREMUM_SLACK + TURN_REL * fabs(q_lo)));
+    double k_hi = floor(q_hi + (EXTREMUM_SLACK + TURN_REL * fabs(q_hi)));
+    double count = full ? 4.0 : clip(k_hi - k_lo + 1, 0.0, 4.0);
+    double first = full ? 0.0 : mod4(k_lo);
+#define HAS(phase) (mod4((phase) - first) < count)
+    int c_top = HAS(0.0), s_top = HAS(1.0), c_bot = HAS(2.0), s_bot = HAS(3.0);
+#undef HAS
+    /* The end values only matter where an extremum does not decide the bound. */
+    double c1 = 0, c2 = 0, s1 = 0, s2 = 0;
+    if (!(c_top && c_bot) || !(s_top && s_bot)) {
+        sincos(a.lo, &s1, &c1);
+        sincos(a.hi, &s2, &c2);
+    }
+    double lo, hi;
+    lo = c_bot ? -1.0 : npmin(c1, c2) - TRIG_SLACK;
+    hi = c_top ? 1.0 : npmax(c1, c2) + TRIG_SLACK;
+    *c = mk(clip(lo, -1.0, 1.0), clip(hi, -1.0, 1.0));
+    lo = s_bot ? -1.0 : npmin(s1, s2) - TRIG_SLACK;
+    hi = s_top ? 1.0 : npmax(s1, s2) + TRIG_SLACK;
+    *s = mk(clip(lo, -1.0, 1.0), clip(hi, -1.0, 1.0));
+}
+
+static inline iv_t reduce_angle(iv_t a) {
+    double k = nearbyint((mid(a) - 0.0) / TWO_PI);
+    return sub(a, mul(pt(k), mk(TWO_PI_LO, TWO_PI_HI)));
+}
+
+/* ---- sector.py ---- */
+
+typedef struct {
+    iv_t f[T_FIELDS];
+} frame_t;
+
+/* sector.mount_offset for one triple; 0 when the sensor sits at the robot's origin. */
+static inline int mount_offset(iv_t theta, const double *beam, iv_t *ox, iv_t *oy) {
+    double r = beam[B_MOUNT_R];
+    if (r == 0.0) return 0;
+    iv_t cw, sw;
+    cos_sin(add(theta, pt(beam[B_MOUNT_PHI])), &cw, &sw);
+    *ox = scale(cw, r);
+    *oy = scale(sw, r);
+    return 1;
+}
+
+static inline void triple_frame(const double *box, const double *beam, const double *fac, frame_t *fr) {
+    iv_t x = mk(box[0], box[1]), y = mk(box[2], box[3]), theta = mk(box[4], box[5]);
+    iv_t ct = mk(fac[F_COS_LO], fac[F_COS_HI]), st = mk(fac[F_SIN_LO], fac[F_SIN_HI]);
+    iv_t tx = x, ty = y, ox, oy;
+    if (mount_offset(theta, beam, &ox, &oy)) {
+        tx = add(x, ox);
+        ty = add(y, oy);
+    }
+    iv_t dx = sub(tx, pt(fac[F_AX])), dy = sub(ty, pt(fac[F_AY]));
+    iv_t u = add(mul(dx, ct), mul(dy, st));
+    iv_t v = sub(mul(dy, ct), mul(dx, st));
+    fr->f[T_U] = u;
+    fr->f[T_V] = v;
+    fr->f[T_THETA] = theta;
+    fr->f[T_TX] = tx;
+    fr->f[T_TY] = ty;
+}
+
+/* The beam directions of the frame: apart from the rest, since a facet seen from behind needs none. */
+static inline void frame_directions(const double *beam, const double *fac, frame_t *fr) {
+    double g = beam[B_GAMMA];
+    iv_t psi = add(sub(add(fr->f[T_THETA], pt(beam[B_ALPHA])), pt(fac[F_ANGLE])), mk(-g, g));
+    fr->f[T_PSI] = psi;
+    cos_sin(psi, &fr->f[T_COS], &fr->f[T_SIN]);
+}
+
+/* sector.never_radius for one triple: 1 when no pose's sector meets the facet; radii in *rho_c. */
+static inline int never_radius(const frame_t *fr, iv_t rho, double length, int two, iv_t *rho_c) {
+    iv_t v = fr->f[T_V], s = fr->f[T_SIN];
+    int out = !two && (v.hi < -ETA);
+    if (two && v.hi < 0) {
+        v = mk(-v.hi, -v.lo);
+        s = mk(-s.hi, -s.lo);
+    }
+    iv_t on_line = add(v, mul(rho, s));
+    out |= (on_line.lo > ETA) || (on_line.hi < -ETA);
+    double s1 = npmax(-s.hi, 0.0), s2 = -s.lo;
+    double v_lo = npmax(v.lo, 0.0) - ETA, v_hi = v.hi + ETA;
+    double hit_lo = s2 > 0 ? nextafter(npmax(v_lo, 0.0) / s2, -INFINITY) : 0.0;
+    double hit_hi = s1 > 0 ? nextafter(v_hi / s1, INFINITY) : INFINITY;
+    hit_lo = isfinite(hit_lo) ? npmax(hit_lo, 0.0) : 0.0;
+    int usable = two ? (v.lo >= -ETA) : (v.hi >= -ETA);
+    iv_t rc = usable ? mk(npmax(rho.lo, hit_lo), npmin(rho.hi, hit_hi)) : rho;
+    out |= usable && (rc.lo > rc.hi);
+    rc.lo = npmin(rc.lo, rc.hi);
+    iv_t absc = add(fr->f[T_U], mul(rc, fr->f[T_COS]));
+    out |= (absc.hi < -ETA) || (absc.lo > length + ETA);
+    *rho_c = rc;
+    return out;
+}
+
+/* sector.witness_points for one triple: the shared part (mid pose in the facet's frame). */
+typedef struct {
+    double u0, v0, tm;
+} wit_t;
+
+static inline wit_t witness_base(const double *box, const double *beam, const double *fac) {
+    double xm = 0.5 * (box[0] + box[1]), ym = 0.5 * (box[2] + box[3]), tm = 0.5 * (box[4] + box[5]);
+    double r = beam[B_MOUNT_R], phm = beam[B_MOUNT_PHI];
+    double tx = xm + r * cos(tm + phm);
+    double ty = ym + r * sin(tm + phm);
+    double at = fac[F_ANGLE];
+    double ca = cos(at), sa = sin(at);
+    double dx = tx - fac[F_AX], dy = ty - fac[F_AY];
+    wit_t w = {dx * ca + dy * sa, dy * ca - dx * sa, tm};
+    return w;
+}
+
+/* Witness k (0: central beam, 1 and 3: the line at mid range, 2 and 4: half-way beams), in [0, 1]. */
+static inline double witness_point(const wit_t *W, const double *beam, const double *fac, iv_t rho, int k) {
+    double length = fac[F_LEN], w;
+    if (k == 1 || k == 3) {
+        double d = mid(rho);
+        double half_chord = sqrt(d * d - W->v0 * W->v0);
+        w = (W->u0 + (k == 1 ? -half_chord : half_chord)) / length;
+    } else {
+        double frac = k == 0 ? 0.0 : (k == 2 ? -0.5 : 0.5);
+        double psi = W->tm + beam[B_ALPHA] - fac[F_ANGLE] + frac * beam[B_GAMMA];
+        double sp, cp;
+        sincos(psi, &sp, &cp);
+        double hit = sp < -1e-12 ? -W->v0 / sp : NAN;
+        w = (W->u0 + hit * cp) / length;
+    }
+    return isfinite(w) ? clip(w, 0.0, 1.0) : 0.5;
+}
+
+/* sector.always for one triple: 1 when a witness lies in every pose's sector.
+ * The witnesses are tried in the numpy engine's order and each is computed only
+ * when the ones before it failed; within one, the cheap distance test comes
+ * before the bearing (the result is the same conjunction). */
+static inline int always(const frame_t *fr, const double *box, const double *beam, const double *fac, iv_t rho,
+                         int two) {
+    if (!(two || fr->f[T_V].lo >= ETA)) return 0;
+    iv_t alpha = pt(beam[B_ALPHA]);
+    double gamma = beam[B_GAMMA];
+    iv_t rho_in = mk(rho.lo + 2 * ETA, rho.hi - 2 * ETA);
+    double ax = fac[F_AX], ay = fac[F_AY];
+    double ddx = fac[F_BX] - fac[F_AX], ddy = fac[F_BY] - fac[F_AY];
+    iv_t tx = fr->f[T_TX], ty = fr->f[T_TY];
+    double tmx = mid(tx), tmy = mid(ty);
+    wit_t W = witness_base(box, beam, fac);
+    for (int k = 0; k < 5; k++) {
+        double s = witness_point(&W, beam, fac, rho, k);
+        double px = ax + s * ddx, py = ay + s * ddy;
+        iv_t dx = sub(pt(px), tx), dy = sub(pt(py), ty);
+        iv_t dist = isqrt(add(sqr(dx), sqr(dy)));
+        if (!((dist.lo >= rho_in.lo) && (dist.hi <= rho_in.hi))) continue;
+        double ang_slack = 2 * ETA / npmax(dist.lo, ETA);
+        double phi0 = atan2(py - tmy, px - tmx);
+        iv_t c0, s0;
+        trig_point(phi0, &c0, &s0);
+        iv_t along = add(mul(dx, c0), mul(dy, s0));
+        if (!(along.lo > 0)) continue;
+        iv_t across = sub(mul(dy, c0), mul(dx, s0));
+        iv_t offset = iatan(divide_positive(across, along));
+        iv_t rel = reduce_angle(sub(sub(add(pt(phi0), offset), fr->f[T_THETA]), alpha));
+        if ((rel.lo >= -gamma + ang_slack) && (rel.hi <= gamma - ang_slack)) return 1;
+    }
+    return 0;
+}
+
+/* sector.ray_directions for one triple (possibly empty: lo > hi). */
+static inline iv_t ray_directions(const frame_t *fr, double length, iv_t rho) {
+    iv_t u = fr->f[T_U], v = fr->f[T_V];
+    iv_t reach = sub(mk(-ETA, length + ETA), u);
+    iv_t c = divide_positive(reach, rho);
+    int empty = (c.lo > 1.0) || (c.hi < -1.0);
+    int whole = rho.lo < 1e-6;
+    double eps = 4 * ETA / (whole ? 1.0 : rho.lo) + ANGLE_SLACK;
+    double p_lo = -acos(clip(c.lo, -1.0, 1.0)) - eps;
+    double p_hi = -acos(clip(c.hi, -1.0, 1.0)) + eps;
+    double m = rho.hi > 0 ? npmax(v.lo, 0.0) / rho.hi : 0.0;
+    m = clip(m * (1 - TURN_REL), 0.0, 1.0);
+    double a = asin(m) - ANGLE_SLACK;
+    p_lo = npmax(p_lo, -PI + a - eps);
+    p_hi = npmin(p_hi, -a + eps);
+    empty |= p_lo > p_hi;
+    iv_t psi = fr->f[T_PSI];
+    double k_lo = ceil((psi.lo - p_hi) / TWO_PI - 1e-9);
+    double k_hi = floor((psi.hi - p_lo) / TWO_PI + 1e-9);
+    empty |= k_lo > k_hi;
+    double h_lo = npmax(psi.lo, p_lo + k_lo * TWO_PI - ANGLE_SLACK);
+    double h_hi = npmin(psi.hi, p_hi + k_hi * TWO_PI + ANGLE_SLACK);
+    empty |= h_lo > h_hi;
+    if (whole) return psi;
+    return empty ? mk(INFINITY, -INFINITY) : mk(h_lo, h_hi);
+}
+
+/* sector.contract_theta from the ray directions. */
+static inline iv_t contract_theta(const frame_t *fr, const double *beam, const double *fac, iv_t h) {
+    int empty = h.lo > h.hi;
+    double g = beam[B_GAMMA];
+    iv_t shift = sub(pt(fac[F_ANGLE]), pt(beam[B_ALPHA]));
+    iv_t theta = add(add(empty ? mk(0.0, 0.0) : h, shift), mk(-g, g));
+    theta = inter(theta, fr->f[T_THETA]);
+    return empty ? mk(INFINITY, -INFINITY) : theta;
+}
+
+/* sector.contract_xy, with the frame's directions already narrowed to the rays. */
+static inline void contract_xy(const frame_t *fr, const double *beam, const double *fac, iv_t rho, iv_t *x,
+                               iv_t *y) {
+    iv_t eta = mk(-ETA, ETA);
+    iv_t v_need = inter(mul(rho, neg(fr->f[T_SIN])), mk(0.0, INFINITY));
+    iv_t v_new = inter(fr->f[T_V], add(v_need, eta));
+    iv_t u_need = sub(mk(0.0, fac[F_LEN]), mul(rho, fr->f[T_COS]));
+    iv_t u_new = inter(fr->f[T_U], add(u_need, eta));
+    int empty = (v_new.lo > v_new.hi) || (u_new.lo > u_new.hi);
+    if (empty) {
+        *x = *y = mk(INFINITY, -INFINITY);
+        return;
+    }
+    iv_t ct = mk(fac[F_COS_LO], fac[F_COS_HI]), st = mk(fac[F_SIN_LO], fac[F_SIN_HI]);
+    iv_t tx = add(sub(mul(u_new, ct), mul(v_new, st)), pt(fac[F_AX]));
+    iv_t ty = add(add(mul(u_new, st), mul(v_new, ct)), pt(fac[F_AY]));
+    tx = inter(tx, fr->f[T_TX]);
+    ty = inter(ty, fr->f[T_TY]);
+    iv_t ox, oy;
+    if (mount_offset(fr->f[T_THETA], beam, &ox, &oy)) {
+        tx = sub(tx, ox);
+        ty = sub(ty, oy);
+    }
+    *x = tx;
+    *y = ty;
+}
+
+/* ---- one triple, end to end ---- */
+
+typedef struct {
+    /* inputs */
+    const double *boxes;
+    const int64_t *b, *i, *j;
+    const int8_t *k;
+    const double *beams, *facets;
+    int inside_test, contract;
+    /* outputs */
+    uint8_t *out, *proven;
+    double *enc;    /* (K, 6): x, y, theta enclosures */
+    double *detail; /* optional (K, 2 T_FIELDS + 4): frame, rho_c, rays */
+} job_t;
+
+static void eval_one(const job_t *J, npy_intp t) {
+    const double *box = J->boxes + 6 * J->b[t];
+    const double *beam = J->beams + B_COLS * J->i[t];
+    const double *fac = J->facets + F_COLS * J->j[t];
+    int two = J->k[t] == 1;
+    double *enc = J->enc + 6 * t;
+    frame_t fr;
+    triple_frame(box, beam, fac, &fr);
+    for (int d = 0; d < 3; d++) {
+        enc[2 * d] = INFINITY;
+        enc[2 * d + 1] = -INFINITY;
+    }
+    /* never_radius's first test: an echo facet seen wholly from behind. */
+    if (!two && fr.f[T_V].hi < -ETA && !J->detail) {
+        J->out[t] = 1;
+        J->proven[t] = 0;
+        return;
+    }
+    frame_directions(beam, fac, &fr);
+    iv_t rho = two ? mk(0.0, beam[B_FREE_HI]) : mk(beam[B_RHO_LO], beam[B_RHO_HI]);
+    iv_t rho_c;
+    int out = never_radius(&fr, rho, fac[F_LEN], two, &rho_c);
+    int proven = 0;
+    iv_t rays = mk(NAN, NAN);
+    if (!out && J->inside_test && (box[5] - box[4]) < 2 * beam[B_GAMMA]) {
+        /* A blocking witness must lie strictly nearer than the free radius. */
+        iv_t prho = two ? mk(2e-9, rho.hi) : rho;
+        proven = always(&fr, box, beam, fac, prho, two);
+    }
+    if (!out && J->contract && !two) {
+        rays = ray_directions(&fr, fac[F_LEN], rho_c);
+        iv_t ct = contract_theta(&fr, beam, fac, rays);
+        frame_t sub_fr = fr;
+        if (rays.lo <= rays.hi) sub_fr.f[T_PSI] = rays;
+        cos_sin(sub_fr.f[T_PSI], &sub_fr.f[T_COS], &sub_fr.f[T_SIN]);
+        iv_t cx, cy;
+        contract_xy(&sub_fr, beam, fac, rho_c, &cx, &cy);
+        enc[0] = cx.lo;
+        enc[1] = cx.hi;
+        enc[2] = cy.lo;
+        enc[3] = cy.hi;
+        enc[4] = ct.lo;
+        enc[5] = ct.hi;
+    }
+    J->out[t] = (uint8_t)out;
+    J->proven[t] = (uint8_t)proven;
+    if (J->detail) {
+        double *d = J->detail + (2 * T_FIELDS + 4) * t;
+        for (int f = 0; f < T_FIELDS; f++) {
+            d[2 * f] = fr.f[f].lo;
+            d[2 * f + 1] = fr.f[f].hi;
+        }
+        d[2 * T_FIELDS] = rho_c.lo;
+        d[2 * T_FIELDS + 1] = rho_c.hi;
+        d[2 * T_FIELDS + 2] = rays.lo;
+        d[2 * T_FIELDS + 3] = rays.hi;
+    }
+}
+
+/* cellgrid.triple_cells for one triple. */
+static inline uint64_t triple_cells(const double *box, const double *enc) {
+    uint64_t mask = ~(uint64_t)0;
+    for (int d = 0; d < 3; d++) {
+        double lo = box[2 * d], w = box[2 * d + 1] - lo;
+        int ok = w > 0;
+        double safe = ok ? w : 1.0;
+        double clo = enc[2 * d], chi = enc[2 * d + 1];
+        double a0 = floor((clo - lo) / safe * GRID - INDEX_SLACK);
+        double a1 = floor((chi - lo) / safe * GRID + INDEX_SLACK);
+        int i0 = (ok && isfinite(a0)) ? (int)clip(a0, 0, GRID - 1) : 0;
+        int i1 = (ok && isfinite(a1)) ? (int)clip(a1, 0, GRID - 1) : GRID - 1;
+        if (!(clo <= chi)) return 0;
+        mask &= RANGE_MASKS[d][i0][i1 > i0 ? i1 : i0];
+    }
+    return mask;
+}
+
+/* distfield.point_segment_distance for one point and facet (ax, ay, bx, by). */
+static inline double seg_dist(double px, double py, const double *f) {
+    double ax = f[0], ay = f[1], dx = f[2] - ax, dy = f[3] - ay;
+    double ll = dx * dx + dy * dy;
+    double t = clip(((px - ax) * dx + (py - ay) * dy) / (ll > 0 ? ll : 1.0), 0.0, 1.0);
+    return hypot(px - (ax + t * dx), py - (ay + t * dy));
+}
+
+static int cmp_i64(const void *a, const void *b) {
+    int64_t x = *(const int64_t *)a, y = *(const int64_t *)b;
+    return (x > y) - (x < y);
+}
+
+/* ---- Python bindings ---- */
+
+static PyArrayObject *as_array(PyObject *o, int type, int ndim, npy_intp cols, const char *name) {
+    PyArrayObject *a = (PyArrayObject *)PyArray_FROMANY(o, type, ndim, ndim, NPY_ARRAY_IN_ARRAY);
+    if (a == NULL) return NULL;
+    if (ndim == 2 && PyArray_DIM(a, 1) != cols) {
+        PyErr_Format(PyExc_ValueError, "%s must have %zd columns", name, (Py_ssize_t)cols);
+        Py_DECREF(a);
+        return NULL;
+    }
+    return a;
+}
+
+static int check_index(PyArrayObject *idx, npy_intp bound, npy_intp n, const char *name) {
+    if (PyArray_DIM(idx, 0) != n) {
+        PyErr_Format(PyExc_ValueError, "%s must have one entry per triple", name);
+        return 0;
+    }
+    const int64_t *p = (const int64_t *)PyArray_DATA(idx);
+    for (npy_intp t = 0; t < n; t++) {
+        if (p[t] < 0 || p[t] >= bound) {
+            PyErr_Format(PyExc_IndexError, "%s[%zd] = %lld is out of range", name, (Py_ssize_t)t,
+                         (long long)p[t]);
+            return 0;
+        }
+    }
+    return 1;
+}
+
+static void set_threads(int jobs) {
+#ifdef _OPENMP
+    if (jobs > 0) omp_set_num_threads(jobs);
+#else
+    (void)jobs;
+#endif
+}
+
+static PyObject *py_evaluate(PyObject *self, PyObject *args, PyObject *kw) {
+    static char *names[] = {"boxes", "b",       "i",    "j",      "k", "beams", "facets", "inside_test",
+                            "contract", "jobs", "detail", NULL};
+    PyObject *o_boxes, *o_b, *o_i, *o_j, *o_k, *o_beams, *o_facets;
+    int inside_test = 1, contract = 1, jobs = 0, want_detail = 0;
+    if (!PyArg_ParseTupleAndKeywords(args, kw, "OOOOOOO|ppip", names, &o_boxes, &o_b, &o_i, &o_j, &o_k,
+                                     &o_beams, &o_facets, &inside_test, &contract, &jobs, &want_detail))
+        return NULL;
+    PyArrayObject *boxes = NULL, *b = NULL, *i = NULL, *j = NULL, *k = NULL, *beams = NULL, *facets = NULL;
+    PyArrayObject *out = NULL, *proven = NULL, *enc = NULL, *detail = NULL;
+    PyObject *result = NULL;
+    if (!(boxes = as_array(o_boxes, NPY_DOUBLE, 2, 6, "boxes"))) goto done;
+    if (!(b = as_array(o_b, NPY_INT64, 1, 0, "b"))) goto done;
+    if (!(i = as_array(o_i, NPY_INT64, 1, 0, "i"))) goto done;
+    if (!(j = as_array(o_j, NPY_INT64, 1, 0, "j"))) goto done;
+    if (!(k = as_array(o_k, NPY_INT8, 1, 0, "k"))) goto done;
+    if (!(beams = as_array(o_beams, NPY_DOUBLE, 2, B_COLS, "beams"))) goto done;
+    if (!(facets = as_array(o_facets, NPY_DOUBLE, 2, F_COLS, "facets"))) goto done;
+    npy_intp n = PyArray_DIM(b, 0);
+    if (!check_index(b, PyArray_DIM(boxes, 0), n, "b") || !check_index(i, PyArray_DIM(beams, 0), n, "i") ||
+        !check_index(j, PyArray_DIM(facets, 0), n, "j"))
+        goto done;
+    if (PyArray_DIM(k, 0) != n) {
+        PyErr_SetString(PyExc_ValueError, "k must have one entry per triple");
+        goto done;
+    }
+    npy_intp dims2[2] = {n, 6};
+    out = (PyArrayObject *)PyArray_SimpleNew(1, &n, NPY_BOOL);
+    proven = (PyArrayObject *)PyArray_SimpleNew(1, &n, NPY_BOOL);
+    enc = (PyArrayObject *)PyArray_SimpleNew(2, dims2, NPY_DOUBLE);
+    if (!out || !proven || !enc) goto done;
+    if (want_detail) {
+        npy_intp dd[2] = {n, 2 * T_FIELDS + 4};
+        if (!(detail = (PyArrayObject *)PyArray_SimpleNew(2, dd, NPY_DOUBLE))) goto done;
+    }
+    job_t J = {(const double *)PyArray_DATA(boxes),
+               (const int64_t *)PyArray_DATA(b),
+               (const int64_t *)PyArray_DATA(i),
+               (const int64_t *)PyArray_DATA(j),
+               (const int8_t *)PyArray_DATA(k),
+               (const double *)PyArray_DATA(beams),
+               (const double *)PyArray_DATA(facets),
+               inside_test,
+               contract,
+               (uint8_t *)PyArray_DATA(out),
+               (uint8_t *)PyArray_DATA(proven),
+               (double *)PyArray_DATA(enc),
+               detail ? (double *)PyArray_DATA(detail) : NULL};
+    Py_BEGIN_ALLOW_THREADS;
+    set_threads(jobs);
+#pragma omp parallel for schedule(static, 256) if (n > 2048)
+    for (npy_intp t = 0; t < n; t++) eval_one(&J, t);
+    Py_END_ALLOW_THREADS;
+    if (detail)
+        result = Py_BuildValue("OOOO", out, proven, enc, detail);
+    else
+        result = Py_BuildValue("OOO", out, proven, enc);
+done:
+    Py_XDECREF(boxes);
+    Py_XDECREF(b);
+    Py_XDECREF(i);
+    Py_XDECREF(j);
+    Py_XDECREF(k);
+    Py_XDECREF(beams);
+    Py_XDECREF(facets);
+    Py_XDECREF(out);
+    Py_XDECREF(proven);
+    Py_XDECREF(enc);
+    Py_XDECREF(detail);
+    return result;
+}
+
+static PyObject *py_triple_cells(PyObject *self, PyObject *args, PyObject *kw) {
+    static char *names[] = {"boxes", "b", "enc", "jobs", NULL};
+    PyObject *o_boxes, *o_b, *o_enc;
+    int jobs = 0;
+    if (!PyArg_ParseTupleAndKeywords(args, kw, "OOO|i", names, &o_boxes, &o_b, &o_enc, &jobs)) return NULL;
+    PyArrayObject *boxes = NULL, *b = NULL, *enc = NULL, *mask = NULL;
+    PyObject *result = NULL;
+    if (!(boxes = as_array(o_boxes, NPY_DOUBLE, 2, 6, "boxes"))) goto done;
+    if (!(b = as_array(o_b, NPY_INT64, 1, 0, "b"))) goto done;
+    if (!(enc = as_array(o_enc, NPY_DOUBLE, 2, 6, "enc"))) goto done;
+    npy_intp n = PyArray_DIM(b, 0);
+    if (!check_index(b, PyArray_DIM(boxes, 0), n, "b")) goto done;
+    if (PyArray_DIM(enc, 0) != n) {
+        PyErr_SetString(PyExc_ValueError, "enc must have one row per triple");
+        goto done;
+    }
+    if (!(mask = (PyArrayObject *)PyArray_SimpleNew(1, &n, NPY_UINT64))) goto done;
+    const double *pb = (const double *)PyArray_DATA(boxes), *pe = (const double *)PyArray_DATA(enc);
+    const int64_t *ib = (const int64_t *)PyArray_DATA(b);
+    uint64_t *pm = (uint64_t *)PyArray_DATA(mask);
+    Py_BEGIN_ALLOW_THREADS;
+    set_threads(jobs);
+#pragma omp parallel for schedule(static, 1024) if (n > 8192)
+    for (npy_intp t = 0; t < n; t++) pm[t] = triple_cells(pb + 6 * ib[t], pe + 6 * t);
+    Py_END_ALLOW_THREADS;
+    result = (PyObject *)mask;
+    Py_INCREF(result);
+done:
+    Py_XDECREF(boxes);
+    Py_XDECREF(b);
+    Py_XDECREF(enc);
+    Py_XDECREF(mask);
+    return result;
+}
+
+static PyObject *py_cos_sin(PyObject *self, PyObject *args) {
+    PyObject *o_lo, *o_hi;
+    if (!PyArg_ParseTuple(args, "OO", &o_lo, &o_hi)) return NULL;
+    PyArrayObject *lo = as_array(o_lo, NPY_DOUBLE, 1, 0, "lo"), *hi = NULL, *res = NULL;
+    PyObject *result = NULL;
+    if (!lo || !(hi = as_array(o_hi, NPY_DOUBLE, 1, 0, "hi"))) goto done;
+    npy_intp n = PyArray_DIM(lo, 0);
+    if (PyArray_DIM(hi, 0) != n) {
+        PyErr_SetString(PyExc_ValueError, "lo and hi must have the same length");
+        goto done;
+    }
+    npy_intp dims[2] = {n, 4};
+    if (!(res = (PyArrayObject *)PyArray_SimpleNew(2, dims, NPY_DOUBLE))) goto done;
+    const double *pl = (const double *)PyArray_DATA(lo), *ph = (const double *)PyArray_DATA(hi);
+    double *pr = (double *)PyArray_DATA(res);
+    for (npy_intp t = 0; t < n; t++) {
+        iv_t c, s;
+        cos_sin(mk(pl[t], ph[t]), &c, &s);
+        pr[4 * t] = c.lo;
+        pr[4 * t + 1] = c.hi;
+        pr[4 * t + 2] = s.lo;
+        pr[4 * t + 3] = s.hi;
+    }
+    result = (PyObject *)res;
+    Py_INCREF(result);
+done:
+    Py_XDECREF(lo);
+    Py_XDECREF(hi);
+    Py_XDECREF(res);
+    return result;
+}
+
+static PyObject *py_disc_keep(PyObject *self, PyObject *args, PyObject *kw) {
+    static char *names[] = {"pos", "cx", "cy", "r", "segments", "j", "jobs", NULL};
+    PyObject *o_pos, *o_cx, *o_cy, *o_r, *o_f, *o_j;
+    int jobs = 0;
+    if (!PyArg_ParseTupleAndKeywords(args, kw, "OOOOOO|i", names, &o_pos, &o_cx, &o_cy, &o_r, &o_f, &o_j, &jobs))
+        return NULL;
+    PyArrayObject *pos = NULL, *cx = NULL, *cy = NULL, *r = NULL, *f = NULL, *j = NULL, *keep = NULL;
+    PyObject *result = NULL;
+    if (!(pos = as_array(o_pos, NPY_INT64, 1, 0, "pos")) || !(cx = as_array(o_cx, NPY_DOUBLE, 1, 0, "cx")) ||
+        !(cy = as_array(o_cy, NPY_DOUBLE, 1, 0, "cy")) || !(r = as_array(o_r, NPY_DOUBLE, 1, 0, "r")) ||
+        !(f = as_array(o_f, NPY_DOUBLE, 2, 4, "segments")) || !(j = as_array(o_j, NPY_INT64, 1, 0, "j")))
+        goto done;
+    npy_intp n = PyArray_DIM(pos, 0), np_ = PyArray_DIM(cx, 0);
+    if (PyArray_DIM(cy, 0) != np_ || PyArray_DIM(r, 0) != np_) {
+        PyErr_SetString(PyExc_ValueError, "cx, cy and r must have the same length");
+        goto done;
+    }
+    if (!check_index(j, PyArray_DIM(f, 0), n, "j")) goto done;
+    const int64_t *pp = (const int64_t *)PyArray_DATA(pos), *pj = (const int64_t *)PyArray_DATA(j);
+    for (npy_intp t = 0; t < n; t++)
+        if (pp[t] >= np_) {
+            PyErr_SetString(PyExc_IndexError, "pos out of range");
+            goto done;
+        }
+    if (!(keep = (PyArrayObject *)PyArray_SimpleNew(1, &n, NPY_BOOL))) goto done;
+    const double *px = (const double *)PyArray_DATA(cx), *py = (const double *)PyArray_DATA(cy);
+    const double *pr = (const double *)PyArray_DATA(r), *pf = (const double *)PyArray_DATA(f);
+    uint8_t *pk = (uint8_t *)PyArray_DATA(keep);
+    Py_BEGIN_ALLOW_THREADS;
+    set_threads(jobs);
+#pragma omp parallel for schedule(static, 1024) if (n > 16384)
+    for (npy_intp t = 0; t < n; t++) {
+        int64_t q = pp[t];
+        pk[t] = q >= 0 && seg_dist(px[q], py[q], pf + 4 * pj[t]) <= pr[q] * (1 + 1e-12) + 1e-9;
+    }
+    Py_END_ALLOW_THREADS;
+    result = (PyObject *)keep;
+    Py_INCREF(result);
+done:
+    Py_XDECREF(pos);
+    Py_XDECREF(cx);
+    Py_XDECREF(cy);
+    Py_XDECREF(r);
+    Py_XDECREF(f);
+    Py_XDECREF(j);
+    Py_XDECREF(keep);
+    return result;
+}
+
+/* distfield.FacetGrid.near: (query, facet) pairs within radius, sorted by query then facet. */
+static PyObject *py_grid_near(PyObject *self, PyObject *args) {
+    PyObject *o_cx, *o_cy, *o_r, *o_start, *o_items, *o_f;
+    double x0, y0, cell;
+    long long nx, ny;
+    if (!PyArg_ParseTuple(args, "OOOdddLLOOO", &o_cx, &o_cy, &o_r, &x0, &y0, &cell, &nx, &ny, &o_start, &o_items,
+                          &o_f))
+        return NULL;
+    PyArrayObject *cx = NULL, *cy = NULL, *r = NULL, *st = NULL, *it = NULL, *f = NULL, *oq = NULL, *of = NULL;
+    PyObject *result = NULL;
+    int64_t *buf = NULL, *cand = NULL;
+    if (!(cx = as_array(o_cx, NPY_DOUBLE, 1, 0, "cx")) || !(cy = as_array(o_cy, NPY_DOUBLE, 1, 0, "cy")) ||
+        !(r = as_array(o_r, NPY_DOUBLE, 1, 0, "radius")) || !(st = as_array(o_start, NPY_INT64, 1, 0, "start")) ||
+        !(it = as_array(o_items, NPY_INT64, 1, 0, "items")) || !(f = as_array(o_f, NPY_DOUBLE, 2, 4, "facets")))
+        goto done;
+    npy_intp k = PyArray_DIM(cx, 0), m = PyArray_DIM(f, 0), n_items = PyArray_DIM(it, 0);
+    if (PyArray_DIM(cy, 0) != k || PyArray_DIM(r, 0) != k || PyArray_DIM(st, 0) != nx * ny + 1) {
+        PyErr_SetString(PyExc_ValueError, "inconsistent grid arrays");
+        goto done;
+    }
+    const double *px = (const double *)PyArray_DATA(cx), *py = (const double *)PyArray_DATA(cy);
+    const double *pr = (const double *)PyArray_DATA(r), *pf = (const double *)PyArray_DATA(f);
+    const int64_t *ps = (const int64_t *)PyArray_DATA(st), *pi = (const int64_t *)PyArray_DATA(it);
+    for (npy_intp t = 0; t < n_items; t++)
+        if (pi[t] < 0 || pi[t] >= m) {
+            PyErr_SetString(PyExc_IndexError, "grid item out of range");
+            goto done;
+        }
+    npy_intp cap = 1024, used = 0, ccap = 256;
+    buf = (int64_t *)malloc(2 * cap * sizeof(int64_t));
+    cand = (int64_t *)malloc(ccap * sizeof(int64_t));
+    if (!buf || !cand) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    for (npy_intp q = 0; q < k; q++) {
+        double fx = floor((px[q] - x0) / cell), fy = floor((py[q] - y0) / cell);
+        if (!isfinite(fx) || !isfinite(fy)) continue;
+        int64_t ix = (int64_t)fx, iy = (int64_t)fy;
+        npy_intp nc = 0;
+        for (int dx = -1; dx <= 1; dx++)
+            for (int dy = -1; dy <= 1; dy++) {
+                int64_t jx = ix + dx, jy = iy + dy;
+                if (jx < 0 || jx >= nx || jy < 0 || jy >= ny) continue;
+                int64_t cid = jy * nx + jx;
+                for (int64_t e = ps[cid]; e < ps[cid + 1]; e++) {
+                    int64_t fid = pi[e];
+                    if (!(seg_dist(px[q], py[q], pf + 4 * fid) <= pr[q] * (1 + 1e-12) + 1e-9)) continue;
+                    if (nc == ccap) {
+                        int64_t *grown = (int64_t *)realloc(cand, 2 * ccap * sizeof(int64_t));
+                        if (!grown) {
+                            PyErr_NoMemory();
+                            goto done;
+                        }
+                        cand = grown;
+                        ccap *= 2;
+                    }
+                    cand[nc++] = fid;
+                }
+            }
+        qsort(cand, (size_t)nc, sizeof(int64_t), cmp_i64);
+        for (npy_intp c = 0; c < nc; c++) {
+            if (c && cand[c] == cand[c - 1]) continue;
+            if (used == cap) {
+                int64_t *grown = (int64_t *)realloc(buf, 4 * cap * sizeof(int64_t));
+                if (!grown) {
+                    PyErr_NoMemory();
+                    goto done;
+                }
+                buf = grown;
+                cap *= 2;
+            }
+            buf[2 * used] = q;
+            buf[2 * used + 1] = cand[c];
+            used++;
+        }
+    }
+    if (!(oq = (PyArrayObject *)PyArray_SimpleNew(1, &used, NPY_INT64)) ||
+        !(of = (PyArrayObject *)PyArray_SimpleNew(1, &used, NPY_INT64)))
+        goto done;
+    for (npy_intp t = 0; t < used; t++) {
+        ((int64_t *)PyArray_DATA(oq))[t] = buf[2 * t];
+        ((int64_t *)PyArray_DATA(of))[t] = buf[2 * t + 1];
+    }
+    result = Py_BuildValue("OO", oq, of);
+done:
+    free(buf);
+    free(cand);
+    Py_XDECREF(cx);
+    Py_XDECREF(cy);
+    Py_XDECREF(r);
+    Py_XDECREF(st);
+    Py_XDECREF(it);
+    Py_XDECREF(f);
+    Py_XDECREF(oq);
+    Py_XDECREF(of);
+    return result;
+}
+
+/* Per (box, beam) pair: the hull of its triples' enclosures (sivia._q_relaxed_contract), (3, N, n) lo and hi. */
+static PyObject *py_pair_hulls(PyObject *self, PyObject *args) {
+    PyObject *o_b, *o_i, *o_enc;
+    long long nb, nn;
+    if (!PyArg_ParseTuple(args, "LLOOO", &nb, &nn, &o_b, &o_i, &o_enc)) return NULL;
+    PyArrayObject *b = NULL, *i = NULL, *enc = NULL, *lo = NULL, *hi = NULL;
+    PyObject *result = NULL;
+    if (!(b = as_array(o_b, NPY_INT64, 1, 0, "b")) || !(i = as_array(o_i, NPY_INT64, 1, 0, "i")) ||
+        !(enc = as_array(o_enc, NPY_DOUBLE, 2, 6, "enc")))
+        goto done;
+    npy_intp n = PyArray_DIM(b, 0);
+    if (!check_index(b, nb, n, "b") || !check_index(i, nn, n, "i") || PyArray_DIM(enc, 0) != n) {
+        if (!PyErr_Occurred()) PyErr_SetString(PyExc_ValueError, "enc must have one row per triple");
+        goto done;
+    }
+    npy_intp dims[3] = {3, nb, nn};
+    if (!(lo = (PyArrayObject *)PyArray_SimpleNew(3, dims, NPY_DOUBLE)) ||
+        !(hi = (PyArrayObject *)PyArray_SimpleNew(3, dims, NPY_DOUBLE)))
+        goto done;
+    double *pl = (double *)PyArray_DATA(lo), *ph = (double *)PyArray_DATA(hi);
+    const double *pe = (const double *)PyArray_DATA(enc);
+    const int64_t *ib = (const int64_t *)PyArray_DATA(b), *ii = (const int64_t *)PyArray_DATA(i);
+    npy_intp plane = (npy_intp)nb * nn;
+    Py_BEGIN_ALLOW_THREADS;
+    for (npy_intp t = 0; t < 3 * plane; t++) {
+        pl[t] = INFINITY;
+        ph[t] = -INFINITY;
+    }
+    for (npy_intp t = 0; t < n; t++) {
+        npy_intp at = ib[t] * nn + ii[t];
+        for (int d = 0; d < 3; d++) {
+            pl[d * plane + at] = npmin(pl[d * plane + at], pe[6 * t + 2 * d]);
+            ph[d * plane + at] = npmax(ph[d * plane + at], pe[6 * t + 2 * d + 1]);
+        }
+    }
+    Py_END_ALLOW_THREADS;
+    result = Py_BuildValue("OO", lo, hi);
+done:
+    Py_XDECREF(b);
+    Py_XDECREF(i);
+    Py_XDECREF(enc);
+    Py_XDECREF(lo);
+    Py_XDECREF(hi);
+    return result;
+}
+
+/* cellgrid.surviving_cells: per box, the cells that at least q beams reach. */
+static PyObject *py_surviving_cells(PyObject *self, PyObject *args) {
+    PyObject *o_b, *o_i, *o_m, *o_full;
+    long long nb, nn, q;
+    if (!PyArg_ParseTuple(args, "LLOOOOL", &nb, &nn, &o_b, &o_i, &o_m, &o_full, &q)) return NULL;
+    PyArrayObject *b = NULL, *i = NULL, *mk_ = NULL, *full = NULL, *out = NULL;
+    PyObject *result = NULL;
+    uint64_t *pair = NULL;
+    if (!(b = as_array(o_b, NPY_INT64, 1, 0, "b")) || !(i = as_array(o_i, NPY_INT64, 1, 0, "i")) ||
+        !(mk_ = as_array(o_m, NPY_UINT64, 1, 0, "masks")) || !(full = as_array(o_full, NPY_BOOL, 2, nn, "full")))
+        goto done;
+    npy_intp n = PyArray_DIM(b, 0);
+    if (!check_index(b, nb, n, "b") || !check_index(i, nn, n, "i") || PyArray_DIM(mk_, 0) != n ||
+        PyArray_DIM(full, 0) != nb) {
+        if (!PyErr_Occurred()) PyErr_SetString(PyExc_ValueError, "inconsistent shapes");
+        goto done;
+    }
+    npy_intp nbox = (npy_intp)nb;
+    if (!(out = (PyArrayObject *)PyArray_SimpleNew(1, &nbox, NPY_UINT64))) goto done;
+    if (!(pair = (uint64_t *)calloc((size_t)(nb * nn) + 1, sizeof(uint64_t)))) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    const int64_t *ib = (const int64_t *)PyArray_DATA(b), *ii = (const int64_t *)PyArray_DATA(i);
+    const uint64_t *pm = (const uint64_t *)PyArray_DATA(mk_);
+    const uint8_t *pfull = (const uint8_t *)PyArray_DATA(full);
+    uint64_t *po = (uint64_t *)PyArray_DATA(out);
+    Py_BEGIN_ALLOW_THREADS;
+    for (npy_intp t = 0; t < n; t++) pair[ib[t] * nn + ii[t]] |= pm[t];
+    for (npy_intp x = 0; x < nbox; x++) {
+        int counts[64] = {0};
+        for (npy_intp y = 0; y < nn; y++) {
+            uint64_t v = pfull[x * nn + y] ? ~(uint64_t)0 : pair[x * nn + y];
+            while (v) {
+                counts[__builtin_ctzll(v)]++;
+                v &= v - 1;
+            }
+        }
+        uint64_t alive = 0;
+        for (int c = 0; c < 64; c++)
+            if (counts[c] >= q) alive |= (uint64_t)1 << c;
+        po[x] = alive;
+    }
+    Py_END_ALLOW_THREADS;
+    result = (PyObject *)out;
+    Py_INCREF(result);
+done:
+    free(pair);
+    Py_XDECREF(b);
+    Py_XDECREF(i);
+    Py_XDECREF(mk_);
+    Py_XDECREF(full);
+    Py_XDECREF(out);
+    return result;
+}
+
+static PyObject *py_max_threads(PyObject *self, PyObject *noargs) {
+#ifdef _OPENMP
+    return PyLong_FromLong(omp_get_max_threads());
+#else
+    return PyLong_FromLong(1);
+#endif
+}
+
+static PyMethodDef methods[] = {
+    {"evaluate", (PyCFunction)(void (*)(void))py_evaluate, METH_VARARGS | METH_KEYWORDS,
+     "evaluate(boxes, b, i, j, k, beams, facets, inside_test=True, contract=True, jobs=0, detail=False)\n"
+     "Per triple: never (out), always (proven) and the contracted (x, y, theta) enclosures (K, 6)."},
+    {"triple_cells", (PyCFunction)(void (*)(void))py_triple_cells, METH_VARARGS | METH_KEYWORDS,
+     "triple_cells(boxes, b, enc, jobs=0)\nCells of box b that each enclosure meets (uint64 masks)."},
+    {"cos_sin", py_cos_sin, METH_VARARGS, "cos_sin(lo, hi) -> (K, 4): cos lo, hi, sin lo, hi."},
+    {"disc_keep", (PyCFunction)(void (*)(void))py_disc_keep, METH_VARARGS | METH_KEYWORDS,
+     "disc_keep(pos, cx, cy, r, segments, j, jobs=0)\nWhether facet j[t] reaches disc pos[t] (-1: no disc)."},
+    {"grid_near", py_grid_near, METH_VARARGS,
+     "grid_near(cx, cy, r, x0, y0, cell, nx, ny, start, items, facets) -> (query, facet)."},
+    {"pair_hulls", py_pair_hulls, METH_VARARGS, "pair_hulls(N, n, b, i, enc) -> lo, hi (3, N, n)."},
+    {"surviving_cells", py_surviving_cells, METH_VARARGS,
+     "surviving_cells(N, n, b, i, masks, full, q) -> (N,) uint64."},
+    {"max_threads", py_max_threads, METH_NOARGS, "Threads the kernel may use (1 without OpenMP)."},
+    {NULL, NULL, 0, NULL}};
+
+static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_kernel",
+                                    "Compiled per-triple tests of the range engine.", -1, methods};
+
+PyMODINIT_FUNC PyInit__kernel(void) {
+    import_array();
+    TWO_PI_LO = dn(TWO_PI + -1e-15);
+    TWO_PI_HI = up(TWO_PI + 1e-15);
+    for (int d = 0; d < 3; d++)
+        for (int a = 0; a < GRID; a++)
+            for (int b = 0; b < GRID; b++) {
+                uint64_t m = 0;
+                for (int c = 0; c < GRID * GRID * GRID; c++) {
+                    int idx = d == 0 ? c % GRID : d == 1 ? (c / GRID) % GRID : c / (GRID * GRID);
+                    if (b >= a && idx >= a && idx <= b) m |= (uint64_t)1 << c;
+                }
+                RANGE_MASKS[d][a][b] = m;
+            }
+    return PyModule_Create(&module);
+}

@@ -1,0 +1,245 @@
+"""The compiled engine: :func:`localizer.ranges.evaluate.evaluate` with its per-triple work in C.
+
+The kernel (``localizer.ranges._kernel``) evaluates, per open (box, beam,
+facet, kind) triple, in one pass: the sensor frame, the ``never`` test with
+its radii, the ``always`` test with its witnesses (where the box is narrow
+enough in heading to be provable), and the heading and position contractions
+(echo triples); then, after the boxes are contracted, each triple's cell
+mask. Each triple's results depend on that triple alone, so they are computed
+for every triple left by ``never`` and used exactly where the numpy engine
+uses them: the decisions are the numpy engine's, step by step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from localizer.geometry.distfield import DistanceField, FacetGrid
+from localizer.ranges import cellgrid
+from localizer.ranges.batch import BLOCK, ECHO, NO, OPEN, YES, Batch, Beams, Triples
+from localizer.ranges.engine import KERNEL
+from localizer.ranges.evaluate import holds_anywhere, inconsistent_count, refute_without_candidates
+from localizer.ranges.options import SiviaOptions
+from localizer.ranges.sector import BeamTable, FacetTable, pair_discs
+
+Field = tuple[DistanceField, FacetGrid]
+Evaluate = Callable[
+    [Batch, Beams, FacetTable, int, int, SiviaOptions, "Field | None"], tuple[np.ndarray, np.ndarray, int]
+]
+
+
+@dataclass(frozen=True)
+class Tables:
+    """The beam and facet tables as the kernel reads them: one row each, float64."""
+
+    beams: np.ndarray  # (n, 7): mount_r, mount_phi, alpha, gamma, rho_lo, rho_hi, free_hi
+    facets: np.ndarray  # (m, 10): ax, ay, bx, by, length, angle, cos lo/hi, sin lo/hi
+
+    @staticmethod
+    def pack(beams: BeamTable, free_hi: np.ndarray, facets: FacetTable) -> Tables:
+        """Pack the solver's tables."""
+        b = np.stack(
+            [beams.mount_r, beams.mount_phi, beams.alpha, beams.gamma, beams.rho_lo, beams.rho_hi, free_hi],
+            axis=1,
+        )
+        cs = [facets.cos.lo, facets.cos.hi, facets.sin.lo, facets.sin.hi]
+        f = np.column_stack([facets.a, facets.b, facets.length, facets.angle, *cs])
+        return Tables(np.ascontiguousarray(b, dtype=float), np.ascontiguousarray(f, dtype=float))
+
+
+def triple_tests(
+    boxes: np.ndarray,
+    triples: Triples,
+    tables: Tables,
+    inside_test: bool = True,
+    contract: bool = True,
+    jobs: int = 1,
+    detail: bool = False,
+) -> tuple[np.ndarray, ...]:
+    """Run the kernel over triples.
+
+    Returns
+    -------
+    out, proven, enclosures[, detail]
+        Per triple: ``never`` holds; ``always`` holds (only tried where the box is
+        provable and ``never`` fails); the contracted ``x, y, θ`` enclosures
+        ``(K, 6)`` of echo triples (empty elsewhere); with ``detail``, the frame,
+        radii and ray directions ``(K, 20)`` (lo, hi of ``u, v, ψ, sin ψ, cos ψ, θ,
+        tx, ty, ρ_c, rays``).
+    """
+    return KERNEL.evaluate(
+        np.ascontiguousarray(boxes, dtype=float),
+        np.asarray(triples.box, dtype=np.int64),
+        np.asarray(triples.beam, dtype=np.int64),
+        np.asarray(triples.facet, dtype=np.int64),
+        np.asarray(triples.kind, dtype=np.int8),
+        tables.beams,
+        tables.facets,
+        inside_test=inside_test,
+        contract=contract,
+        jobs=jobs,
+        detail=detail,
+    )
+
+
+def evaluator(bt: Beams, table: FacetTable, jobs: int) -> Evaluate:
+    """A drop-in for :func:`~localizer.ranges.evaluate.evaluate` on the kernel with ``jobs`` threads."""
+    tables = Tables.pack(bt.table, bt.free_hi, table)
+
+    def run(batch, bt, table, n, n_o, opt, field):
+        return evaluate_compiled(batch, bt, n, n_o, opt, field, tables, jobs)
+
+    return run
+
+
+def evaluate_compiled(
+    batch: Batch,
+    bt: Beams,
+    n: int,
+    n_o: int,
+    opt: SiviaOptions,
+    field: Field | None,
+    tables: Tables,
+    jobs: int,
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """The numpy engine's evaluation with the per-triple work in the kernel; the same decisions."""
+    batch.cells = batch.tm = None
+    if field is not None:
+        disc_prune(batch, bt, field, jobs)
+    boxes, echo, block = batch.boxes, batch.echo, batch.block
+    b, i, j, k = batch.triples.columns()
+    live = (inconsistent_count(echo, block) <= n_o)[b]
+    b, i, j, k = b[live], i[live], j[live], k[live]
+    tested = len(b)
+    if len(b):
+        out, proven, enc = triple_tests(
+            boxes, Triples(b, i, j, k), tables, opt.inside_test, opt.contract, jobs
+        )
+        keep = ~out
+        b, i, j, k, proven, enc = b[keep], i[keep], j[keep], k[keep], proven[keep], enc[keep]
+    for kind, decision, listed in ((ECHO, echo, batch.echo_listed), (BLOCK, block, batch.block_listed)):
+        refute_without_candidates(decision, listed, b[k == kind], i[k == kind])
+    outside = inconsistent_count(echo, block) > n_o
+    if len(b):
+        live = ~outside[b]
+        b, i, j, k, proven, enc = b[live], i[live], j[live], k[live], proven[live], enc[live]
+        if opt.inside_test and proven.any():
+            two = k == BLOCK
+            echo[b[proven & ~two], i[proven & ~two]] = YES
+            block[b[proven & two], i[proven & two]] = YES
+            outside |= inconsistent_count(echo, block) > n_o
+        still = np.where(k == ECHO, echo[b, i] == OPEN, block[b, i] == OPEN) & ~outside[b]
+        if opt.contract:
+            sel = still & (k == ECHO)
+            e = enc[sel]
+            impossible = (e[:, 0] > e[:, 1]) | (e[:, 2] > e[:, 3]) | (e[:, 4] > e[:, 5])
+            if impossible.any():
+                still[np.flatnonzero(sel)[impossible]] = False
+                left = still & (k == ECHO)
+                refute_without_candidates(echo, batch.echo_listed, b[left], i[left])
+                outside |= inconsistent_count(echo, block) > n_o
+            outside |= q_relaxed_contract(boxes, echo, block, batch.echo_listed, b[sel], i[sel], e, n - n_o)
+            if opt.cells:
+                masks = KERNEL.triple_cells(np.ascontiguousarray(boxes), b[sel], e, jobs=jobs)
+                full = holds_anywhere(echo, block, batch.echo_listed)
+                cells = KERNEL.surviving_cells(len(boxes), n, b[sel], i[sel], masks, full, n - n_o)
+                outside |= cells == 0
+                batch.cells = cells
+                tm = np.full(len(b), cellgrid.ALL, dtype=np.uint64)
+                tm[sel] = masks
+            still &= ~outside[b]
+        b, i, j, k = b[still], i[still], j[still], k[still]
+        if batch.cells is not None:
+            batch.tm = tm[still]
+    batch.triples = Triples(b, i, j, k)
+    consistent = ((echo == YES) & (block == NO)).sum(axis=1)
+    inside = ~outside & (consistent >= n - n_o)
+    return inside, ~outside & ~inside, tested
+
+
+def q_relaxed_contract(
+    boxes: np.ndarray,
+    echo: np.ndarray,
+    block: np.ndarray,
+    echo_listed: np.ndarray,
+    b: np.ndarray,
+    i: np.ndarray,
+    enc: np.ndarray,
+    q: int,
+) -> np.ndarray:
+    """:func:`~localizer.ranges.evaluate.q_relaxed_contract` with the per-pair hulls from the kernel."""
+    N, n = echo.shape
+    emptied = np.zeros(N, dtype=bool)
+    full = holds_anywhere(echo, block, echo_listed)
+    los, his = KERNEL.pair_hulls(N, n, b, i, np.ascontiguousarray(enc))
+    for dim in range(3):
+        lo = np.where(full, boxes[:, [2 * dim]], los[dim])
+        hi = np.where(full, boxes[:, [2 * dim + 1]], his[dim])
+        q_lo = np.partition(lo, q - 1, axis=1)[:, q - 1]
+        q_hi = -np.partition(-hi, q - 1, axis=1)[:, q - 1]
+        new_lo = np.maximum(boxes[:, 2 * dim], q_lo)
+        new_hi = np.minimum(boxes[:, 2 * dim + 1], q_hi)
+        emptied |= new_lo > new_hi
+        ok = ~emptied
+        boxes[ok, 2 * dim] = new_lo[ok]
+        boxes[ok, 2 * dim + 1] = new_hi[ok]
+    return emptied
+
+
+def disc_prune(batch: Batch, bt: Beams, field: Field, jobs: int) -> None:
+    """:func:`~localizer.ranges.evaluate.disc_prune` with the distances and grid look-ups in the kernel."""
+    dist_field, grid = field
+    facets = np.ascontiguousarray(grid.facets, dtype=float)
+    boxes, echo, block, beams = batch.boxes, batch.echo, batch.block, bt.table
+    discs = {}
+    new_b, new_i, new_j, new_k = [], [], [], []
+    for kind, decision, listed, lo, hi in (
+        (ECHO, echo, batch.echo_listed, beams.rho_lo, beams.rho_hi),
+        (BLOCK, block, batch.block_listed, np.zeros_like(bt.free_hi), bt.free_hi),
+    ):
+        pb, pi = np.nonzero(decision == OPEN)
+        if len(pb) == 0:
+            continue
+        cx, cy, r = pair_discs(boxes, beams, pb, pi, lo[pi], hi[pi])
+        clear = dist_field.lower_bound(cx, cy) > r
+        decision[pb[clear], pi[clear]] = NO
+        where = np.full(decision.shape, -1, dtype=np.int64)
+        where[pb, pi] = np.arange(len(pb))
+        discs[kind] = (where, cx, cy, r)
+        if listed is not None:
+            todo = np.flatnonzero(~clear & ~listed[pb, pi] & (r <= grid.cell))
+            if len(todo):
+                q, f = KERNEL.grid_near(
+                    cx[todo],
+                    cy[todo],
+                    r[todo],
+                    grid.x0,
+                    grid.y0,
+                    grid.cell,
+                    grid.nx,
+                    grid.ny,
+                    np.asarray(grid.start, dtype=np.int64),
+                    np.asarray(grid.items, dtype=np.int64),
+                    facets,
+                )
+                listed[pb[todo], pi[todo]] = True
+                new_b.append(pb[todo][q])
+                new_i.append(pi[todo][q])
+                new_j.append(f)
+                new_k.append(np.full(len(q), kind, dtype=np.int8))
+    b, i, j, k = batch.triples.columns()
+    keep = np.zeros(len(b), dtype=bool)
+    for kind, (where, cx, cy, r) in discs.items():
+        sel = np.flatnonzero(k == kind)
+        keep[sel] = KERNEL.disc_keep(where[b[sel], i[sel]], cx, cy, r, facets, j[sel], jobs=jobs)
+    decided = np.where(k == ECHO, echo[b, i] != OPEN, block[b, i] != OPEN)
+    keep &= ~decided
+    batch.triples = Triples(
+        np.concatenate([b[keep], *new_b]),
+        np.concatenate([i[keep], *new_i]),
+        np.concatenate([j[keep], *new_j]),
+        np.concatenate([k[keep], *new_k]).astype(np.int8),
+    )

@@ -1,0 +1,85 @@
+"""Which engine evaluates a batch: the compiled core (``localizer.ranges._kernel``) or numpy.
+
+``SiviaOptions.engine`` is ``"auto"``, ``"compiled"`` or ``"numpy"``. Under
+``"auto"`` the environment variable ``LOCALIZE_ENGINE`` decides when set, else
+the compiled core when it was built at install, else numpy (with one warning
+line per process). ``SiviaOptions.jobs`` is the number of threads of the
+compiled core (``None``: every core this process may run on).
+"""
+
+from __future__ import annotations
+
+import importlib
+import logging
+import os
+from types import ModuleType
+
+from localizer.errors import OptionError
+
+ENGINES = ("auto", "compiled", "numpy")
+ENV_VAR = "LOCALIZE_ENGINE"
+
+_log = logging.getLogger("localizer")
+
+
+def _load_kernel() -> ModuleType | None:
+    # The extension is optional (no compiler at install time): a missing one is
+    # not an error, so it is looked up by name rather than imported.
+    try:
+        return importlib.import_module("localizer.ranges._kernel")
+    except ImportError:
+        return None
+
+
+KERNEL = _load_kernel()
+_warned = False
+
+
+def available() -> bool:
+    """Whether the compiled core is built and importable."""
+    return KERNEL is not None
+
+
+def resolve_engine(engine: str) -> str:
+    """The engine to run, ``"compiled"`` or ``"numpy"``, for an option value.
+
+    Raises
+    ------
+    OptionError
+        For an unknown name (option or environment variable), or ``"compiled"``
+        when the extension is not built.
+    """
+    global _warned
+    source = "engine"
+    if engine == "auto" and os.environ.get(ENV_VAR, "").strip():
+        engine, source = os.environ[ENV_VAR].strip().lower(), ENV_VAR
+    if engine not in ENGINES:
+        raise OptionError(f"{engine!r} is not an engine (auto, compiled or numpy)", source)
+    if engine == "compiled" and KERNEL is None:
+        raise OptionError("the compiled core is not built (localizer.ranges._kernel is missing)", source)
+    if engine == "auto":
+        if KERNEL is not None:
+            return "compiled"
+        if not _warned:
+            _warned = True
+            _log.warning("compiled core not built: using the slower numpy engine")
+        return "numpy"
+    return engine
+
+
+def resolve_jobs(jobs: int | None) -> int:
+    """Threads for the compiled core: ``jobs``, or every core this process may run on.
+
+    Raises
+    ------
+    OptionError
+        For fewer than one thread.
+    """
+    if jobs is None:
+        try:
+            return len(os.sched_getaffinity(0))
+        except AttributeError:  # not on Linux
+            return os.cpu_count() or 1
+    if jobs < 1:
+        raise OptionError(f"jobs must be at least 1, not {jobs}", "jobs")
+    return int(jobs)

@@ -1,0 +1,354 @@
+"""The compiled kernel against the numpy engine, the reference.
+
+1. Per triple, on random problems: the same ``never`` and ``always`` decisions
+   and the same contracted enclosures as the numpy primitives (a difference
+   would have to be strictly tighter and sound; none is expected, since the
+   kernel repeats the numpy operations one for one).
+2. The primitives on adversarial inputs: huge coordinates, ulp-thin boxes,
+   angles near ±π and multiples of π/2; the trigonometric enclosures also
+   against mpmath.
+3. Whole runs: the same paving for both engines, whatever the number of
+   threads; the engine option and the environment variable.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+
+import mpmath
+import numpy as np
+import pytest
+
+from localizer.core.bounds import RangeErrorModel
+from localizer.errors import InputError
+from localizer.geometry import interval as iv
+from localizer.geometry.distfield import FacetGrid, point_segment_distance
+from localizer.geometry.interval import Interval
+from localizer.ranges import cellgrid, compiled, engine
+from localizer.ranges.batch import Triples, beam_table
+from localizer.ranges.options import SiviaOptions
+from localizer.ranges.sector import (
+    BeamTable,
+    FacetTable,
+    always,
+    contract_theta,
+    contract_xy,
+    never_radius,
+    ray_directions,
+    triple_frame,
+    witness_points,
+)
+from localizer.ranges.solver import sivia
+from localizer.simulate.ranges import simulate_scan, sonar_ring
+from tests.support.randmaps import random_pose, random_room
+
+pytestmark = pytest.mark.skipif(not engine.available(), reason="localizer.ranges._kernel is not built")
+KERNEL = engine.KERNEL
+ECHO, BLOCK = 0, 1
+FRAME_FIELDS = ("u", "v", "psi", "sin_psi", "cos_psi", "theta", "tx", "ty")
+
+
+def _random_case(seed: int, model: str = "cone"):
+    """A random map and scan (cone model: both kinds of triple), with the solver's tables."""
+    rng = np.random.default_rng(seed)
+    offset = float(rng.choice([0.0, 1000.0, -25000.0, 3e6]))
+    pose = None
+    while pose is None:
+        m, free = random_room(rng, offset)
+        pose = random_pose(rng, free)
+    layout = sonar_ring(
+        int(rng.integers(4, 12)), float(rng.choice([0.0, 0.2])), math.radians(rng.uniform(2, 40))
+    )
+    scan, _ = simulate_scan(
+        m.facets, layout, pose, RangeErrorModel(0.01, 0.02), rng, max_range=5.0, model=model
+    )
+    bt = beam_table(scan, model, 5.0)
+    return rng, m.facets, pose, bt, FacetTable.from_facets(m.facets)
+
+
+def _boxes(rng: np.random.Generator, pose: tuple[float, float, float], count: int) -> np.ndarray:
+    """Boxes around the pose: wide, narrow, ulp-thin, and headings near ±π and multiples of π/2."""
+    x, y, t = pose
+    out = []
+    for q in range(count):
+        kind = q % 4
+        if kind == 0:
+            h, w = rng.uniform(0.05, 1.5), rng.uniform(0.05, 3.5)
+        elif kind == 1:
+            h, w = rng.uniform(0.001, 0.05), rng.uniform(0.001, 0.05)
+        elif kind == 2:
+            h, w = 0.0, 0.0  # ulp-thin below
+        else:
+            h, w = rng.uniform(0.01, 0.3), rng.uniform(0.001, 0.02)
+        cx, cy = x + rng.normal(scale=0.2), y + rng.normal(scale=0.2)
+        tc = float(rng.choice([t, math.pi, -math.pi, math.pi / 2, 3 * math.pi / 2, 0.0, 2 * math.pi]))
+        tc += float(rng.choice([0.0, 1e-15, -1e-12, rng.normal(scale=0.1)]))
+        box = [cx - h, cx + h, cy - h, cy + h, tc - w, tc + w]
+        if kind == 2:
+            box = [cx, np.nextafter(cx, np.inf), cy, np.nextafter(cy, np.inf), tc, np.nextafter(tc, np.inf)]
+        out.append(box)
+    return np.array(out)
+
+
+def _all_triples(n_boxes: int, bt, m: int):
+    kinds = [(i, ECHO) for i in np.flatnonzero(bt.needs_echo)] + [
+        (i, BLOCK) for i in np.flatnonzero(bt.free_hi > 0)
+    ]
+    b, i, j, k = [], [], [], []
+    for box in range(n_boxes):
+        for beam, kind in kinds:
+            b += [box] * m
+            i += [beam] * m
+            j += list(range(m))
+            k += [kind] * m
+    return (
+        np.array(b, dtype=np.int64),
+        np.array(i, dtype=np.int64),
+        np.array(j, dtype=np.int64),
+        np.array(k, dtype=np.int8),
+    )
+
+
+def _numpy_reference(boxes, bt, table, b, i, j, k):
+    """The numpy engine's steps of ``_evaluate`` for every triple (no selection by box)."""
+    beams = bt.table
+    frame = triple_frame(boxes, beams, table, b, i, j)
+    two = k == BLOCK
+    rho = Interval(np.where(two, 0.0, beams.rho_lo[i]), np.where(two, bt.free_hi[i], beams.rho_hi[i]))
+    out, rho_c = never_radius(frame, rho, table.length[j], two_sided=two)
+    provable = (boxes[b, 5] - boxes[b, 4]) < 2 * beams.gamma[i]
+    prho = Interval(np.where(two, 2e-9, rho.lo), rho.hi)
+    wit = witness_points(boxes, beams, table, b, i, j, prho)
+    proven = always(frame, beams, table, i, j, prho, wit, two_sided=two) & provable & ~out
+    rays = ray_directions(frame, table, j, rho_c)
+    ct = contract_theta(frame, beams, table, i, j, rho_c, rays=rays)
+    ok = rays.lo <= rays.hi
+    narrowed = Interval(np.where(ok, rays.lo, frame.psi.lo), np.where(ok, rays.hi, frame.psi.hi))
+    cos_r, sin_r = iv.cos_sin(narrowed)
+    sub = dataclasses.replace(frame, psi=narrowed, sin_psi=sin_r, cos_psi=cos_r)
+    cx, cy = contract_xy(sub, beams, table, i, j, rho_c)
+    enc = np.stack([cx.lo, cx.hi, cy.lo, cy.hi, ct.lo, ct.hi], axis=1)
+    return frame, out, rho_c, rays, proven, enc
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_triples_decide_as_the_numpy_engine(seed: int) -> None:
+    rng, facets, pose, bt, table = _random_case(seed)
+    boxes = _boxes(rng, pose, 24)
+    b, i, j, k = _all_triples(len(boxes), bt, len(facets))
+    tables = compiled.Tables.pack(bt.table, bt.free_hi, table)
+    out_c, proven_c, enc_c, detail = compiled.triple_tests(
+        boxes, Triples(b, i, j, k), tables, jobs=2, detail=True
+    )
+    frame, out_n, rho_c, rays, proven_n, enc_n = _numpy_reference(boxes, bt, table, b, i, j, k)
+    for f, name in enumerate(FRAME_FIELDS):
+        got = getattr(frame, name)
+        np.testing.assert_array_equal(detail[:, 2 * f], got.lo, err_msg=f"{name}.lo")
+        np.testing.assert_array_equal(detail[:, 2 * f + 1], got.hi, err_msg=f"{name}.hi")
+    np.testing.assert_array_equal(out_c, out_n)
+    np.testing.assert_array_equal(detail[:, 16], rho_c.lo)
+    np.testing.assert_array_equal(detail[:, 17], rho_c.hi)
+    np.testing.assert_array_equal(proven_c, proven_n)
+    assert proven_n.any() or seed % 3, "no triple proven: the comparison would be vacuous"
+    echo = ~out_n & (k == ECHO)
+    # After libm's acos and asin the bounds may differ from numpy's in the last bits
+    # (both are covered by a slack of 1e-12 rad); the emptiness decisions may not.
+    _assert_close(detail[echo, 18:20], np.stack([rays.lo, rays.hi], axis=1)[echo])
+    _assert_close(enc_c[echo], enc_n[echo])
+    # Elsewhere the kernel leaves the enclosures empty (never used).
+    assert np.all(enc_c[~echo, 0::2] == np.inf)
+
+
+def _assert_close(got: np.ndarray, ref: np.ndarray) -> None:
+    """Same emptiness per interval, same infinities, finite bounds equal to 1e-14 relative.
+
+    libm's last bits move a bound by an ulp or so of an angle, then of whatever it
+    is added to: far below the slacks (1e-12 rad, 1e-9 m) that cover them.
+    """
+    np.testing.assert_array_equal(got[:, 0::2] > got[:, 1::2], ref[:, 0::2] > ref[:, 1::2])
+    finite = np.isfinite(ref)
+    np.testing.assert_array_equal(got[~finite], ref[~finite])
+    np.testing.assert_allclose(got[finite], ref[finite], rtol=1e-14, atol=1e-14)
+
+
+def _trig_cases() -> np.ndarray:
+    rng = np.random.default_rng(5)
+    centres = [
+        0.0,
+        math.pi,
+        -math.pi,
+        math.pi / 2,
+        -math.pi / 2,
+        3 * math.pi / 2,
+        2 * math.pi,
+        1e6,
+        -3e7,
+        1e15,
+    ]
+    lo, hi = [], []
+    for c in centres:
+        for w in (0.0, 1e-300, 1e-16, 1e-12, 1e-6, 0.3, 3.0, 6.3, 1e3):
+            for shift in (0.0, 1e-15, -1e-15, float(rng.normal(scale=1e-3))):
+                a = c + shift
+                lo.append(a)
+                hi.append(np.nextafter(a, np.inf) if w == 1e-300 else a + w)
+    return np.array(lo), np.array(hi)
+
+
+def test_cos_sin_matches_numpy_and_encloses_the_exact_values() -> None:
+    lo, hi = _trig_cases()
+    got = KERNEL.cos_sin(lo, hi)
+    c, s = iv.cos_sin(Interval(lo, hi))
+    np.testing.assert_array_equal(got[:, 0], c.lo)
+    np.testing.assert_array_equal(got[:, 1], c.hi)
+    np.testing.assert_array_equal(got[:, 2], s.lo)
+    np.testing.assert_array_equal(got[:, 3], s.hi)
+    mpmath.mp.prec = 200
+    for q in range(len(lo)):
+        for x in np.linspace(lo[q], hi[q], 5):
+            if hi[q] - lo[q] > 1e4:
+                continue
+            cx, sx = mpmath.cos(mpmath.mpf(float(x))), mpmath.sin(mpmath.mpf(float(x)))
+            assert got[q, 0] <= cx <= got[q, 1], (lo[q], hi[q], x)
+            assert got[q, 2] <= sx <= got[q, 3], (lo[q], hi[q], x)
+
+
+def test_cells_distances_hulls_and_counts_match_numpy() -> None:
+    rng = np.random.default_rng(3)
+    boxes = _boxes(rng, (1.0, 2.0, 0.5), 40)
+    b = rng.integers(0, len(boxes), 3000)
+    lo = boxes[b][:, 0::2] + rng.uniform(-0.3, 1.0, (3000, 3)) * (boxes[b][:, 1::2] - boxes[b][:, 0::2])
+    hi = lo + rng.uniform(-0.1, 1.0, (3000, 3)) * (boxes[b][:, 1::2] - boxes[b][:, 0::2])
+    hi[::17] = np.nextafter(lo[::17], -np.inf)  # empty enclosures
+    enc = np.empty((3000, 6))
+    enc[:, 0::2], enc[:, 1::2] = lo, hi
+    encl = tuple(Interval(enc[:, 2 * d], enc[:, 2 * d + 1]) for d in range(3))
+    masks = KERNEL.triple_cells(boxes, b, enc)
+    np.testing.assert_array_equal(masks, cellgrid.triple_cells(boxes, b, encl))
+    # Per (box, beam) hulls and the cell count.
+    n = 7
+    i = rng.integers(0, n, 3000)
+    los, his = KERNEL.pair_hulls(len(boxes), n, b, i, enc)
+    for d in range(3):
+        ref_lo = np.full((len(boxes), n), np.inf)
+        ref_hi = np.full((len(boxes), n), -np.inf)
+        np.minimum.at(ref_lo, (b, i), enc[:, 2 * d])
+        np.maximum.at(ref_hi, (b, i), enc[:, 2 * d + 1])
+        np.testing.assert_array_equal(los[d], ref_lo)
+        np.testing.assert_array_equal(his[d], ref_hi)
+    full = rng.uniform(size=(len(boxes), n)) < 0.2
+    for q in (1, 3, n):
+        np.testing.assert_array_equal(
+            KERNEL.surviving_cells(len(boxes), n, b, i, masks, full, q),
+            cellgrid.surviving_cells(len(boxes), n, b, i, masks, full, q),
+        )
+    # Facet distances and the facet grid.
+    facets = np.concatenate([rng.uniform(-5, 5, (60, 4)), [[1.0, 1.0, 1.0, 1.0]]]) + 1e5 * (
+        rng.uniform() < 0.5
+    )
+    cx, cy = facets[:, 0] + rng.normal(size=61), facets[:, 1] + rng.normal(size=61)
+    r = rng.uniform(0, 1.5, 61)
+    pos = rng.integers(-1, 61, 4000)
+    j = rng.integers(0, 61, 4000)
+    keep = KERNEL.disc_keep(pos, cx, cy, r, facets, j)
+    ok = pos >= 0
+    d = point_segment_distance(cx[pos[ok]], cy[pos[ok]], facets[j[ok]])
+    np.testing.assert_array_equal(keep[ok], d <= r[pos[ok]] * (1 + 1e-12) + 1e-9)
+    assert not keep[~ok].any()
+    grid = FacetGrid.build(facets, 1.5)
+    q_c, f_c = KERNEL.grid_near(
+        cx,
+        cy,
+        r,
+        grid.x0,
+        grid.y0,
+        grid.cell,
+        grid.nx,
+        grid.ny,
+        grid.start.astype(np.int64),
+        grid.items.astype(np.int64),
+        facets,
+    )
+    q_n, f_n = grid.near(cx, cy, r)
+    np.testing.assert_array_equal(q_c, q_n)
+    np.testing.assert_array_equal(f_c, f_n)
+
+
+def test_kernel_rejects_indices_out_of_range() -> None:
+    _, facets, _, bt, table = _random_case(1)
+    tables = compiled.Tables.pack(bt.table, bt.free_hi, table)
+    boxes = np.array([[0.0, 1.0, 0.0, 1.0, 0.0, 1.0]])
+    one = np.zeros(1, dtype=np.int64)
+    with pytest.raises(IndexError):
+        compiled.triple_tests(boxes, Triples(one, one, one + len(facets), one.astype(np.int8)), tables)
+    with pytest.raises(IndexError):
+        compiled.triple_tests(boxes, Triples(one + 1, one, one, one.astype(np.int8)), tables)
+
+
+def _run(seed: int, **kw):
+    rng, facets, pose, _, _ = _random_case(seed, model="sector")
+    layout = sonar_ring(10, 0.15, math.radians(25))
+    scan, _ = simulate_scan(facets, layout, pose, RangeErrorModel(0.01, 0.02), rng, outliers=1)
+    x, y, _ = pose
+    domain = np.array([x - 0.6, x + 0.6, y - 0.6, y + 0.6, 0.0, float(np.nextafter(2 * np.pi, 7))])
+    opts = SiviaOptions(eps=0.03, eps_theta=math.radians(2), outliers=1, **kw)
+    return pose, sivia(facets, scan, domain, opts)
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize(
+    "bounds", [{}, {"cells": True}, {"distance_field": True, "lazy": True, "enum_radius": 0.6}]
+)
+def test_whole_runs_give_the_numpy_paving_whatever_the_threads(seed: int, bounds: dict) -> None:
+    pose, ref = _run(seed, engine="numpy", **bounds)
+    assert ref.contains(np.array([pose]))[0]
+    _, one = _run(seed, engine="compiled", jobs=1, **bounds)
+    # The numpy engine's paving, up to libm's last bits in the contracted bounds.
+    assert one.stats.boxes_processed == ref.stats.boxes_processed
+    np.testing.assert_array_equal(one.inside, ref.inside)
+    np.testing.assert_allclose(one.boxes, ref.boxes, rtol=1e-14, atol=1e-14)
+    # Byte for byte the same whatever the number of threads.
+    for jobs in (2, 3):
+        _, got = _run(seed, engine="compiled", jobs=jobs, **bounds)
+        np.testing.assert_array_equal(got.boxes, one.boxes)
+        np.testing.assert_array_equal(got.inside, one.inside)
+
+
+def test_engine_option_and_environment(
+    monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    monkeypatch.delenv(engine.ENV_VAR, raising=False)
+    assert engine.resolve_engine("auto") == "compiled"
+    assert engine.resolve_engine("numpy") == "numpy"
+    monkeypatch.setenv(engine.ENV_VAR, "numpy")
+    assert engine.resolve_engine("auto") == "numpy"
+    assert engine.resolve_engine("compiled") == "compiled"  # an explicit option wins
+    monkeypatch.setenv(engine.ENV_VAR, "fortran")
+    with pytest.raises(InputError, match="fortran"):
+        engine.resolve_engine("auto")
+    with pytest.raises(InputError, match="gpu"):
+        engine.resolve_engine("gpu")
+    with pytest.raises(InputError, match="jobs"):
+        _run(0, engine="compiled", jobs=0)
+    # Without the extension: "auto" falls back with one warning per process, "compiled" is refused.
+    monkeypatch.delenv(engine.ENV_VAR)
+    monkeypatch.setattr(engine, "KERNEL", None)
+    monkeypatch.setattr(engine, "_warned", False)
+    with caplog.at_level(logging.WARNING):
+        assert engine.resolve_engine("auto") == "numpy"
+        assert engine.resolve_engine("auto") == "numpy"
+    assert len([r for r in caplog.records if "numpy engine" in r.getMessage()]) == 1
+    with pytest.raises(InputError, match="not built"):
+        engine.resolve_engine("compiled")
+
+
+def test_tables_are_packed_in_the_kernel_layout() -> None:
+    beams = BeamTable.from_arrays(
+        np.array([[0.1, 0.0]]), np.array([0.5]), np.array([0.1]), np.array([1.0]), np.array([1.2])
+    )
+    facets = FacetTable.from_facets(np.array([[0.0, 0.0, 2.0, 0.0]]))
+    t = compiled.Tables.pack(beams, np.array([0.9]), facets)
+    assert t.beams.shape == (1, 7) and t.facets.shape == (1, 10)
+    assert t.beams[0, 6] == 0.9 and t.facets[0, 4] == 2.0 and t.beams.flags.c_contiguous
