@@ -20,6 +20,7 @@
 #include <Python.h>
 #define NPY_NO_DEPRECATED_API NPY_1_7_API_VERSION
 #include <numpy/arrayobject.h>
+#include <numpy/ufuncobject.h>
 
 #include <float.h>
 #include <math.h>
@@ -114,7 +115,33 @@ static inline iv_t isqrt(iv_t a) {
     return mk(npmax(dn(lo), 0.0), up(hi));
 }
 
-static inline iv_t iatan(iv_t a) { return mk(atan(a.lo) - TRIG_SLACK, atan(a.hi) + TRIG_SLACK); }
+/* numpy's own float64 loops of arccos, arcsin, arctan and arctan2 (looked up at import): they
+ * can differ from libm's in the last bit, and calling them keeps the kernel's bounds the numpy
+ * engine's, bit for bit. libm's functions stand in when a loop cannot be found. */
+typedef void (*loop_t)(char **, npy_intp const *, npy_intp const *, void *);
+static loop_t L_ACOS, L_ASIN, L_ATAN, L_ATAN2;
+static void *D_ACOS, *D_ASIN, *D_ATAN, *D_ATAN2;
+
+static inline double np_unary(loop_t f, void *data, double x) {
+    double y;
+    char *args[2] = {(char *)&x, (char *)&y};
+    npy_intp n = 1, steps[2] = {sizeof(double), sizeof(double)};
+    f(args, &n, steps, data);
+    return y;
+}
+static inline double np_acos(double x) { return L_ACOS ? np_unary(L_ACOS, D_ACOS, x) : acos(x); }
+static inline double np_asin(double x) { return L_ASIN ? np_unary(L_ASIN, D_ASIN, x) : asin(x); }
+static inline double np_atan(double x) { return L_ATAN ? np_unary(L_ATAN, D_ATAN, x) : atan(x); }
+static inline double np_atan2(double y, double x) {
+    if (!L_ATAN2) return atan2(y, x);
+    double r;
+    char *args[3] = {(char *)&y, (char *)&x, (char *)&r};
+    npy_intp n = 1, steps[3] = {sizeof(double), sizeof(double), sizeof(double)};
+    L_ATAN2(args, &n, steps, D_ATAN2);
+    return r;
+}
+
+static inline iv_t iatan(iv_t a) { return mk(np_atan(a.lo) - TRIG_SLACK, np_atan(a.hi) + TRIG_SLACK); }
 
 static inline iv_t divide_positive(iv_t a, iv_t b) {
     int pos = b.lo > 0;
@@ -335,7 +362,7 @@ static inline int always(const frame_t *fr, const double *box, const double *bea
         iv_t dist = isqrt(add(sqr(dx), sqr(dy)));
         if (!((dist.lo >= rho_in.lo) && (dist.hi <= rho_in.hi))) continue;
         double ang_slack = 2 * ETA / npmax(dist.lo, ETA);
-        double phi0 = atan2(py - tmy, px - tmx);
+        double phi0 = np_atan2(py - tmy, px - tmx);
         iv_t c0, s0;
         trig_point(phi0, &c0, &s0);
         iv_t along = add(mul(dx, c0), mul(dy, s0));
@@ -356,11 +383,11 @@ static inline iv_t ray_directions(const frame_t *fr, double length, iv_t rho) {
     int empty = (c.lo > 1.0) || (c.hi < -1.0);
     int whole = rho.lo < 1e-6;
     double eps = 4 * ETA / (whole ? 1.0 : rho.lo) + ANGLE_SLACK;
-    double p_lo = -acos(clip(c.lo, -1.0, 1.0)) - eps;
-    double p_hi = -acos(clip(c.hi, -1.0, 1.0)) + eps;
+    double p_lo = -np_acos(clip(c.lo, -1.0, 1.0)) - eps;
+    double p_hi = -np_acos(clip(c.hi, -1.0, 1.0)) + eps;
     double m = rho.hi > 0 ? npmax(v.lo, 0.0) / rho.hi : 0.0;
     m = clip(m * (1 - TURN_REL), 0.0, 1.0);
-    double a = asin(m) - ANGLE_SLACK;
+    double a = np_asin(m) - ANGLE_SLACK;
     p_lo = npmax(p_lo, -PI + a - eps);
     p_hi = npmin(p_hi, -a + eps);
     empty |= p_lo > p_hi;
@@ -943,6 +970,124 @@ done:
     return result;
 }
 
+/* The k-th smallest (0-based) of a[0..n-1], reordering a: quickselect. */
+static double select_kth(double *a, npy_intp n, npy_intp k) {
+    npy_intp lo = 0, hi = n - 1;
+    while (lo < hi) {
+        double pivot = a[lo + (hi - lo) / 2];
+        npy_intp l = lo, h = hi;
+        while (l <= h) {
+            while (a[l] < pivot) l++;
+            while (a[h] > pivot) h--;
+            if (l <= h) {
+                double t = a[l];
+                a[l] = a[h];
+                a[h] = t;
+                l++;
+                h--;
+            }
+        }
+        if (k <= h)
+            hi = h;
+        else if (k >= l)
+            lo = l;
+        else
+            return a[k];
+    }
+    return a[k];
+}
+
+/* evaluate.q_relaxed_contract: shrink each box (in place) to where q beams' hulls reach; -> emptied (N,). */
+static PyObject *py_q_relaxed(PyObject *self, PyObject *args) {
+    PyObject *o_boxes, *o_full, *o_b, *o_i, *o_enc;
+    long long q;
+    if (!PyArg_ParseTuple(args, "OOOOOL", &o_boxes, &o_full, &o_b, &o_i, &o_enc, &q)) return NULL;
+    PyArrayObject *boxes = NULL, *full = NULL, *b = NULL, *i = NULL, *enc = NULL, *out = NULL;
+    PyObject *result = NULL;
+    double *hull = NULL, *work = NULL;
+    boxes = (PyArrayObject *)PyArray_FROMANY(o_boxes, NPY_DOUBLE, 2, 2, NPY_ARRAY_INOUT_ARRAY2);
+    if (!boxes) goto done;
+    if (PyArray_DIM(boxes, 1) != 6) {
+        PyErr_SetString(PyExc_ValueError, "boxes must have 6 columns");
+        goto done;
+    }
+    npy_intp nb = PyArray_DIM(boxes, 0);
+    if (!(full = (PyArrayObject *)PyArray_FROMANY(o_full, NPY_BOOL, 2, 2, NPY_ARRAY_IN_ARRAY))) goto done;
+    npy_intp nn = PyArray_DIM(full, 1);
+    if (PyArray_DIM(full, 0) != nb || q < 1 || q > nn) {
+        PyErr_SetString(PyExc_ValueError, "full must be (N, n) and 1 <= q <= n");
+        goto done;
+    }
+    if (!(b = as_array(o_b, NPY_INT64, 1, 0, "b")) || !(i = as_array(o_i, NPY_INT64, 1, 0, "i")) ||
+        !(enc = as_array(o_enc, NPY_DOUBLE, 2, 6, "enc")))
+        goto done;
+    npy_intp n = PyArray_DIM(b, 0);
+    if (!check_index(b, nb, n, "b") || !check_index(i, nn, n, "i") || PyArray_DIM(enc, 0) != n) {
+        if (!PyErr_Occurred()) PyErr_SetString(PyExc_ValueError, "enc must have one row per triple");
+        goto done;
+    }
+    if (!(out = (PyArrayObject *)PyArray_ZEROS(1, &nb, NPY_BOOL, 0))) goto done;
+    hull = (double *)malloc(sizeof(double) * (size_t)(6 * nb * nn + 1));
+    work = (double *)malloc(sizeof(double) * (size_t)(nn + 1));
+    if (!hull || !work) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    double *pbox = (double *)PyArray_DATA(boxes);
+    const uint8_t *pfull = (const uint8_t *)PyArray_DATA(full);
+    const int64_t *ib = (const int64_t *)PyArray_DATA(b), *ii = (const int64_t *)PyArray_DATA(i);
+    const double *pe = (const double *)PyArray_DATA(enc);
+    uint8_t *po = (uint8_t *)PyArray_DATA(out);
+    Py_BEGIN_ALLOW_THREADS;
+    for (npy_intp t = 0; t < nb * nn; t++)
+        for (int d = 0; d < 3; d++) {
+            hull[6 * t + 2 * d] = INFINITY;
+            hull[6 * t + 2 * d + 1] = -INFINITY;
+        }
+    for (npy_intp t = 0; t < n; t++) {
+        double *h = hull + 6 * (ib[t] * nn + ii[t]);
+        for (int d = 0; d < 3; d++) {
+            h[2 * d] = npmin(h[2 * d], pe[6 * t + 2 * d]);
+            h[2 * d + 1] = npmax(h[2 * d + 1], pe[6 * t + 2 * d + 1]);
+        }
+    }
+    for (npy_intp x = 0; x < nb; x++) {
+        double *box = pbox + 6 * x;
+        const uint8_t *fx = pfull + x * nn;
+        const double *hx = hull + 6 * x * nn;
+        int emptied = 0;
+        for (int d = 0; d < 3 && !emptied; d++) {
+            for (npy_intp y = 0; y < nn; y++) work[y] = fx[y] ? box[2 * d] : hx[6 * y + 2 * d];
+            double q_lo = select_kth(work, nn, (npy_intp)q - 1);
+            /* the q-th largest of the upper bounds: the (n - q)-th smallest */
+            for (npy_intp y = 0; y < nn; y++) work[y] = fx[y] ? box[2 * d + 1] : hx[6 * y + 2 * d + 1];
+            double q_hi = select_kth(work, nn, nn - (npy_intp)q);
+            double new_lo = npmax(box[2 * d], q_lo), new_hi = npmin(box[2 * d + 1], q_hi);
+            if (new_lo > new_hi) {
+                emptied = 1;
+                break;
+            }
+            box[2 * d] = new_lo;
+            box[2 * d + 1] = new_hi;
+        }
+        po[x] = (uint8_t)emptied;
+    }
+    Py_END_ALLOW_THREADS;
+    result = (PyObject *)out;
+    Py_INCREF(result);
+done:
+    free(hull);
+    free(work);
+    if (boxes) PyArray_ResolveWritebackIfCopy(boxes);
+    Py_XDECREF(boxes);
+    Py_XDECREF(full);
+    Py_XDECREF(b);
+    Py_XDECREF(i);
+    Py_XDECREF(enc);
+    Py_XDECREF(out);
+    return result;
+}
+
 static PyObject *py_max_threads(PyObject *self, PyObject *noargs) {
 #ifdef _OPENMP
     return PyLong_FromLong(omp_get_max_threads());
@@ -965,14 +1110,46 @@ static PyMethodDef methods[] = {
     {"pair_hulls", py_pair_hulls, METH_VARARGS, "pair_hulls(N, n, b, i, enc) -> lo, hi (3, N, n)."},
     {"surviving_cells", py_surviving_cells, METH_VARARGS,
      "surviving_cells(N, n, b, i, masks, full, q) -> (N,) uint64."},
+    {"q_relaxed", py_q_relaxed, METH_VARARGS,
+     "q_relaxed(boxes, full, b, i, enc, q) -> emptied (N,): boxes shrunk in place to where q beams reach."},
     {"max_threads", py_max_threads, METH_NOARGS, "Threads the kernel may use (1 without OpenMP)."},
     {NULL, NULL, 0, NULL}};
 
 static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_kernel",
                                     "Compiled per-triple tests of the range engine.", -1, methods};
 
+/* The float64 loop of numpy's ufunc `name` (all arguments double), or NULL. */
+static loop_t find_loop(PyObject *numpy_mod, const char *name, void **data) {
+    PyObject *u = PyObject_GetAttrString(numpy_mod, name);
+    loop_t found = NULL;
+    if (u && PyObject_TypeCheck(u, &PyUFunc_Type)) {
+        PyUFuncObject *uf = (PyUFuncObject *)u;
+        for (int t = 0; t < uf->ntypes && !found; t++) {
+            int all = 1;
+            for (int a = 0; a < uf->nargs; a++) all &= uf->types[t * uf->nargs + a] == NPY_DOUBLE;
+            if (all && uf->functions[t]) {
+                found = (loop_t)uf->functions[t];
+                *data = uf->data ? uf->data[t] : NULL;
+            }
+        }
+    }
+    Py_XDECREF(u);
+    PyErr_Clear();
+    return found;
+}
+
 PyMODINIT_FUNC PyInit__kernel(void) {
     import_array();
+    import_umath();
+    PyObject *numpy_mod = PyImport_ImportModule("numpy");
+    if (numpy_mod) {
+        L_ACOS = find_loop(numpy_mod, "arccos", &D_ACOS);
+        L_ASIN = find_loop(numpy_mod, "arcsin", &D_ASIN);
+        L_ATAN = find_loop(numpy_mod, "arctan", &D_ATAN);
+        L_ATAN2 = find_loop(numpy_mod, "arctan2", &D_ATAN2);
+        Py_DECREF(numpy_mod);
+    }
+    PyErr_Clear();
     TWO_PI_LO = dn(TWO_PI + -1e-15);
     TWO_PI_HI = up(TWO_PI + 1e-15);
     for (int d = 0; d < 3; d++)

@@ -170,23 +170,9 @@ def q_relaxed_contract(
     enc: np.ndarray,
     q: int,
 ) -> np.ndarray:
-    """:func:`~localizer.ranges.evaluate.q_relaxed_contract` with the per-pair hulls from the kernel."""
-    N, n = echo.shape
-    emptied = np.zeros(N, dtype=bool)
+    """:func:`~localizer.ranges.evaluate.q_relaxed_contract` in the kernel (hulls and order statistics)."""
     full = holds_anywhere(echo, block, echo_listed)
-    los, his = KERNEL.pair_hulls(N, n, b, i, np.ascontiguousarray(enc))
-    for dim in range(3):
-        lo = np.where(full, boxes[:, [2 * dim]], los[dim])
-        hi = np.where(full, boxes[:, [2 * dim + 1]], his[dim])
-        q_lo = np.partition(lo, q - 1, axis=1)[:, q - 1]
-        q_hi = -np.partition(-hi, q - 1, axis=1)[:, q - 1]
-        new_lo = np.maximum(boxes[:, 2 * dim], q_lo)
-        new_hi = np.minimum(boxes[:, 2 * dim + 1], q_hi)
-        emptied |= new_lo > new_hi
-        ok = ~emptied
-        boxes[ok, 2 * dim] = new_lo[ok]
-        boxes[ok, 2 * dim + 1] = new_hi[ok]
-    return emptied
+    return KERNEL.q_relaxed(boxes, full, b, i, np.ascontiguousarray(enc), q)
 
 
 def disc_prune(batch: Batch, bt: Beams, field: Field, jobs: int) -> None:

@@ -153,24 +153,12 @@ def test_triples_decide_as_the_numpy_engine(seed: int) -> None:
     np.testing.assert_array_equal(proven_c, proven_n)
     assert proven_n.any() or seed % 3, "no triple proven: the comparison would be vacuous"
     echo = ~out_n & (k == ECHO)
-    # After libm's acos and asin the bounds may differ from numpy's in the last bits
-    # (both are covered by a slack of 1e-12 rad); the emptiness decisions may not.
-    _assert_close(detail[echo, 18:20], np.stack([rays.lo, rays.hi], axis=1)[echo])
-    _assert_close(enc_c[echo], enc_n[echo])
+    # The kernel calls numpy's own arccos, arcsin, arctan and arctan2 loops: the bounds are
+    # the numpy engine's bit for bit (libm's differ from them in the last bit now and then).
+    np.testing.assert_array_equal(detail[echo, 18:20], np.stack([rays.lo, rays.hi], axis=1)[echo])
+    np.testing.assert_array_equal(enc_c[echo], enc_n[echo])
     # Elsewhere the kernel leaves the enclosures empty (never used).
     assert np.all(enc_c[~echo, 0::2] == np.inf)
-
-
-def _assert_close(got: np.ndarray, ref: np.ndarray) -> None:
-    """Same emptiness per interval, same infinities, finite bounds equal to 1e-14 relative.
-
-    libm's last bits move a bound by an ulp or so of an angle, then of whatever it
-    is added to: far below the slacks (1e-12 rad, 1e-9 m) that cover them.
-    """
-    np.testing.assert_array_equal(got[:, 0::2] > got[:, 1::2], ref[:, 0::2] > ref[:, 1::2])
-    finite = np.isfinite(ref)
-    np.testing.assert_array_equal(got[~finite], ref[~finite])
-    np.testing.assert_allclose(got[finite], ref[finite], rtol=1e-14, atol=1e-14)
 
 
 def _trig_cases() -> np.ndarray:
@@ -305,10 +293,10 @@ def test_whole_runs_give_the_numpy_paving_whatever_the_threads(seed: int, bounds
     pose, ref = _run(seed, engine="numpy", **bounds)
     assert ref.contains(np.array([pose]))[0]
     _, one = _run(seed, engine="compiled", jobs=1, **bounds)
-    # The numpy engine's paving, up to libm's last bits in the contracted bounds.
+    # The numpy engine's paving, bit for bit.
     assert one.stats.boxes_processed == ref.stats.boxes_processed
     np.testing.assert_array_equal(one.inside, ref.inside)
-    np.testing.assert_allclose(one.boxes, ref.boxes, rtol=1e-14, atol=1e-14)
+    np.testing.assert_array_equal(one.boxes, ref.boxes)
     # Byte for byte the same whatever the number of threads.
     for jobs in (2, 3):
         _, got = _run(seed, engine="compiled", jobs=jobs, **bounds)
@@ -352,3 +340,33 @@ def test_tables_are_packed_in_the_kernel_layout() -> None:
     t = compiled.Tables.pack(beams, np.array([0.9]), facets)
     assert t.beams.shape == (1, 7) and t.facets.shape == (1, 10)
     assert t.beams[0, 6] == 0.9 and t.facets[0, 4] == 2.0 and t.beams.flags.c_contiguous
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_q_relaxed_contraction_matches_numpy(seed: int) -> None:
+    from localizer.ranges.evaluate import q_relaxed_contract
+
+    rng = np.random.default_rng(seed)
+    n_boxes, n = 30, int(rng.integers(1, 12))
+    boxes = _boxes(rng, (1.0, 2.0, 0.5), n_boxes)
+    echo = rng.choice(np.array([-1, 0, 1], dtype=np.int8), size=(n_boxes, n))
+    block = rng.choice(np.array([-1, 0, 1], dtype=np.int8), size=(n_boxes, n), p=[0.6, 0.3, 0.1])
+    listed = rng.uniform(size=(n_boxes, n)) < 0.8
+    count = 400
+    b, i = rng.integers(0, n_boxes, count), rng.integers(0, n, count)
+    w = boxes[b][:, 1::2] - boxes[b][:, 0::2]
+    lo = boxes[b][:, 0::2] + rng.uniform(-0.3, 1.0, (count, 3)) * w
+    hi = lo + rng.uniform(-0.2, 1.0, (count, 3)) * w
+    hi[::13] = -np.inf  # empty enclosures
+    enc = np.empty((count, 6))
+    enc[:, 0::2], enc[:, 1::2] = lo, hi
+    encl = tuple(Interval(enc[:, 2 * d], enc[:, 2 * d + 1]) for d in range(3))
+    changed = False
+    for q in sorted({1, max(1, n // 2), n}):
+        ref, got = boxes.copy(), boxes.copy()
+        e_ref = q_relaxed_contract(ref, echo, block, listed, b, i, encl, q)
+        e_got = compiled.q_relaxed_contract(got, echo, block, listed, b, i, enc, q)
+        np.testing.assert_array_equal(e_got, e_ref)
+        np.testing.assert_array_equal(got, ref)
+        changed |= bool(e_ref.any() or (ref != boxes).any())
+    assert changed, "nothing contracted: the comparison would be vacuous"
