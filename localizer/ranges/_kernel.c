@@ -129,8 +129,6 @@ static inline double np_unary(loop_t f, void *data, double x) {
     f(args, &n, steps, data);
     return y;
 }
-static inline double np_acos(double x) { return L_ACOS ? np_unary(L_ACOS, D_ACOS, x) : acos(x); }
-static inline double np_asin(double x) { return L_ASIN ? np_unary(L_ASIN, D_ASIN, x) : asin(x); }
 static inline double np_atan(double x) { return L_ATAN ? np_unary(L_ATAN, D_ATAN, x) : atan(x); }
 static inline double np_atan2(double y, double x) {
     if (!L_ATAN2) return atan2(y, x);
@@ -340,54 +338,29 @@ static inline double witness_point(const wit_t *W, const double *beam, const dou
     return isfinite(w) ? clip(w, 0.0, 1.0) : 0.5;
 }
 
-/* sector.always for one triple: 1 when a witness lies in every pose's sector.
- * The witnesses are tried in the numpy engine's order and each is computed only
- * when the ones before it failed; within one, the cheap distance test comes
- * before the bearing (the result is the same conjunction). */
-static inline int always(const frame_t *fr, const double *box, const double *beam, const double *fac, iv_t rho,
-                         int two) {
-    if (!(two || fr->f[T_V].lo >= ETA)) return 0;
-    iv_t alpha = pt(beam[B_ALPHA]);
-    double gamma = beam[B_GAMMA];
-    iv_t rho_in = mk(rho.lo + 2 * ETA, rho.hi - 2 * ETA);
-    double ax = fac[F_AX], ay = fac[F_AY];
-    double ddx = fac[F_BX] - fac[F_AX], ddy = fac[F_BY] - fac[F_AY];
-    iv_t tx = fr->f[T_TX], ty = fr->f[T_TY];
-    double tmx = mid(tx), tmy = mid(ty);
-    wit_t W = witness_base(box, beam, fac);
-    for (int k = 0; k < 5; k++) {
-        double s = witness_point(&W, beam, fac, rho, k);
-        double px = ax + s * ddx, py = ay + s * ddy;
-        iv_t dx = sub(pt(px), tx), dy = sub(pt(py), ty);
-        iv_t dist = isqrt(add(sqr(dx), sqr(dy)));
-        if (!((dist.lo >= rho_in.lo) && (dist.hi <= rho_in.hi))) continue;
-        double ang_slack = 2 * ETA / npmax(dist.lo, ETA);
-        double phi0 = np_atan2(py - tmy, px - tmx);
-        iv_t c0, s0;
-        trig_point(phi0, &c0, &s0);
-        iv_t along = add(mul(dx, c0), mul(dy, s0));
-        if (!(along.lo > 0)) continue;
-        iv_t across = sub(mul(dy, c0), mul(dx, s0));
-        iv_t offset = iatan(divide_positive(across, along));
-        iv_t rel = reduce_angle(sub(sub(add(pt(phi0), offset), fr->f[T_THETA]), alpha));
-        if ((rel.lo >= -gamma + ang_slack) && (rel.hi <= gamma - ang_slack)) return 1;
-    }
-    return 0;
-}
-
-/* sector.ray_directions for one triple (possibly empty: lo > hi). */
-static inline iv_t ray_directions(const frame_t *fr, double length, iv_t rho) {
+/* sector.ray_directions for one triple (possibly empty: lo > hi), in two halves around the
+ * arccos and arcsin calls, so that these run over many triples at once (numpy's loops are
+ * far cheaper per element over an array). ray_args: the cosine bounds c and the sine m. */
+static inline void ray_args(const frame_t *fr, double length, iv_t rho, double *c_lo, double *c_hi,
+                            double *m) {
     iv_t u = fr->f[T_U], v = fr->f[T_V];
     iv_t reach = sub(mk(-ETA, length + ETA), u);
     iv_t c = divide_positive(reach, rho);
-    int empty = (c.lo > 1.0) || (c.hi < -1.0);
+    *c_lo = c.lo;
+    *c_hi = c.hi;
+    double mm = rho.hi > 0 ? npmax(v.lo, 0.0) / rho.hi : 0.0;
+    *m = clip(mm * (1 - TURN_REL), 0.0, 1.0);
+}
+
+/* The rest of ray_directions, from acos(clip(c, -1, 1)) and asin(m). */
+static inline iv_t ray_finish(const frame_t *fr, iv_t rho, double c_lo, double c_hi, double acos_lo,
+                              double acos_hi, double asin_m) {
+    int empty = (c_lo > 1.0) || (c_hi < -1.0);
     int whole = rho.lo < 1e-6;
     double eps = 4 * ETA / (whole ? 1.0 : rho.lo) + ANGLE_SLACK;
-    double p_lo = -np_acos(clip(c.lo, -1.0, 1.0)) - eps;
-    double p_hi = -np_acos(clip(c.hi, -1.0, 1.0)) + eps;
-    double m = rho.hi > 0 ? npmax(v.lo, 0.0) / rho.hi : 0.0;
-    m = clip(m * (1 - TURN_REL), 0.0, 1.0);
-    double a = np_asin(m) - ANGLE_SLACK;
+    double p_lo = -acos_lo - eps;
+    double p_hi = -acos_hi + eps;
+    double a = asin_m - ANGLE_SLACK;
     p_lo = npmax(p_lo, -PI + a - eps);
     p_hi = npmin(p_hi, -a + eps);
     empty |= p_lo > p_hi;
@@ -454,43 +427,74 @@ typedef struct {
     double *detail; /* optional (K, 2 T_FIELDS + 4): frame, rho_c, rays */
 } job_t;
 
-static void eval_one(const job_t *J, npy_intp t) {
+/* What one triple carries from the first pass of a chunk to the second. */
+typedef struct {
+    frame_t fr;
+    iv_t rho_c;
+    int contract; /* an echo triple left by never: contract it */
+    int prove;    /* the always test is still to decide */
+    iv_t prho;    /* its radii */
+    wit_t W;      /* its witnesses' common part */
+} pending_t;
+
+/* First pass: frame, never, always; the arguments of the ray directions' arccos and arcsin. */
+static void eval_first(const job_t *J, npy_intp t, pending_t *P, double *args) {
     const double *box = J->boxes + 6 * J->b[t];
     const double *beam = J->beams + B_COLS * J->i[t];
     const double *fac = J->facets + F_COLS * J->j[t];
     int two = J->k[t] == 1;
     double *enc = J->enc + 6 * t;
-    frame_t fr;
-    triple_frame(box, beam, fac, &fr);
+    frame_t *fr = &P->fr;
+    P->contract = 0;
+    P->prove = 0;
+    P->rho_c = mk(NAN, NAN);
+    triple_frame(box, beam, fac, fr);
     for (int d = 0; d < 3; d++) {
         enc[2 * d] = INFINITY;
         enc[2 * d + 1] = -INFINITY;
     }
     /* never_radius's first test: an echo facet seen wholly from behind. */
-    if (!two && fr.f[T_V].hi < -ETA && !J->detail) {
+    if (!two && fr->f[T_V].hi < -ETA && !J->detail) {
         J->out[t] = 1;
         J->proven[t] = 0;
         return;
     }
-    frame_directions(beam, fac, &fr);
+    frame_directions(beam, fac, fr);
     iv_t rho = two ? mk(0.0, beam[B_FREE_HI]) : mk(beam[B_RHO_LO], beam[B_RHO_HI]);
     iv_t rho_c;
-    int out = never_radius(&fr, rho, fac[F_LEN], two, &rho_c);
-    int proven = 0;
-    iv_t rays = mk(NAN, NAN);
-    if (!out && J->inside_test && (box[5] - box[4]) < 2 * beam[B_GAMMA]) {
-        /* A blocking witness must lie strictly nearer than the free radius. */
-        iv_t prho = two ? mk(2e-9, rho.hi) : rho;
-        proven = always(&fr, box, beam, fac, prho, two);
+    int out = never_radius(fr, rho, fac[F_LEN], two, &rho_c);
+    P->rho_c = rho_c;
+    if (!out && J->inside_test && (box[5] - box[4]) < 2 * beam[B_GAMMA] && (two || fr->f[T_V].lo >= ETA)) {
+        /* always(), in rounds over the chunk (prove_rounds). A blocking witness must lie
+         * strictly nearer than the free radius. */
+        P->prove = 1;
+        P->prho = two ? mk(2e-9, rho.hi) : rho;
+        P->W = witness_base(box, beam, fac);
     }
+    J->out[t] = (uint8_t)out;
+    J->proven[t] = 0;
     if (!out && J->contract && !two) {
-        rays = ray_directions(&fr, fac[F_LEN], rho_c);
-        iv_t ct = contract_theta(&fr, beam, fac, rays);
-        frame_t sub_fr = fr;
+        P->contract = 1;
+        ray_args(fr, fac[F_LEN], rho_c, &args[0], &args[1], &args[2]);
+    }
+}
+
+/* Second pass: the heading and position contractions, from the ray directions. */
+static void eval_second(const job_t *J, npy_intp t, pending_t *P, const double *args, const double *acs,
+                        const double *as) {
+    const double *beam = J->beams + B_COLS * J->i[t];
+    const double *fac = J->facets + F_COLS * J->j[t];
+    double *enc = J->enc + 6 * t;
+    frame_t *fr = &P->fr;
+    iv_t rays = mk(NAN, NAN);
+    if (P->contract) {
+        rays = ray_finish(fr, P->rho_c, args[0], args[1], acs[0], acs[1], as[0]);
+        iv_t ct = contract_theta(fr, beam, fac, rays);
+        frame_t sub_fr = *fr;
         if (rays.lo <= rays.hi) sub_fr.f[T_PSI] = rays;
         cos_sin(sub_fr.f[T_PSI], &sub_fr.f[T_COS], &sub_fr.f[T_SIN]);
         iv_t cx, cy;
-        contract_xy(&sub_fr, beam, fac, rho_c, &cx, &cy);
+        contract_xy(&sub_fr, beam, fac, P->rho_c, &cx, &cy);
         enc[0] = cx.lo;
         enc[1] = cx.hi;
         enc[2] = cy.lo;
@@ -498,18 +502,143 @@ static void eval_one(const job_t *J, npy_intp t) {
         enc[4] = ct.lo;
         enc[5] = ct.hi;
     }
-    J->out[t] = (uint8_t)out;
-    J->proven[t] = (uint8_t)proven;
     if (J->detail) {
         double *d = J->detail + (2 * T_FIELDS + 4) * t;
         for (int f = 0; f < T_FIELDS; f++) {
-            d[2 * f] = fr.f[f].lo;
-            d[2 * f + 1] = fr.f[f].hi;
+            d[2 * f] = fr->f[f].lo;
+            d[2 * f + 1] = fr->f[f].hi;
         }
-        d[2 * T_FIELDS] = rho_c.lo;
-        d[2 * T_FIELDS + 1] = rho_c.hi;
+        d[2 * T_FIELDS] = P->rho_c.lo;
+        d[2 * T_FIELDS + 1] = P->rho_c.hi;
         d[2 * T_FIELDS + 2] = rays.lo;
         d[2 * T_FIELDS + 3] = rays.hi;
+    }
+}
+
+/* out[q] = f(in[q]) over packed arrays, by numpy's loop (one call) or libm. */
+static void apply_loop(loop_t f, void *data, double (*fallback)(double), const double *in, double *out,
+                       npy_intp n) {
+    if (n == 0) return;
+    if (f) {
+        char *argv[2] = {(char *)in, (char *)out};
+        npy_intp steps[2] = {sizeof(double), sizeof(double)};
+        f(argv, &n, steps, data);
+    } else {
+        for (npy_intp q = 0; q < n; q++) out[q] = fallback(in[q]);
+    }
+}
+
+#define CHUNK 256
+
+static void apply_loop2(loop_t f, void *data, const double *y, const double *x, double *out, npy_intp n) {
+    if (n == 0) return;
+    if (f) {
+        char *argv[3] = {(char *)y, (char *)x, (char *)out};
+        npy_intp steps[3] = {sizeof(double), sizeof(double), sizeof(double)};
+        f(argv, &n, steps, data);
+    } else {
+        for (npy_intp q = 0; q < n; q++) out[q] = atan2(y[q], x[q]);
+    }
+}
+
+/* One witness of one triple between the bearing's arctan2 and the offset's arctan. */
+typedef struct {
+    npy_intp t;
+    iv_t dx, dy;
+    double dist_lo, phi0;
+} witness_t;
+
+/* sector.always for the chunk's triples [c0, c1): always() above, witness by witness over the whole
+ * chunk so that arctan2 and arctan run over arrays; the same tests, hence the same decisions. */
+static void prove_rounds(const job_t *J, npy_intp c0, npy_intp c1, pending_t *P, witness_t *Wt, double *y,
+                         double *x, double *phi, double *q_in, double *q_out) {
+    for (int k = 0; k < 5; k++) {
+        npy_intp na = 0;
+        for (npy_intp t = c0; t < c1; t++) {
+            pending_t *p = &P[t - c0];
+            if (!p->prove) continue;
+            const double *beam = J->beams + B_COLS * J->i[t];
+            const double *fac = J->facets + F_COLS * J->j[t];
+            iv_t rho_in = mk(p->prho.lo + 2 * ETA, p->prho.hi - 2 * ETA);
+            double s = witness_point(&p->W, beam, fac, p->prho, k);
+            double px = fac[F_AX] + s * (fac[F_BX] - fac[F_AX]), py = fac[F_AY] + s * (fac[F_BY] - fac[F_AY]);
+            iv_t tx = p->fr.f[T_TX], ty = p->fr.f[T_TY];
+            iv_t dx = sub(pt(px), tx), dy = sub(pt(py), ty);
+            iv_t dist = isqrt(add(sqr(dx), sqr(dy)));
+            if (!((dist.lo >= rho_in.lo) && (dist.hi <= rho_in.hi))) continue;
+            witness_t *w = &Wt[na];
+            w->t = t;
+            w->dx = dx;
+            w->dy = dy;
+            w->dist_lo = dist.lo;
+            y[na] = py - mid(ty);
+            x[na] = px - mid(tx);
+            na++;
+        }
+        apply_loop2(L_ATAN2, D_ATAN2, y, x, phi, na);
+        npy_intp nb = 0;
+        for (npy_intp a = 0; a < na; a++) {
+            witness_t *w = &Wt[a];
+            iv_t c0_, s0_;
+            w->phi0 = phi[a];
+            trig_point(phi[a], &c0_, &s0_);
+            iv_t along = add(mul(w->dx, c0_), mul(w->dy, s0_));
+            if (!(along.lo > 0)) continue;
+            iv_t across = sub(mul(w->dy, c0_), mul(w->dx, s0_));
+            iv_t ratio = divide_positive(across, along);
+            Wt[nb] = *w;
+            q_in[2 * nb] = ratio.lo;
+            q_in[2 * nb + 1] = ratio.hi;
+            nb++;
+        }
+        apply_loop(L_ATAN, D_ATAN, atan, q_in, q_out, 2 * nb);
+        for (npy_intp a = 0; a < nb; a++) {
+            witness_t *w = &Wt[a];
+            pending_t *p = &P[w->t - c0];
+            const double *beam = J->beams + B_COLS * J->i[w->t];
+            double gamma = beam[B_GAMMA];
+            double ang_slack = 2 * ETA / npmax(w->dist_lo, ETA);
+            iv_t offset = mk(q_out[2 * a] - TRIG_SLACK, q_out[2 * a + 1] + TRIG_SLACK);
+            iv_t rel = reduce_angle(sub(sub(add(pt(w->phi0), offset), p->fr.f[T_THETA]), pt(beam[B_ALPHA])));
+            if ((rel.lo >= -gamma + ang_slack) && (rel.hi <= gamma - ang_slack)) {
+                J->proven[w->t] = 1;
+                p->prove = 0;
+            }
+        }
+    }
+}
+
+
+
+/* Triples [t0, t1) in chunks: first pass, arccos and arcsin over the chunk, second pass. */
+static void eval_range(const job_t *J, npy_intp t0, npy_intp t1) {
+    pending_t P[CHUNK];
+    double args[3 * CHUNK], cin[2 * CHUNK], acs[2 * CHUNK], min_[CHUNK], as[CHUNK];
+    npy_intp slot[CHUNK];
+    witness_t Wt[CHUNK];
+    double y[CHUNK], x[CHUNK], phi[CHUNK], q_in[2 * CHUNK], q_out[2 * CHUNK];
+    for (npy_intp c0 = t0; c0 < t1; c0 += CHUNK) {
+        npy_intp c1 = c0 + CHUNK < t1 ? c0 + CHUNK : t1, used = 0;
+        for (npy_intp t = c0; t < c1; t++) {
+            pending_t *p = &P[t - c0];
+            eval_first(J, t, p, &args[3 * (t - c0)]);
+            if (p->contract) {
+                slot[t - c0] = used;
+                cin[2 * used] = clip(args[3 * (t - c0)], -1.0, 1.0);
+                cin[2 * used + 1] = clip(args[3 * (t - c0) + 1], -1.0, 1.0);
+                min_[used] = args[3 * (t - c0) + 2];
+                used++;
+            }
+        }
+        if (J->inside_test) prove_rounds(J, c0, c1, P, Wt, y, x, phi, q_in, q_out);
+        apply_loop(L_ACOS, D_ACOS, acos, cin, acs, 2 * used);
+        apply_loop(L_ASIN, D_ASIN, asin, min_, as, used);
+        for (npy_intp t = c0; t < c1; t++) {
+            pending_t *p = &P[t - c0];
+            if (!p->contract && !J->detail) continue;
+            npy_intp q = p->contract ? slot[t - c0] : 0;
+            eval_second(J, t, p, &args[3 * (t - c0)], &acs[2 * q], &as[q]);
+        }
     }
 }
 
@@ -631,8 +760,11 @@ static PyObject *py_evaluate(PyObject *self, PyObject *args, PyObject *kw) {
                detail ? (double *)PyArray_DATA(detail) : NULL};
     Py_BEGIN_ALLOW_THREADS;
     set_threads(jobs);
-#pragma omp parallel for schedule(static, 256) if (n > 2048)
-    for (npy_intp t = 0; t < n; t++) eval_one(&J, t);
+    {
+        npy_intp blocks = (n + CHUNK - 1) / CHUNK;
+#pragma omp parallel for schedule(dynamic, 4) if (n > 2048)
+        for (npy_intp q = 0; q < blocks; q++) eval_range(&J, q * CHUNK, (q + 1) * CHUNK < n ? (q + 1) * CHUNK : n);
+    }
     Py_END_ALLOW_THREADS;
     if (detail)
         result = Py_BuildValue("OOOO", out, proven, enc, detail);
