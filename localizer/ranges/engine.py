@@ -25,6 +25,10 @@ _log = logging.getLogger("localizer")
 def _load_kernel() -> ModuleType | None:
     # The extension is optional (no compiler at install time): a missing one is
     # not an error, so it is looked up by name rather than imported.
+    # OpenMP threads that spin between the kernel's calls take the cores from the
+    # numpy and Python work in between (2 threads ran slower than 1 on 2 cores):
+    # let them sleep, unless the user chose otherwise.
+    os.environ.setdefault("OMP_WAIT_POLICY", "passive")
     try:
         return importlib.import_module("localizer.ranges._kernel")
     except ImportError:
