@@ -14,7 +14,7 @@ import logging
 import os
 from types import ModuleType
 
-from localizer.errors import OptionError
+from localizer.errors import InputError, OptionError
 
 ENGINES = ("auto", "compiled", "numpy")
 ENV_VAR = "LOCALIZE_ENGINE"
@@ -50,17 +50,20 @@ def resolve_engine(engine: str) -> str:
     Raises
     ------
     OptionError
-        For an unknown name (option or environment variable), or ``"compiled"``
-        when the extension is not built.
+        For an unknown engine, or ``"compiled"`` when the extension is not built.
+    InputError
+        Likewise for the value of the environment variable.
     """
     global _warned
-    source = "engine"
+    error: type[InputError] = OptionError
     if engine == "auto" and os.environ.get(ENV_VAR, "").strip():
-        engine, source = os.environ[ENV_VAR].strip().lower(), ENV_VAR
+        # A bad environment variable is bad input named as such, not a parameter of the call.
+        engine, error = os.environ[ENV_VAR].strip().lower(), InputError
+    source = ENV_VAR if error is InputError else "engine"
     if engine not in ENGINES:
-        raise OptionError(f"{engine!r} is not an engine (auto, compiled or numpy)", source)
+        raise error(f"{engine!r} is not an engine (auto, compiled or numpy)", source)
     if engine == "compiled" and KERNEL is None:
-        raise OptionError("the compiled core is not built (localizer.ranges._kernel is missing)", source)
+        raise error("the compiled core is not built (localizer.ranges._kernel is missing)", source)
     if engine == "auto":
         if KERNEL is not None:
             return "compiled"
