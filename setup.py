@@ -1,25 +1,56 @@
-"""Build the optional compiled extensions (pure-Python fallbacks exist for each).
+"""Build the optional compiled extensions; everything else is in pyproject.toml.
 
-Flags keep the guarantee (METHOD.md §1.9): no fast-math, no FMA contraction,
-round-to-nearest everywhere (results are widened outward in code, never by
-switching the rounding mode).
+- ``localizer.ranges._kernel``: the compiled core of the range solver, with
+  OpenMP where the compiler has it, else without (one thread);
+- ``localizer.ranges._components``: connected components of the kept boxes.
+
+Without a C compiler their builds fail quietly (``optional``), the package
+still installs, and the numpy paths run (the solver says so once per process).
+Flags keep the guarantee (METHOD.md §1.9): round to nearest, no fused
+multiply-add, no fast-math; results are widened outward in code, never by
+switching the rounding mode.
 """
 
-from __future__ import annotations
-
-import numpy as np
+import numpy
 from setuptools import Extension, setup
+from setuptools.command.build_ext import build_ext
 
-STRICT_FP = ["-O2", "-ffp-contract=off", "-fno-fast-math"]
+FLAGS = ["-O3", "-std=c11", "-ffp-contract=off", "-fno-fast-math", "-fno-math-errno"]
+OPENMP = ["-fopenmp"]
+
+
+class BuildExt(build_ext):
+    """Build with OpenMP, and once more without it if that fails."""
+
+    def build_extension(self, ext):
+        try:
+            super().build_extension(ext)
+        except Exception:  # the compiler or linker has no OpenMP
+            if OPENMP[0] not in ext.extra_compile_args:
+                raise
+            ext.extra_compile_args = [f for f in ext.extra_compile_args if f not in OPENMP]
+            ext.extra_link_args = [f for f in ext.extra_link_args if f not in OPENMP]
+            print("localize: building the compiled core without OpenMP (one thread)")
+            super().build_extension(ext)
+
 
 setup(
     ext_modules=[
         Extension(
-            "localizer.ranges._components",
-            ["localizer/ranges/_components.c"],
-            include_dirs=[np.get_include()],
-            extra_compile_args=STRICT_FP,
+            "localizer.ranges._kernel",
+            sources=["localizer/ranges/_kernel.c"],
+            include_dirs=[numpy.get_include()],
+            extra_compile_args=FLAGS + OPENMP,
+            extra_link_args=OPENMP,
             optional=True,
         ),
-    ]
+        Extension(
+            "localizer.ranges._components",
+            sources=["localizer/ranges/_components.c"],
+            include_dirs=[numpy.get_include()],
+            extra_compile_args=FLAGS,
+            optional=True,
+        ),
+    ],
+    cmdclass={"build_ext": BuildExt},
 )

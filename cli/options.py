@@ -190,6 +190,8 @@ Format = option(
     help="Summary format on stdout: json or text.",
 )
 Output = typer.Option("-", "--output", "-o", metavar="PATH", help="Where to write the result; - is stdout.")
+
+
 def svg_path(text: str, what: str) -> str:
     """A plot destination: an SVG file (the plots are SVG text; another suffix would mislabel it)."""
     suffix = text.rsplit(".", 1)[-1].lower() if "." in text.rsplit("/", 1)[-1] else ""
@@ -258,6 +260,14 @@ TimeLimit = option(
     parse=seconds,
     metavar="SECONDS",
     help="Stop after S seconds (result flagged incomplete).",
+)
+Jobs = option(
+    None,
+    "--jobs",
+    parse=at_least_one,
+    metavar="N",
+    help="Cores to use [all]: threads of the compiled core for one scan, worker processes for a batch; "
+    "the result does not depend on it.",
 )
 MaxBoxes = option(
     "5000000",
@@ -413,13 +423,6 @@ OdomTopic = typer.Option(
 # --- sivia over a whole log (batches) ---------------------------------------------------------
 
 AllScans = typer.Option(False, "--all-scans", help="Localize every scan of the log or bag (JSON Lines).")
-Jobs = option(
-    None,
-    "--jobs",
-    parse=at_least_one,
-    metavar="N",
-    help="Cores to use: worker processes for a batch [the machine's cores].",
-)
 DaskAddress = typer.Option(
     None,
     "--dask",

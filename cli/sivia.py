@@ -72,6 +72,7 @@ def sivia_command(
     base_frame: str = ros.BaseFrame,
     time_limit: float | None = options.TimeLimit,
     max_boxes: int = options.MaxBoxes,
+    jobs: int | None = options.Jobs,
     output_format: str = options.Format,
     output: str = options.Output,
     boxes: str | None = options.Boxes,
@@ -82,7 +83,6 @@ def sivia_command(
     timings: bool = typer.Option(True, "--timings/--no-timings", help="Include wall times in the summary."),
     all_scans: bool = options.AllScans,
     scans: ScanSelection | None = options.Scans,
-    jobs: int | None = options.Jobs,
     dask: str | None = options.DaskAddress,
     resume: bool = options.Resume,
     summary_file: str | None = options.Summary,
@@ -114,6 +114,7 @@ def sivia_command(
                 "--hypotheses-poses": hypotheses_poses is not None,
             }
         )
+        # Cores go to worker processes, one thread each.
         opts = SiviaOptions(
             eps=eps,
             eps_theta=eps_theta,
@@ -121,6 +122,7 @@ def sivia_command(
             time_limit=time_limit,
             model=model,
             range_max=range_max,
+            jobs=1,
         )
         request = BatchRequest(
             map_file,
@@ -144,7 +146,6 @@ def sivia_command(
         return run_batch(request)
     refuse_batch_options(
         {
-            "--jobs": jobs is not None,
             "--dask": dask is not None,
             "--resume": resume,
             "--summary": summary_file is not None,
@@ -179,6 +180,7 @@ def sivia_command(
         time_limit=time_limit,
         model=model,
         range_max=range_max,
+        jobs=jobs,
     )
     try:
         result = localize_ranges(m, scan, domain, opts, _ProgressPrinter(not state.get("quiet", False)))

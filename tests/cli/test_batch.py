@@ -110,8 +110,8 @@ def test_options_of_one_scan_are_refused(files, extra: list[str], message: str) 
 
 def test_batch_options_need_a_batch(files) -> None:
     room, log, _ = files
-    res = run(["sivia", room, log, "--jobs", "2"])
-    assert res.exit_code == 2 and stderr_lines(res)[0].startswith("localize: error: --jobs: needs a batch")
+    res = run(["sivia", room, log, "--resume"])
+    assert res.exit_code == 2 and stderr_lines(res)[0].startswith("localize: error: --resume: needs a batch")
 
 
 def test_dask_without_dask_installed_says_how_to_install_it(files, monkeypatch) -> None:

@@ -24,7 +24,6 @@ BOX_COLUMNS = ["x_lo", "x_hi", "y_lo", "y_hi", "theta_lo", "theta_hi", "status",
 TWO_PI = 2 * math.pi
 
 
-
 @pytest.fixture(scope="module")
 def scan_text() -> str:
     res = run(["simulate", CORRIDORS, "--pose", POSE_ARG, "--seed", "1"])
@@ -37,7 +36,6 @@ def scan_file(tmp_path_factory: pytest.TempPathFactory, scan_text: str) -> Path:
     p = tmp_path_factory.mktemp("inputs") / "scan.csv"
     p.write_text(scan_text)
     return p
-
 
 
 def arc_contains(start: float, width: float, theta: float) -> bool:
@@ -334,3 +332,11 @@ def test_simulate_pipes_into_sivia() -> None:
     doc = json.loads(sivia.stdout)
     assert doc["status"] == "feasible"
     assert doc["truth"]["in_outer_approximation"] is True
+
+
+def test_jobs_change_nothing_but_the_cores_used(scan_file) -> None:
+    outs = [run(["sivia", CORRIDORS, str(scan_file), "--no-timings", "--jobs", jobs]) for jobs in "12"]
+    assert all(r.exit_code == 0 for r in outs), outs[0].stderr
+    assert outs[0].stdout == outs[1].stdout and outs[0].stdout
+    bad = run(["sivia", CORRIDORS, str(scan_file), "--jobs", "0"])
+    assert bad.exit_code == 2 and stderr_lines(bad) == ["localize: error: --jobs: '0' must be at least 1"]
