@@ -22,9 +22,17 @@ from localizer.io.load import load_map
 from localizer.io.outputs import OutputBatch, check_destinations
 from localizer.ranges.batch import used_mask
 from localizer.ranges.budget import TooManyTestsError
+from localizer.ranges.hypotheses import HypothesisProgress
 from localizer.ranges.options import Progress, SiviaOptions
 from localizer.ranges.pipeline import localize_ranges
-from localizer.ranges.report import boxes_csv_chunks, boxes_json_chunks, summary, summary_json, summary_text
+from localizer.ranges.report import (
+    boxes_csv_chunks,
+    boxes_json_chunks,
+    cut_warning,
+    summary,
+    summary_json,
+    summary_text,
+)
 
 log = logging.getLogger("localizer")
 # Readings dropped as invalid are listed one by one up to this many (all are counted).
@@ -39,9 +47,14 @@ class _ProgressPrinter:
         self.every_s = every_s
         self.next_s = every_s
 
-    def __call__(self, p: Progress) -> None:
+    def __call__(self, p: Progress | HypothesisProgress) -> None:
         if self.enabled and p.elapsed_s >= self.next_s:
             self.next_s = p.elapsed_s + self.every_s
+            if isinstance(p, HypothesisProgress):
+                sys.stderr.write(
+                    f"localize: {p.elapsed_s:6.1f} s  hypotheses: {p.refined} of {p.total} refined\n"
+                )
+                return
             sys.stderr.write(
                 f"localize: {p.elapsed_s:6.1f} s  {p.boxes_processed} boxes processed, "
                 f"{p.frontier} to go, {p.inside} inside, {p.boundary} boundary\n"
@@ -189,6 +202,8 @@ def sivia_command(
             "stopped early (%s): the paving is a valid outer approximation, not refined to --eps",
             result.paving.stats.stop_reason,
         )
+    if result.hypotheses_cut:
+        log.warning(cut_warning(result.hypotheses_cut, len(result.hypotheses)))
     doc = summary(result, m, scan, {**inputs, **ros.bag_inputs(bag_scan)}, timings=timings, notes=notes)
     if true_pose is not None:
         doc["truth"] = {

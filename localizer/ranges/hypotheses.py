@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,12 +14,14 @@ from localizer.geometry.distfield import FacetGrid
 from localizer.ranges.components import label_touching
 from localizer.ranges.options import POINTCHECK_GRID_FROM_FACETS
 from localizer.ranges.paving import Paving
-from localizer.ranges.pointcheck import explain
+from localizer.ranges.pointbatch import explain_poses, poses_per_call
 
 # Cell size (m) of the facet grid of the point checks on large maps.
 _GRID_CELL = 2.0
-
-
+# Box centres tried per component when its weighted centre does not explain the readings.
+_TRIES = 32
+# Components refined between two looks at the clock (fewer when one call checks few poses).
+_CHUNK = 64
 
 @dataclass(frozen=True)
 class Hypothesis:
@@ -42,10 +46,15 @@ class Hypothesis:
     consistent
         ``(n,)`` whether each reading is consistent at ``pose``.
     pose_feasible
-        Whether ``pose`` itself satisfies the outlier bound.
+        Whether ``pose`` itself satisfies the outlier bound; ``None`` when the
+        component was not refined (``cut``).
     centre
         ``(3,)`` volume-weighted centre, circular mean heading in ``[0, 2π)`` (it
         may lie outside a thin or curved component).
+    cut
+        The time ran out before this component was refined: ``pose`` is its
+        centre, unchecked, and ``facet`` / ``consistent`` say nothing (all
+        ``-1`` / ``False``). Its bounds, volume and counts are exact.
     """
 
     pose: np.ndarray
@@ -59,8 +68,18 @@ class Hypothesis:
     boundary_boxes: int
     facet: np.ndarray
     consistent: np.ndarray
-    pose_feasible: bool
+    pose_feasible: bool | None
     centre: np.ndarray
+    cut: bool = False
+
+
+@dataclass(frozen=True)
+class HypothesisProgress:
+    """What a progress callback receives while the hypotheses are refined."""
+
+    refined: int
+    total: int
+    elapsed_s: float
 
 
 def heading_arc(lo: np.ndarray, hi: np.ndarray, periodic: bool) -> tuple[float, float]:
@@ -115,42 +134,89 @@ def circular_mean(theta: np.ndarray, weights: np.ndarray) -> float:
     return wrap_turn_float(np.arctan2(s, c))
 
 
-def _representative(
-    facets: np.ndarray,
-    scan: Scan,
-    mean_pose: np.ndarray,
-    centres: np.ndarray,
-    ins_first: np.ndarray,
-    need: int,
-    grid: FacetGrid | None = None,
-    tries: int = 32,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A feasible pose near the weighted centre: box centres tried nearest first, inside boxes first.
-
-    Returns the pose and its matching (facet per reading, consistency per reading).
-    """
-    facet, ok = explain(facets, scan, mean_pose, grid)
-    if ok.sum() >= need:
-        return mean_pose, facet, ok
+def _candidates(centres: np.ndarray, ins_first: np.ndarray, mean_pose: np.ndarray) -> np.ndarray:
+    """Box centres to try, nearest the weighted centre first, inside boxes first (``(≤ _TRIES, 3)``)."""
     d_theta = np.abs((centres[:, 2] - mean_pose[2] + np.pi) % TWO_PI - np.pi)
     dist = np.hypot(centres[:, 0] - mean_pose[0], centres[:, 1] - mean_pose[1]) + d_theta
-    order = np.lexsort((dist, ~ins_first))[:tries]
-    for k in order:
-        q = centres[k].copy()
-        q[2] = np.mod(q[2], TWO_PI)
-        f, o = explain(facets, scan, q, grid)
-        if o.sum() >= need:
-            return q, f, o
-    return mean_pose, facet, ok
+    q = centres[np.lexsort((dist, ~ins_first))[:_TRIES]].copy()
+    q[:, 2] = np.mod(q[:, 2], TWO_PI)
+    return q
+
+
+def _representatives(
+    facets: np.ndarray,
+    scan: Scan,
+    means: np.ndarray,
+    candidates: list[np.ndarray],
+    need: int,
+    grid: FacetGrid | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A feasible pose per component: its weighted centre, else the first of its candidates that is.
+
+    The poses of many components are checked in one call; candidates go in
+    rounds of as many per component as one call holds, so that a large map,
+    where one call checks one pose, still stops at the first feasible one.
+
+    Returns
+    -------
+    poses, facet, consistent, feasible
+        ``(k, 3)``, ``(k, n)``, ``(k, n)``, ``(k,)``; a component with no
+        feasible pose keeps its weighted centre and the matching there.
+    """
+    facet, ok = explain_poses(facets, scan, means, grid)
+    poses = means.copy()
+    feasible = ok.sum(axis=1) >= need
+    todo = np.flatnonzero(~feasible)
+    per_round = max(1, min(_TRIES, poses_per_call(len(scan), len(facets))))
+    first = 0
+    while len(todo) and first < _TRIES:
+        trial = [candidates[k][first : first + per_round] for k in todo]
+        sizes = np.array([len(t) for t in trial])
+        if not sizes.sum():
+            break
+        f, o = explain_poses(facets, scan, np.concatenate(trial), grid)
+        good = o.sum(axis=1) >= need
+        ends = np.cumsum(sizes)
+        left = []
+        for k, t, end in zip(todo, trial, ends, strict=True):
+            hits = np.flatnonzero(good[end - len(t) : end])
+            if len(hits):
+                j = end - len(t) + hits[0]
+                poses[k], facet[k], ok[k], feasible[k] = t[hits[0]], f[j], o[j], True
+            elif first + per_round < len(candidates[k]):
+                left.append(k)
+        todo = np.array(left, dtype=np.int64)
+        first += per_round
+    return poses, facet, ok, feasible
 
 
 def find_hypotheses(
-    paving: Paving, facets: np.ndarray, scan: Scan, outliers: int, labels: np.ndarray | None = None
+    paving: Paving,
+    facets: np.ndarray,
+    scan: Scan,
+    outliers: int,
+    labels: np.ndarray | None = None,
+    deadline: float | None = None,
+    progress: Callable[[HypothesisProgress], None] | None = None,
+    started: float | None = None,
 ) -> tuple[list[Hypothesis], np.ndarray]:
     """Split the paving into hypotheses and explain the readings at each.
 
-    ``labels`` (``(k,)`` integers from 0) groups the boxes instead of their
-    connected components (a tracker joins parts that lie within a cell).
+    Parameters
+    ----------
+    paving, facets, scan, outliers
+        The paving, the facets and readings it was solved with, and ``n_o``.
+    labels
+        ``(k,)`` integers from 0 grouping the boxes instead of their connected
+        components (a tracker joins parts that lie within a cell).
+    deadline
+        A :func:`time.perf_counter` value: components not refined by then
+        (largest first) are returned ``cut``, with exact bounds and volumes but
+        no checked pose or matching. ``None``: refine them all.
+    progress
+        Called after each chunk of components refined.
+    started
+        The :func:`time.perf_counter` value progress times count from (default: now).
 
     Returns
     -------
@@ -158,6 +224,7 @@ def find_hypotheses(
         Hypotheses ordered by decreasing volume, and ``(k,)`` the hypothesis
         index of each box of the paving.
     """
+    t0 = time.perf_counter() if started is None else started
     boxes = paving.boxes
     if len(boxes) == 0:
         return [], np.zeros(0, dtype=np.int64)
@@ -176,42 +243,78 @@ def find_hypotheses(
     need = int(used.sum()) - outliers
     # On large maps each reading looks only at the facets near its sector.
     grid = FacetGrid.build(facets, _GRID_CELL) if len(facets) >= POINTCHECK_GRID_FROM_FACETS else None
-    hyps = []
     by_label = np.argsort(labels, kind="stable")
     cuts = np.searchsorted(labels[by_label], np.arange(n_comp + 1))
-    for c in range(n_comp):
-        sel = by_label[cuts[c] : cuts[c + 1]]
-        b, w = boxes[sel], vol[sel]
-        w_safe = w if w.sum() > 0 else np.ones(len(w))
-        centre = 0.5 * (b[:, 0::2] + b[:, 1::2])
-        x = float(np.average(centre[:, 0], weights=w_safe))
-        y = float(np.average(centre[:, 1], weights=w_safe))
-        th = circular_mean(centre[:, 2], w_safe)
-        mean_pose = np.array([x, y, th])
-        pose, facet_used, ok_used = _representative(
-            facets, used_scan, mean_pose, centre, ins_first=paving.inside[sel], need=need, grid=grid
-        )
-        facet = np.full(len(scan), -1)
-        consistent = np.zeros(len(scan), dtype=bool)
-        facet[used] = facet_used
-        consistent[used] = ok_used
-        start, width = heading_arc(b[:, 4], b[:, 5], paving.periodic)
-        ins = paving.inside[sel]
-        hyps.append(
-            Hypothesis(
-                pose=pose,
-                x=(float(b[:, 0].min()), float(b[:, 1].max())),
-                y=(float(b[:, 2].min()), float(b[:, 3].max())),
-                theta_from=start,
-                theta_width=width,
-                volume=float(w.sum()),
-                inside_volume=float(w[ins].sum()),
-                inside_boxes=int(ins.sum()),
-                boundary_boxes=int((~ins).sum()),
-                facet=facet,
-                consistent=consistent,
-                pose_feasible=bool(ok_used.sum() >= need),
-                centre=mean_pose,
+    chunk = max(1, min(_CHUNK, poses_per_call(len(used_scan), len(facets)) // (_TRIES + 1)))
+    hyps: list[Hypothesis] = []
+    for c0 in range(0, n_comp, chunk):
+        if deadline is not None and time.perf_counter() > deadline:
+            rest = range(c0, n_comp)
+            hyps += [_cut(paving, boxes, vol, by_label[cuts[c] : cuts[c + 1]], len(scan)) for c in rest]
+            break
+        sels = [by_label[cuts[c] : cuts[c + 1]] for c in range(c0, min(c0 + chunk, n_comp))]
+        centres = [0.5 * (boxes[sel, 0::2] + boxes[sel, 1::2]) for sel in sels]
+        means = np.array([_weighted_centre(ce, vol[sel]) for ce, sel in zip(centres, sels, strict=True)])
+        cands = [
+            _candidates(ce, paving.inside[sel], mp) for ce, sel, mp in zip(centres, sels, means, strict=True)
+        ]
+        poses, f_used, ok_used, feasible = _representatives(facets, used_scan, means, cands, need, grid)
+        for k, sel in enumerate(sels):
+            facet = np.full(len(scan), -1)
+            consistent = np.zeros(len(scan), dtype=bool)
+            facet[used] = f_used[k]
+            consistent[used] = ok_used[k]
+            hyps.append(
+                _hypothesis(paving, boxes, vol, sel, means[k], poses[k], facet, consistent, bool(feasible[k]))
             )
-        )
+        if progress is not None:
+            progress(HypothesisProgress(len(hyps), n_comp, time.perf_counter() - t0))
     return hyps, labels
+
+
+def _weighted_centre(centre: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Volume-weighted centre of box centres (equal weights when every box is flat)."""
+    w_safe = w if w.sum() > 0 else np.ones(len(w))
+    x = float(np.average(centre[:, 0], weights=w_safe))
+    y = float(np.average(centre[:, 1], weights=w_safe))
+    return np.array([x, y, circular_mean(centre[:, 2], w_safe)])
+
+
+def _hypothesis(
+    paving: Paving,
+    boxes: np.ndarray,
+    vol: np.ndarray,
+    sel: np.ndarray,
+    centre: np.ndarray,
+    pose: np.ndarray,
+    facet: np.ndarray,
+    consistent: np.ndarray,
+    feasible: bool | None,
+    cut: bool = False,
+) -> Hypothesis:
+    """The hypothesis of the boxes ``sel``: their bounds, volumes and counts, with the pose given."""
+    b, w, ins = boxes[sel], vol[sel], paving.inside[sel]
+    start, width = heading_arc(b[:, 4], b[:, 5], paving.periodic)
+    return Hypothesis(
+        pose=pose,
+        x=(float(b[:, 0].min()), float(b[:, 1].max())),
+        y=(float(b[:, 2].min()), float(b[:, 3].max())),
+        theta_from=start,
+        theta_width=width,
+        volume=float(w.sum()),
+        inside_volume=float(w[ins].sum()),
+        inside_boxes=int(ins.sum()),
+        boundary_boxes=int((~ins).sum()),
+        facet=facet,
+        consistent=consistent,
+        pose_feasible=feasible,
+        centre=centre,
+        cut=cut,
+    )
+
+
+def _cut(paving: Paving, boxes: np.ndarray, vol: np.ndarray, sel: np.ndarray, n: int) -> Hypothesis:
+    """A component left unrefined: exact bounds and volumes, its centre as pose, no matching."""
+    centre = _weighted_centre(0.5 * (boxes[sel, 0::2] + boxes[sel, 1::2]), vol[sel])
+    none = np.full(n, -1)
+    return _hypothesis(paving, boxes, vol, sel, centre, centre, none, np.zeros(n, dtype=bool), None, cut=True)

@@ -12,10 +12,13 @@ from localizer.core.bounds import Domain
 from localizer.core.map import Map
 from localizer.core.scan import Scan
 from localizer.ranges.budget import plan
-from localizer.ranges.hypotheses import Hypothesis, find_hypotheses
+from localizer.ranges.hypotheses import Hypothesis, HypothesisProgress, find_hypotheses
 from localizer.ranges.options import Progress, SiviaOptions
 from localizer.ranges.paving import Paving
 from localizer.ranges.solver import full_domain, sivia
+
+#: Part of ``time_limit`` the solver may use; the hypotheses get the rest (and what the solver left).
+SOLVER_SHARE = 0.8
 
 
 @dataclass(frozen=True)
@@ -34,6 +37,8 @@ class RangeLocalization:
         The options used.
     postprocess_s
         Time spent on components and matching (s).
+    hypotheses_cut
+        Hypotheses left unrefined when the time limit ran out (``Hypothesis.cut``).
     """
 
     paving: Paving
@@ -41,6 +46,7 @@ class RangeLocalization:
     labels: np.ndarray
     options: SiviaOptions
     postprocess_s: float
+    hypotheses_cut: int = 0
 
 
 def search_domain(m: Map, domain: Domain | None) -> np.ndarray:
@@ -56,10 +62,17 @@ def localize_ranges(
     scan: Scan,
     domain: Domain | None = None,
     options: SiviaOptions | None = None,
-    progress: Callable[[Progress], None] | None = None,
+    progress: Callable[[Progress | HypothesisProgress], None] | None = None,
     start_boxes: np.ndarray | None = None,
 ) -> RangeLocalization:
     """Pave the feasible poses of ``scan`` in ``m`` and split them into hypotheses.
+
+    ``options.time_limit`` bounds both stages: the solver stops at
+    :data:`SOLVER_SHARE` of it, and the hypotheses not refined by the limit
+    are returned ``cut`` (the paving, and so the guarantee, is whatever the
+    solver reached). ``progress`` receives the solver's
+    :class:`~localizer.ranges.options.Progress`, then
+    :class:`~localizer.ranges.hypotheses.HypothesisProgress`.
 
     ``start_boxes`` (``(k, 6)`` boxes inside the search box) starts the solver from
     those boxes instead of the whole search box (see :func:`localizer.sivia.sivia`).
@@ -74,15 +87,24 @@ def localize_ranges(
     >>> bool(r.paving.contains(np.array([[1.0, 1.0, 0.0]]))[0])  # 1 m from the east wall
     True
     """
+    started = time.perf_counter()
     opts = options or SiviaOptions()
     box = search_domain(m, domain)
     # Batch sizes within the memory budget; facets out of every beam's reach left
     # out when the map would otherwise be too wide for it (budget.plan).
     solve = plan(m.facets, scan, box, opts)
-    paving = _canonical(sivia(m.facets[solve.facet_index], scan, box, solve.options, progress, start_boxes))
+    solver_opts, deadline = solve.options, None
+    if opts.time_limit is not None:
+        deadline = started + opts.time_limit
+        left = SOLVER_SHARE * opts.time_limit - (time.perf_counter() - started)
+        solver_opts = replace(solver_opts, time_limit=max(left, 0.0))
+    paving = _canonical(sivia(m.facets[solve.facet_index], scan, box, solver_opts, progress, start_boxes))
     t0 = time.perf_counter()
-    hyps, labels = find_hypotheses(paving, m.facets, scan, opts.outliers)
-    return RangeLocalization(paving, hyps, labels, opts, time.perf_counter() - t0)
+    hyps, labels = find_hypotheses(
+        paving, m.facets, scan, opts.outliers, deadline=deadline, progress=progress, started=started
+    )
+    cut = sum(h.cut for h in hyps)
+    return RangeLocalization(paving, hyps, labels, opts, time.perf_counter() - t0, cut)
 
 
 def _canonical(paving: Paving) -> Paving:

@@ -28,7 +28,7 @@ def sector_hits(
     scan
         The readings; beams without a return match nothing.
     pose
-        ``(3,)`` pose ``x, y, theta``.
+        ``(3,)`` pose ``x, y, theta``, or ``(n, 3)``: one pose per reading.
     grid
         The facets bucketed (``grid.facets`` must be ``facets``): each reading
         then tests only the facets near its sector, not the whole map.
@@ -48,7 +48,11 @@ def sector_hits(
     >>> hit.tolist()  # only the facet whose left side faces the sensor
     [[True, False]]
     """
-    x, y, th = (float(v) for v in pose)
+    pose = np.asarray(pose, dtype=float)
+    if pose.ndim == 1:
+        x, y, th = (float(v) for v in pose)
+    else:  # one pose per reading: many poses checked in one call
+        x, y, th = pose[:, 0], pose[:, 1], pose[:, 2]
     c, s = np.cos(th), np.sin(th)
     mx, my = scan.mounts[:, 0], scan.mounts[:, 1]
     T = np.stack([x + c * mx - s * my, y + s * mx + c * my], axis=1)[:, None, :]  # (n, 1, 2)

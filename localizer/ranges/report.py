@@ -18,6 +18,7 @@ from localizer.core.angles import wrap_turn_float
 from localizer.core.map import Map
 from localizer.core.scan import Scan
 from localizer.io.outputs import clean_json, to_json
+from localizer.ranges.hypotheses import Hypothesis
 from localizer.ranges.pipeline import RangeLocalization
 
 # The summary lists the first warnings only; ``readings_dropped`` counts them all.
@@ -69,6 +70,9 @@ def summary(
                     "facet_label": m.facet_labels[f] if 0 <= f < len(m.facet_labels) else None,
                 }
             )
+        if h.cut:
+            hyps.append(_cut_hypothesis(k, h))
+            continue
         hyps.append(
             {
                 "id": k,
@@ -99,6 +103,9 @@ def summary(
         "outer_volume": pav.outer_volume,
         "inside_volume": pav.inside_volume,
     }
+    if result.hypotheses_cut:
+        stats["hypotheses_cut"] = result.hypotheses_cut
+        notes = [*notes, cut_warning(result.hypotheses_cut, len(result.hypotheses))]
     if timings:
         stats["solver_time_s"] = round(pav.stats.time_s, 6)
         stats["postprocess_time_s"] = round(result.postprocess_s, 6)
@@ -124,6 +131,34 @@ def summary(
             "max_boxes": result.options.max_boxes,
             "time_limit": result.options.time_limit,
         },
+    }
+
+
+def cut_warning(cut: int, total: int) -> str:
+    """The warning of a run whose time ran out before every hypothesis was refined.
+
+    Examples
+    --------
+    >>> cut_warning(312, 1353)
+    'hypotheses: 312 of 1,353 not refined (time limit): their pose is a centre, unchecked'
+    """
+    return f"hypotheses: {cut:,} of {total:,} not refined (time limit): their pose is a centre, unchecked"
+
+
+def _cut_hypothesis(k: int, h: Hypothesis) -> dict[str, Any]:
+    """A hypothesis left unrefined: exact bounds, volumes and counts; no checked pose, no matching."""
+    return {
+        "id": k,
+        "pose": _pose(h.pose),
+        "pose_feasible": None,
+        "cut": True,
+        "centre": _pose(h.centre),
+        "bounds": {"x": list(h.x), "y": list(h.y), "theta": {"from": h.theta_from, "width": h.theta_width}},
+        "volume": h.volume,
+        "inside_volume": h.inside_volume,
+        "boxes": {"inside": h.inside_boxes, "boundary": h.boundary_boxes},
+        "matching": [],
+        "outliers": None,
     }
 
 
@@ -171,18 +206,25 @@ def summary_text(doc: dict[str, Any]) -> str:
             p, b = h["pose"], h["bounds"]
             t0 = math.degrees(b["theta"]["from"])
             t1 = t0 + math.degrees(b["theta"]["width"])
-            mark = " " if h["pose_feasible"] else "*"
+            mark = "?" if h.get("cut") else " " if h["pose_feasible"] else "*"
+            outl = "-" if h["outliers"] is None else str(len(h["outliers"]))
             lines.append(
                 f"{h['id']:>3}{mark} {p['x']:8.3f} {p['y']:8.3f} {math.degrees(p['theta']):8.2f}   "
                 f"{b['x'][0]:8.3f}:{b['x'][1]:<8.3f} {b['y'][0]:8.3f}:{b['y'][1]:<8.3f} "
                 f"{t0:7.1f}:{t1:<7.1f} {h['volume']:10.3g} {h['boxes']['inside']:6d} "
-                f"{h['boxes']['boundary']:6d} {len(h['outliers']):5d}"
+                f"{h['boxes']['boundary']:6d} {outl:>5}"
             )
-        n = sum(not h["pose_feasible"] for h in doc["hypotheses"])
+        n = sum(h["pose_feasible"] is False for h in doc["hypotheses"])
         if n:
             lines.append(
                 f"* pose_feasible: false ({_plural(n, 'hypothesis', 'hypotheses')}): no point tried in the "
                 "part explains enough readings; its pose is a centre, not a checked pose"
+            )
+        n = sum(bool(h.get("cut")) for h in doc["hypotheses"])
+        if n:
+            lines.append(
+                f"? cut ({_plural(n, 'hypothesis', 'hypotheses')}): not refined before the time limit; "
+                "its pose is a centre, unchecked, and its readings are not matched"
             )
     return "\n".join(lines) + "\n"
 
