@@ -43,8 +43,8 @@ def _comments(source: str, report: ImportReport | None, m: Map) -> list[str]:
         f"Facets traced from the ROS map {source} ({report.width}x{report.height} cells of "
         f"{report.resolution:g} m, origin [{ox:g}, {oy:g}, {yaw:g}]).",
         "Each facet reflects on the left of A->B, towards free (or unknown) cells.",
-        f"{report.facets} facets from {report.blobs} occupied regions ({report.occupied_cells} cells"
-        + (f"; {report.blobs_dropped} regions under the size limit left out" if report.blobs_dropped else "")
+        f"{report.facets} facets from {report.regions} occupied regions ({report.occupied_cells} cells"
+        + (f"; {report.regions_dropped} under the size limit left out" if report.regions_dropped else "")
         + f"); tolerance {report.tolerance:g} m"
         + (f"; moved {report.inset:g} m into the occupied cells." if report.inset else "."),
         f"Distance from the cell boundary to the traced facets: max {report.max_error:.4f} m, "

@@ -21,10 +21,11 @@ def _signed_area(ring: np.ndarray) -> float:
 def _occupied_polygons(occupied: np.ndarray, resolution: float) -> list[shapely.Polygon]:
     """Polygons of the occupied cells, in the grid frame (lower-left corner at 0, 0).
 
-    Traced by marching squares on the cell centres at level 1/2: edges follow
-    the cell boundaries, convex corners are cut by half a cell diagonal, and
-    occupied cells that touch only at a corner are joined (a diagonal wall
-    drawn as a staircase of cells must not let rays through).
+    Traced by marching squares on the cell centres at level 1/2, with the
+    corners it cuts put back (:func:`uncut_corners`): edges follow the cell
+    boundaries, and occupied cells that touch only at a corner are joined by
+    the cuts there (a diagonal wall drawn as a staircase of cells must not let
+    rays through).
     """
     import contourpy
 
@@ -40,12 +41,55 @@ def _occupied_polygons(occupied: np.ndarray, resolution: float) -> list[shapely.
     gen = contourpy.contour_generator(xs, ys, z, name="serial", fill_type="OuterOffset")
     # A saddle's centre value is exactly 1/2: a level just below joins its occupied cells.
     points, offsets = gen.filled(0.5 - 1e-6, 1.5)
+    padded = np.zeros((occupied.shape[0] + 2, occupied.shape[1] + 2), dtype=bool)
+    padded[1:-1, 1:-1] = occupied[::-1]  # padded[j + 1, i + 1]: the cell [i, i + 1] x [j, j + 1]
     polygons = []
     for pts, off in zip(points, offsets, strict=True):
         # Every vertex is the midpoint of a cell edge: snap off the level's offset.
-        rings = np.split((np.round(pts * 2.0) / 2.0 + 0.0) * resolution, off[1:-1])  # + 0.0: no -0.0
+        rings = [uncut_corners(r, padded) for r in np.split(np.round(pts * 2.0) / 2.0, off[1:-1])]
+        rings = [(r + 0.0) * resolution for r in rings]  # + 0.0: no -0.0
         polygons.append(shapely.Polygon(rings[0], rings[1:]))
     return polygons
+
+
+def uncut_corners(ring: np.ndarray, padded: np.ndarray) -> np.ndarray:
+    """Put back the cell corners that marching squares cut, except at saddles; drop collinear vertices.
+
+    ``ring`` is closed, in cells, with every vertex the midpoint of a cell edge;
+    ``padded[j + 1, i + 1]`` says whether the cell ``[i, i + 1] × [j, j + 1]``
+    is occupied. A diagonal step of half a cell cuts the corner between its
+    two ends; the corner goes back (the trace then follows the cell edges, so
+    axis-aligned walls stay axis-aligned after simplifying) unless its four
+    cells are a saddle, where the cut is what joins two cells that touch only
+    at that corner.
+
+    Examples
+    --------
+    >>> one = np.zeros((3, 3), dtype=bool); one[1, 1] = True
+    >>> uncut_corners(np.array([[0.5, 0], [1, 0.5], [0.5, 1], [0, 0.5], [0.5, 0]]), one).tolist()
+    [[1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.0, 0.0], [1.0, 0.0]]
+    """
+    pts = ring[:-1]
+    nxt = np.roll(pts, -1, axis=0)
+    out = []
+    for a, b in zip(pts, nxt, strict=True):
+        out.append(a)
+        d = np.abs(b - a)
+        if d[0] != 0.5 or d[1] != 0.5:
+            continue
+        # One end lies on a vertical grid line (integer x), the other on a horizontal one.
+        corner = np.array([a[0], b[1]]) if a[0] == np.floor(a[0]) else np.array([b[0], a[1]])
+        i, j = int(corner[0]), int(corner[1])
+        cells = padded[j : j + 2, i : i + 2]  # the four cells around the corner
+        if not (cells[0, 0] == cells[1, 1] and cells[0, 1] == cells[1, 0] and cells[0, 0] != cells[0, 1]):
+            out.append(corner)
+    pts = np.array(out)
+    # Exact arithmetic on half cells: a vertex between two parallel edges goes.
+    prev, nxt = np.roll(pts, 1, axis=0), np.roll(pts, -1, axis=0)
+    u, v = pts - prev, nxt - pts
+    cross = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
+    pts = pts[cross != 0]
+    return np.concatenate([pts, pts[:1]])
 
 
 def _cell_centres(mask: np.ndarray, resolution: float) -> np.ndarray:
@@ -89,8 +133,9 @@ def _rings_to_facets(polygons: list[shapely.Polygon], inset: float = 0.0) -> tup
     chunks: list[np.ndarray] = []
     labels: list[str] = []
     for b, poly in enumerate(polygons):
-        rings = [(np.asarray(poly.exterior.coords), f"blob[{b}].exterior", False)]
-        rings += [(np.asarray(h.coords), f"blob[{b}].holes[{k}]", True) for k, h in enumerate(poly.interiors)]
+        rings = [(np.asarray(poly.exterior.coords), f"region[{b}].exterior", False)]
+        holes = enumerate(poly.interiors)
+        rings += [(np.asarray(h.coords), f"region[{b}].holes[{k}]", True) for k, h in holes]
         for coords, name, is_hole in rings:
             # Occupied on the right: exteriors clockwise, holes (free inside) anticlockwise.
             if (_signed_area(coords) > 0) != is_hole:
@@ -159,25 +204,27 @@ def grid_to_facets(
     facets, labels, stats
         Facets ``(m, 4)`` in the grid frame (lower-left corner of the grid at
         the origin), each with the non-occupied side on its left; a label per
-        facet; and ``blobs``, ``blobs_dropped``, ``cells_dropped``,
+        facet; and ``regions``, ``regions_dropped``, ``cells_dropped``,
         ``boundary_edges``, ``max_error``, ``rms_error`` (the distances from
         the cell boundary to the facets before any ``inset``).
 
     Examples
     --------
     >>> f, _, stats = grid_to_facets(np.ones((2, 2), dtype=bool), 1.0, 0.0)
-    >>> len(f), f[:3].tolist()  # a square with cut corners, clockwise: the outside is on the left
-    (8, [[0.0, 0.5, 0.0, 1.5], [0.0, 1.5, 0.5, 2.0], [0.5, 2.0, 1.5, 2.0]])
-    >>> import math
-    >>> stats["max_error"] == math.sqrt(0.125)  # a grid corner lies half a diagonal from the cut
-    True
+    >>> f.tolist()  # the square on its cell edges, clockwise: the outside is on the left
+    [[0.0, 0.0, 0.0, 2.0], [0.0, 2.0, 2.0, 2.0], [2.0, 2.0, 2.0, 0.0], [2.0, 0.0, 0.0, 0.0]]
+    >>> stats["max_error"]
+    0.0
+    >>> f, _, _ = grid_to_facets(np.eye(2, dtype=bool), 1.0, 0.0)  # cells touching at a corner
+    >>> len(f)  # joined by the trace's cuts around the shared corner: one region, not two squares
+    10
     """
     occupied = np.asarray(occupied, dtype=bool)
     if not occupied.any():
         raise InputError("the grid has no occupied cells: nothing to turn into walls")
     polygons = _occupied_polygons(occupied, resolution)
     kept_mask = occupied
-    blobs_dropped = cells_dropped = 0
+    regions_dropped = cells_dropped = 0
     if min_cells > 1:
         centres = _cell_centres(occupied, resolution)
         tree = shapely.STRtree(polygons)
@@ -189,7 +236,7 @@ def grid_to_facets(
             rows, cols = np.nonzero(occupied)
             kept_mask = occupied.copy()
             kept_mask[rows[dropped_cells], cols[dropped_cells]] = False
-            blobs_dropped, cells_dropped = int(small.sum()), len(dropped_cells)
+            regions_dropped, cells_dropped = int(small.sum()), len(dropped_cells)
             polygons = [p for p, s in zip(polygons, small, strict=True) if not s]
     if not polygons:
         raise InputError(f"every occupied region has fewer than {min_cells} cells: no walls left")
@@ -201,8 +248,8 @@ def grid_to_facets(
     if inset > 0:
         facets, labels = _rings_to_facets(parts, inset)
     stats = {
-        "blobs": len(parts),
-        "blobs_dropped": blobs_dropped,
+        "regions": len(parts),
+        "regions_dropped": regions_dropped,
         "cells_dropped": cells_dropped,
         "boundary_edges": n_edges,
         "max_error": float(dist.max()),

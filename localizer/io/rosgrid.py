@@ -95,9 +95,9 @@ class ImportReport:
         ``(x, y, yaw)`` of the grid.
     occupied_cells, free_cells, unknown_cells
         Cell counts by class (``unknown`` includes intermediate ``scale`` values).
-    blobs
+    regions
         Connected occupied regions turned into facets.
-    blobs_dropped, cells_dropped
+    regions_dropped, cells_dropped
         Regions (and their cells) smaller than ``min_cells``, left out.
     boundary_edges
         Cell edges between a kept occupied cell and a non-occupied one.
@@ -121,8 +121,8 @@ class ImportReport:
     occupied_cells: int
     free_cells: int
     unknown_cells: int
-    blobs: int
-    blobs_dropped: int
+    regions: int
+    regions_dropped: int
     cells_dropped: int
     boundary_edges: int
     facets: int
@@ -137,11 +137,11 @@ class ImportReport:
 
     def summary(self) -> str:
         """One line for a human."""
-        dropped = f", {self.blobs_dropped} small blobs dropped" if self.blobs_dropped else ""
+        dropped = f", {self.regions_dropped} small regions dropped" if self.regions_dropped else ""
         inset = f", inset {self.inset:g} m" if self.inset else ""
         return (
             f"{self.source}: {self.width}x{self.height} cells of {self.resolution:g} m, "
-            f"{self.occupied_cells} occupied; {self.facets} facets from {self.blobs} blobs{dropped} "
+            f"{self.occupied_cells} occupied; {self.facets} facets from {self.regions} regions{dropped} "
             f"(tolerance {self.tolerance:g} m{inset}); grid boundary to facets: "
             f"max {self.max_error:.4f} m, RMS {self.rms_error:.4f} m"
         )
@@ -482,8 +482,8 @@ def import_grid(
         occupied_cells=int(occupied.sum()),
         free_cells=int(free.sum()),
         unknown_cells=int(occupied.size - occupied.sum() - free.sum()),
-        blobs=int(stats["blobs"]),
-        blobs_dropped=int(stats["blobs_dropped"]),
+        regions=int(stats["regions"]),
+        regions_dropped=int(stats["regions_dropped"]),
         cells_dropped=int(stats["cells_dropped"]),
         boundary_edges=int(stats["boundary_edges"]),
         facets=len(m.facets),

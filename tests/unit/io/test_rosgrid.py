@@ -108,7 +108,7 @@ def cell_is_occupied(points: np.ndarray, grid: np.ndarray, origin: tuple[float, 
 def test_room_facets_lie_on_the_true_boundary(tmp_path, tolerance, origin):
     m, report = import_ros_map(str(write_map(tmp_path, room_grid(), origin)), tolerance)
     truth = to_world(room_boundary(), origin)
-    bound = tolerance + HALF_DIAGONAL + 1e-9
+    bound = tolerance + 1e-9
     # Every facet lies near the true boundary...
     assert shapely.distance(shapely.points(sample_facets(m.facets)), truth).max() <= bound
     # ... and every part of the true boundary is near a facet.
@@ -116,7 +116,8 @@ def test_room_facets_lie_on_the_true_boundary(tmp_path, tolerance, origin):
     facets = shapely.union_all(shapely.linestrings(m.facets.reshape(-1, 2, 2)))
     assert shapely.distance(along, facets).max() <= bound
     assert report.max_error <= bound
-    assert report.max_error >= HALF_DIAGONAL - 1e-9  # the corners are cut
+    # Rectangles of cells come out as rectangles, on the cell edges.
+    assert len(m.facets) == 12 and report.max_error == 0.0
 
 
 @pytest.mark.parametrize("tolerance", [0.0, RES])
@@ -154,17 +155,35 @@ def test_image_row_zero_is_the_top_of_the_map(tmp_path):
 def test_report_counts_cells_edges_and_facets(tmp_path):
     grid = room_grid()
     m, report = import_ros_map(str(write_map(tmp_path, grid)), 0.0)
-    assert report.facets == len(m.facets) == 24  # three rectangles, each with 4 cut corners
-    assert report.blobs == 2  # the walls (with the room as a hole) and the pillar
+    assert report.facets == len(m.facets) == 12  # three rectangles, on the cell edges
+    assert report.regions == 2  # the walls (with the room as a hole) and the pillar
     assert (report.width, report.height) == (W, H)
     assert report.occupied_cells == int((grid == OCC).sum())
     assert report.free_cells == int((grid == FREE).sum())
     assert report.unknown_cells == int((grid == UNKNOWN).sum())
     # Perimeters in cell edges: walls outside 2*(44+34), inside 2*(40+30), pillar 4*4.
     assert report.boundary_edges == 156 + 140 + 16
-    assert report.max_error == pytest.approx(HALF_DIAGONAL)
-    assert 0 < report.rms_error < report.max_error
+    assert report.max_error == report.rms_error == 0.0
     assert report.tolerance == 0.0
+
+
+def test_default_tolerance_keeps_a_pillar_and_walls_axis_aligned(tmp_path):
+    grid = np.full((80, 90), FREE, dtype=np.uint8)
+    grid[10:16, 20:26] = OCC  # a 6 x 6 cell pillar
+    grid[40:42, 2:72] = OCC  # a 3.5 m wall, two cells thick
+    grid[50:56, 60:62] = OCC
+    grid[56, 62] = OCC  # a cell touching the last one at a corner only
+    m, report = import_ros_map(str(write_map(tmp_path, grid)))
+    assert report.tolerance == RES
+    dx, dy = m.facets[:, 2] - m.facets[:, 0], m.facets[:, 3] - m.facets[:, 1]
+    straight = (dx == 0) | (dy == 0)
+    # Every facet of the pillar and the wall lies along an axis; only the corner join is diagonal.
+    assert straight.sum() >= 8 and (~straight).sum() <= 4
+    pillar = shapely.box(20 * RES, (80 - 16) * RES, 26 * RES, (80 - 10) * RES).boundary
+    ends = shapely.points(m.facets.reshape(-1, 2))
+    on_pillar = shapely.distance(ends, pillar) <= 1e-9
+    assert on_pillar.sum() == 8  # four facets, both ends on the pillar's cell edges
+    assert report.max_error <= RES + 1e-9
 
 
 def test_default_tolerance_is_one_cell(tmp_path):
@@ -230,7 +249,7 @@ def test_cells_touching_at_a_corner_form_a_closed_wall(tmp_path):
     k = np.arange(5, 25)
     grid[k, k] = OCC  # a diagonal staircase, cells touching only at corners
     m, report = import_ros_map(str(write_map(tmp_path, grid)), 0.0)
-    assert report.blobs == 1
+    assert report.regions == 1
     # The cell centres lie on x + y = 30 * RES. Rays cross that line at right angles,
     # from 0.4 / sqrt(2) = 0.28 m on its free side, at 300 places along it.
     t = np.linspace(7, 23, 300) * RES
@@ -248,8 +267,8 @@ def test_min_cells_drops_specks_but_keeps_joined_cells(tmp_path):
     grid[10, 35] = grid[11, 36] = OCC  # two cells joined at a corner: one region of 2
     _, with_specks = import_ros_map(str(write_map(tmp_path, grid)), 0.0)
     m, report = import_ros_map(str(write_map(tmp_path, grid)), 0.0, min_cells=2)
-    assert with_specks.blobs == 2 + len(specks) + 1
-    assert (report.blobs, report.blobs_dropped, report.cells_dropped) == (3, len(specks), len(specks))
+    assert with_specks.regions == 2 + len(specks) + 1
+    assert (report.regions, report.regions_dropped, report.cells_dropped) == (3, len(specks), len(specks))
     # Each speck is gone from the map and from the error samples.
     for r, c in specks:
         centre = shapely.Point((c + 0.5) * RES, (H - 1 - r + 0.5) * RES)
