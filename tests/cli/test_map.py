@@ -68,8 +68,8 @@ def test_import_to_a_file_with_a_json_report(tmp_path):
     assert result.stdout == ""
     report = json.loads(rep.read_text())
     assert report["tolerance"] == 0.0
-    assert report["facets"] == len(load_map(out).facets) == 24
-    assert report["max_error"] == pytest.approx(np.sqrt(0.125) * RES)
+    assert report["facets"] == len(load_map(out).facets) == 12  # three rectangles on the cell edges
+    assert report["max_error"] == 0.0 and report["regions"] == 2
     # The written map is a map like any other: facets reflect on their left.
     assert "facets:\n- [" in out.read_text()
 
