@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import logging
 import sys
-from importlib.metadata import PackageNotFoundError, version
 from typing import Any
 
 import typer
@@ -28,11 +27,9 @@ class _Group(LocalizeGroup):
 
 def _version(value: bool) -> None:
     if value:
-        try:
-            text = version("localize")
-        except PackageNotFoundError:  # running from a source tree that is not installed
-            text = "unknown"
-        sys.stdout.write(f"localize {text}\n")
+        import localizer
+
+        sys.stdout.write(f"localize {localizer.__version__}\n")
         raise typer.Exit(0)
 
 

@@ -8,28 +8,21 @@ import os
 import sys
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import typer
 from localize_cli import ros
 from localize_cli.errors import EXIT_BAD_INPUT, state
 
-from localizer.batch.cluster import connect, dask_available, run_dask
-from localizer.batch.job import ERROR, BatchContext, ScanItem, error_record, localize_scan, record_line
-from localizer.batch.local import run_inline, run_processes
-from localizer.batch.output import LineWriter, resume_records
-from localizer.batch.source import ScanSource, bag_source, carmen_source
-from localizer.batch.totals import totals
 from localizer.core.bounds import Domain, OutlierAllowance
-from localizer.core.scan import BeamDefaults
 from localizer.core.selection import ScanSelection
 from localizer.errors import InputError
-from localizer.io.carmen import looks_like_carmen
-from localizer.io.load import load_map
-from localizer.io.outputs import check_destinations, to_json, write_text_atomic
-from localizer.io.rosbag import is_bag
-from localizer.io.text import read_gzip_text, read_text
-from localizer.ranges.options import SiviaOptions
+
+if TYPE_CHECKING:  # names for annotations; the modules load when a command runs
+    from localizer.batch.job import ScanItem
+    from localizer.batch.source import ScanSource
+    from localizer.core.scan import BeamDefaults
+    from localizer.ranges.options import SiviaOptions
 
 log = logging.getLogger("localizer")
 
@@ -82,6 +75,8 @@ class _Progress:
 
     def __call__(self, record: dict[str, Any]) -> None:
         self.done += 1
+        from localizer.batch.job import ERROR
+
         self.failed += record.get("status") == ERROR
         now = time.perf_counter()
         if self.enabled and (now - self.last >= self.every_s or self.done == self.total):
@@ -96,6 +91,11 @@ class _Progress:
 
 
 def _source(req: BatchRequest, skip: frozenset[int]) -> ScanSource:
+    from localizer.batch.source import bag_source, carmen_source
+    from localizer.io.carmen import looks_like_carmen
+    from localizer.io.rosbag import is_bag
+    from localizer.io.text import read_gzip_text, read_text
+
     if req.scan_file == "-":
         raise InputError("a batch reads a log or bag file, not standard input", "SCAN")
     if is_bag(req.scan_file):
@@ -128,6 +128,14 @@ def _cores() -> int:
 
 def run_batch(req: BatchRequest) -> None:
     """Localize every selected scan; lines in scan order; exit 0 when any scan was localized."""
+    from localizer.batch.cluster import connect, dask_available, run_dask
+    from localizer.batch.job import ERROR, BatchContext, error_record, localize_scan, record_line
+    from localizer.batch.local import run_inline, run_processes
+    from localizer.batch.output import LineWriter, resume_records
+    from localizer.batch.totals import totals
+    from localizer.io.load import load_map
+    from localizer.io.outputs import check_destinations, to_json, write_text_atomic
+
     if req.resume and req.output == "-":
         raise InputError("needs an output file (-o FILE) to resume", "--resume")
     if req.dask is not None and req.jobs is not None:

@@ -11,27 +11,18 @@ from __future__ import annotations
 
 import logging
 from collections import Counter
+from typing import TYPE_CHECKING
 
 import typer
 from localize_cli import options
 from localize_cli.bearingset import SetRequest, run_guaranteed
 from localize_cli.values import Pose, parse_allowance, parse_count
 
-from localizer.bearings.report import (
-    records_to_csv,
-    records_to_json,
-    records_to_jsonl,
-    records_to_text,
-    solution_record,
-)
-from localizer.bearings.results import CHI2_ALPHA, METHODS, BearingSolution
-from localizer.bearings.robust import solve_robust_batch
-from localizer.bearings.solve import solve_batch
 from localizer.core.bounds import Domain, RangeErrorModel
 from localizer.errors import InconsistentDataError, InputError
-from localizer.io.bearingsfile import load_bearings
-from localizer.io.load import load_map
-from localizer.io.outputs import OutputBatch, check_destinations
+
+if TYPE_CHECKING:  # names for annotations; the modules load when a command runs
+    from localizer.bearings.results import BearingSolution
 
 log = logging.getLogger("localizer")
 
@@ -45,6 +36,8 @@ def _parse_outliers(text: str) -> int | None:
 
 def _failure(sol: BearingSolution, landmark_ids: tuple[str, ...], rejecting: bool) -> str:
     """Why a scan has no acceptable pose, in one sentence (``rejecting``: outliers were sought)."""
+    from localizer.bearings.results import CHI2_ALPHA
+
     hint = "a larger --sigma" if rejecting else "--outliers auto or a larger --sigma"
     if sol.status == "too_few":
         return f"only {int(sol.inliers.sum())} usable bearings: at least 3 are needed"
@@ -89,6 +82,20 @@ def bearings_command(
 ) -> None:
     """Pose from bearings to landmarks of MAP (Shimshoni's near-optimal linear method), or with
     --guaranteed every pose consistent with them."""
+    from localizer.bearings.report import (
+        records_to_csv,
+        records_to_json,
+        records_to_jsonl,
+        records_to_text,
+        solution_record,
+    )
+    from localizer.bearings.results import METHODS
+    from localizer.bearings.robust import solve_robust_batch
+    from localizer.bearings.solve import solve_batch
+    from localizer.io.bearingsfile import load_bearings
+    from localizer.io.load import load_map
+    from localizer.io.outputs import OutputBatch, check_destinations
+
     if method not in METHODS:
         raise InputError(f"{method!r} is not one of {', '.join(METHODS)}", "--method")
     sigma_rad = sigma
@@ -97,8 +104,11 @@ def bearings_command(
     if plot is not None and not str(plot).lower().endswith(".svg"):
         raise InputError(f"{plot!r}: the plot is SVG, give a name ending in .svg", "--plot")
     if not guaranteed:
-        for flag, given in (("--bearing-error", bearing_error is not None), ("--anonymous", anonymous),
-                            ("--boxes", boxes is not None)):
+        for flag, given in (
+            ("--bearing-error", bearing_error is not None),
+            ("--anonymous", anonymous),
+            ("--boxes", boxes is not None),
+        ):
             if given:
                 raise InputError(f"{flag} needs --guaranteed", flag)
     else:
@@ -109,8 +119,16 @@ def bearings_command(
         if str(outliers).strip().lower() == "auto":
             raise InputError("with --guaranteed give a number of outliers (N or P%), not auto", "--outliers")
         request = SetRequest(
-            bearing_error, parse_allowance(outliers), range_error, domain, eps, eps_theta, max_boxes,
-            time_limit, method, timings,
+            bearing_error,
+            parse_allowance(outliers),
+            range_error,
+            domain,
+            eps,
+            eps_theta,
+            max_boxes,
+            time_limit,
+            method,
+            timings,
         )
         check_destinations({"--output": output, "--plot": plot, "--boxes": boxes})
         m = load_map(map_file)

@@ -9,22 +9,22 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
 from localize_cli import values
 from localize_cli.values import Pose
 
-from localizer.bearings.constraints import BearingConstraints
-from localizer.bearings.guaranteed import SetOptions
-from localizer.bearings.setpipeline import BearingSet, PointEstimate, localize_bearing_set, point_estimates
-from localizer.bearings.setreport import boxes_csv, boxes_json, set_summary, set_summary_text
 from localizer.core.bounds import Domain, OutlierAllowance, RangeErrorModel
-from localizer.core.map import Map
 from localizer.errors import InconsistentDataError, InputError
-from localizer.io.bearingsfile import BearingScans
-from localizer.io.outputs import OutputBatch, to_json
-from localizer.ranges.pipeline import search_domain
+
+if TYPE_CHECKING:  # names for annotations; the modules load when a command runs
+    from localizer.bearings.constraints import BearingConstraints
+    from localizer.bearings.setpipeline import (
+        BearingSet,
+        PointEstimate,
+    )
+    from localizer.core.map import Map
+    from localizer.io.bearingsfile import BearingScans
 
 log = logging.getLogger("localizer")
 
@@ -47,6 +47,10 @@ class SetRequest:
 
 def constraints_of(obs: BearingScans, m: Map, i: int, req: SetRequest, anonymous: bool) -> BearingConstraints:
     """The measurements of scan ``i`` (its padding left out)."""
+    import numpy as np
+
+    from localizer.bearings.constraints import BearingConstraints
+
     keep = obs.mask[i]
     ranges = None if obs.ranges is None else obs.ranges[i][keep]
     range_error = np.zeros(int(keep.sum()))
@@ -77,6 +81,15 @@ def run_guaranteed(
     truth: Pose | None,
 ) -> None:
     """Solve every scan of ``obs``, write the outputs, raise when no scan has a feasible pose."""
+    from localizer.bearings.guaranteed import SetOptions
+    from localizer.bearings.setpipeline import (
+        localize_bearing_set,
+        point_estimates,
+    )
+    from localizer.bearings.setreport import boxes_csv, boxes_json, set_summary, set_summary_text
+    from localizer.io.outputs import OutputBatch, to_json
+    from localizer.ranges.pipeline import search_domain
+
     if not len(m.landmarks):
         raise InputError("map has no landmarks to take bearings to", inputs.get("map_file"))
     box = search_domain(m, req.domain)

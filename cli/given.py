@@ -9,10 +9,13 @@ echo of the option in the summary never passes for what was applied.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import typer
 from typer._click.core import ParameterSource
 
-from localizer.core.scan import Scan
+if TYPE_CHECKING:  # names for annotations; the modules load when a command runs
+    from localizer.core.scan import Scan
 
 
 def given(ctx: typer.Context, name: str) -> bool:

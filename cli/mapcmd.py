@@ -4,17 +4,16 @@ from __future__ import annotations
 
 import logging
 import sys
+from typing import TYPE_CHECKING
 
 import typer
-import yaml
 from localize_cli import options
 from localize_cli.errors import handles_errors, state
 
-from localizer.core.map import Map
-from localizer.io.load import GridImport, load_map_report
-from localizer.io.mapfile import map_to_dict
-from localizer.io.outputs import OutputBatch, check_destinations, to_json
-from localizer.io.rosgrid import ImportReport
+if TYPE_CHECKING:  # names for annotations; the modules load when a command runs
+    from localizer.core.map import Map
+    from localizer.io.rosgrid import ImportReport
+
 
 log = logging.getLogger("localizer")
 
@@ -30,7 +29,11 @@ map_app = typer.Typer(
 
 def map_yaml(m: Map, comments: list[str]) -> str:
     """The map YAML of ``m`` (explicit facets), under ``#`` comment lines."""
+    from localizer.io.mapfile import map_to_dict
+
     head = "".join(f"# {c}\n" for c in comments)
+    import yaml
+
     body = yaml.safe_dump(map_to_dict(m), sort_keys=False, default_flow_style=None, width=1000)
     return head + body
 
@@ -65,6 +68,9 @@ def import_command(
     report_file: str = typer.Option(None, "--report", help="Also write the import report as JSON here."),
 ) -> None:
     """Turn a ROS occupancy grid (or a segment CSV) into a map YAML of facets; the report goes to stderr."""
+    from localizer.io.load import GridImport, load_map_report
+    from localizer.io.outputs import OutputBatch, check_destinations, to_json
+
     grid = GridImport(tolerance, min_cells, inset, topic)
     # Both destinations are checked first, and both files written together at the end.
     check_destinations({"--output": output, "--report": report_file})
@@ -94,6 +100,9 @@ def show_command(
     topic: str | None = options.MapTopic,
 ) -> None:
     """Print a JSON summary of a map (name, facets, landmarks, bounds); --plot draws it."""
+    from localizer.io.load import GridImport, load_map_report
+    from localizer.io.outputs import OutputBatch, check_destinations, to_json
+
     grid = GridImport(tolerance, min_cells, inset, topic)
     check_destinations({"--plot": plot})
     m, report, kind = load_map_report(map_file, grid=grid)

@@ -3,17 +3,17 @@
 from __future__ import annotations
 
 import logging
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import typer
 
-from localizer.core.scan import BeamDefaults, Scan
 from localizer.errors import InputError
-from localizer.io.load import load_scan
-from localizer.io.outputs import OutputBatch
-from localizer.io.rosbag import BagScan, is_bag, read_scan
-from localizer.ranges.pipeline import RangeLocalization
-from localizer.ranges.rospose import initialpose_message, message_yaml, pose_array_message
+
+if TYPE_CHECKING:  # names for annotations; the modules load when a command runs
+    from localizer.core.scan import BeamDefaults, Scan
+    from localizer.io.outputs import OutputBatch
+    from localizer.io.rosbag import BagScan
+    from localizer.ranges.pipeline import RangeLocalization
 
 log = logging.getLogger("localizer")
 
@@ -49,6 +49,9 @@ def read_scan_input(
     base_frame: str,
 ) -> tuple[Scan, BagScan | None]:
     """The scan of a file or a bag, and for a bag what it says about the scan (notes logged here)."""
+    from localizer.io.load import load_scan
+    from localizer.io.rosbag import is_bag, read_scan
+
     if not is_bag(scan_file):
         if topic is not None:
             raise InputError("selects a LaserScan topic of a ROS bag only", "--topic", scan_file)
@@ -82,6 +85,8 @@ def add_pose_outputs(
     hypotheses_poses: str | None,
 ) -> None:
     """Stage the ``--initialpose`` and ``--hypotheses-poses`` files; nothing when no pose is feasible."""
+    from localizer.ranges.rospose import initialpose_message, message_yaml, pose_array_message
+
     if initialpose is None and hypotheses_poses is None:
         return
     if not result.hypotheses:

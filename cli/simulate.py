@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import logging
 import re
+from typing import TYPE_CHECKING
 
-import numpy as np
 import typer
 from localize_cli import options
 from localize_cli.given import given
@@ -13,13 +13,10 @@ from localize_cli.values import Pose, parse_count
 
 from localizer.core.bounds import RangeErrorModel
 from localizer.core.limits import MAX_BEAMS, MAX_MOUNT
-from localizer.core.scan import BeamDefaults
 from localizer.errors import InputError
-from localizer.io.bearingsfile import bearings_to_csv
-from localizer.io.load import load_map, load_sensor_layout
-from localizer.io.outputs import check_destination, write_text_atomic
-from localizer.io.scanfile import scan_to_csv
-from localizer.simulate.ranges import layout_from_scan, simulate_scan, sonar_ring
+
+if TYPE_CHECKING:  # names for annotations; the modules load when a command runs
+    pass
 
 log = logging.getLogger("localizer")
 
@@ -45,6 +42,15 @@ def simulate_command(
     output: str = options.Output,
 ) -> None:
     """Write the scan (CSV) a robot at --pose would get; it feeds `localize sivia` unchanged."""
+    import numpy as np
+
+    from localizer.core.scan import BeamDefaults
+    from localizer.io.bearingsfile import bearings_to_csv
+    from localizer.io.load import load_map, load_sensor_layout
+    from localizer.io.outputs import check_destination, write_text_atomic
+    from localizer.io.scanfile import scan_to_csv
+    from localizer.simulate.ranges import layout_from_scan, simulate_scan, sonar_ring
+
     x, y, theta = pose
     if seed < 0:
         raise InputError(f"{seed} must not be negative", "--seed")

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import logging
 import sys
+from typing import TYPE_CHECKING
 
-import numpy as np
 import typer
 from localize_cli import options, ros, values
 from localize_cli.batch import BatchRequest, refuse_batch_options, refuse_single_scan_options, run_batch
@@ -13,26 +13,14 @@ from localize_cli.errors import state
 from localize_cli.given import unused_bound_options
 from localize_cli.values import Pose
 
-from localizer.core.angles import wrap_turn_float
 from localizer.core.bounds import Domain, OutlierAllowance, RangeErrorModel
-from localizer.core.scan import BeamDefaults
 from localizer.core.selection import ScanSelection
 from localizer.errors import InconsistentDataError, InputError
-from localizer.io.load import load_map
-from localizer.io.outputs import OutputBatch, check_destinations
-from localizer.ranges.batch import used_mask
-from localizer.ranges.budget import TooManyTestsError
-from localizer.ranges.hypotheses import HypothesisProgress
-from localizer.ranges.options import Progress, SiviaOptions
-from localizer.ranges.pipeline import localize_ranges
-from localizer.ranges.report import (
-    boxes_csv_chunks,
-    boxes_json_chunks,
-    cut_warning,
-    summary,
-    summary_json,
-    summary_text,
-)
+
+if TYPE_CHECKING:  # names for annotations; the modules load when a command runs
+    from localizer.ranges.hypotheses import HypothesisProgress
+    from localizer.ranges.options import Progress
+    pass
 
 log = logging.getLogger("localizer")
 # Readings dropped as invalid are listed one by one up to this many (all are counted).
@@ -48,6 +36,8 @@ class _ProgressPrinter:
         self.next_s = every_s
 
     def __call__(self, p: Progress | HypothesisProgress) -> None:
+        from localizer.ranges.hypotheses import HypothesisProgress
+
         if self.enabled and p.elapsed_s >= self.next_s:
             self.next_s = p.elapsed_s + self.every_s
             if isinstance(p, HypothesisProgress):
@@ -102,6 +92,25 @@ def sivia_command(
     truth_from_log: bool = options.TruthFromLog,
 ) -> None:
     """Pave every pose consistent with the scan; one hypothesis per connected part."""
+    import numpy as np
+
+    from localizer.core.angles import wrap_turn_float
+    from localizer.core.scan import BeamDefaults
+    from localizer.io.load import load_map
+    from localizer.io.outputs import OutputBatch, check_destinations
+    from localizer.ranges.batch import used_mask
+    from localizer.ranges.budget import TooManyTestsError
+    from localizer.ranges.options import SiviaOptions
+    from localizer.ranges.pipeline import localize_ranges
+    from localizer.ranges.report import (
+        boxes_csv_chunks,
+        boxes_json_chunks,
+        cut_warning,
+        summary,
+        summary_json,
+        summary_text,
+    )
+
     if map_file == "-" and scan_file == "-":
         raise InputError("only one of MAP and SCAN can be read from stdin", "-")
     defaults = BeamDefaults(range_error, beam_width, angle_error, override=override_bounds)

@@ -7,6 +7,7 @@ import logging
 import math
 import sys
 import time
+from typing import TYPE_CHECKING
 
 import typer
 from localize_cli import options, ros
@@ -14,24 +15,19 @@ from localize_cli.errors import state
 from localize_cli.values import HeadingBound, Pose
 
 from localizer.core.bounds import Domain, OutlierAllowance, RangeErrorModel
-from localizer.core.scan import BeamDefaults
 from localizer.core.selection import ScanSelection
 from localizer.errors import InputError
-from localizer.io.carmen import looks_like_carmen
-from localizer.io.load import load_map
-from localizer.io.outputs import OutputBatch, check_destinations, clean_json, to_json
-from localizer.io.rosbag import is_bag
-from localizer.io.text import read_gzip_text, read_text
-from localizer.ranges.options import SiviaOptions
-from localizer.tracking.observer import LOST, InitialRegion, Observer, TrackOptions
-from localizer.tracking.odometry import OdometryErrorModel
-from localizer.tracking.report import record_json, totals
-from localizer.tracking.source import bag_steps, carmen_steps
+
+if TYPE_CHECKING:  # names for annotations; the modules load when a command runs
+    pass
 
 log = logging.getLogger("localizer")
 
 
 def _read_log(path: str) -> tuple[str, str]:
+    from localizer.io.carmen import looks_like_carmen
+    from localizer.io.text import read_gzip_text, read_text
+
     if path != "-" and path.endswith(".gz"):
         text, source = read_gzip_text(path), path
     else:
@@ -103,6 +99,16 @@ def track_command(
     timings: bool = typer.Option(True, "--timings/--no-timings", help="Include wall times."),
 ) -> None:
     """Track the robot through a log: one guaranteed pose set per scan (JSON Lines)."""
+    from localizer.core.scan import BeamDefaults
+    from localizer.io.load import load_map
+    from localizer.io.outputs import OutputBatch, check_destinations, clean_json, to_json
+    from localizer.io.rosbag import is_bag
+    from localizer.ranges.options import SiviaOptions
+    from localizer.tracking.observer import LOST, InitialRegion, Observer, TrackOptions
+    from localizer.tracking.odometry import OdometryErrorModel
+    from localizer.tracking.report import record_json, totals
+    from localizer.tracking.source import bag_steps, carmen_steps
+
     defaults = BeamDefaults(range_error, beam_width, angle_error)
     a, b, c = odometry_error_theta
     sopt = SiviaOptions(

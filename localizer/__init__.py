@@ -23,7 +23,6 @@ Examples
 from __future__ import annotations
 
 import importlib
-from importlib import metadata
 from typing import Any
 
 from localizer.errors import InconsistentDataError, InputError, LocalizeError, OptionError
@@ -46,13 +45,15 @@ __all__ = [
     *_ENTRY_POINTS,
 ]
 
-try:
-    __version__ = metadata.version("localize")
-except metadata.PackageNotFoundError:  # run from a checkout without installing
-    __version__ = "0+unknown"
-
-
 def __getattr__(name: str) -> Any:
+    # Looked up on first use: reading the package metadata costs a command's start-up time.
+    if name == "__version__":
+        from importlib import metadata
+
+        try:
+            return metadata.version("localize")
+        except metadata.PackageNotFoundError:  # run from a checkout without installing
+            return "0+unknown"
     if name in _ENTRY_POINTS:
         return getattr(importlib.import_module(_ENTRY_POINTS[name]), name)
     raise AttributeError(f"module 'localizer' has no attribute {name!r}")
