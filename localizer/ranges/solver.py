@@ -11,15 +11,16 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from localizer.core.angles import TWO_PI
 from localizer.core.scan import Scan
 from localizer.errors import InputError, OptionError
+from localizer.geometry.distfield import DistanceField, FacetGrid
 from localizer.ranges import cellgrid, compiled, engine
-from localizer.ranges.batch import beam_table, bisect, root_batch, split_batch, split_cells
+from localizer.ranges.batch import Batch, Beams, beam_table, bisect, root_batch, split_batch, split_cells
 from localizer.ranges.evaluate import build_field, evaluate
 from localizer.ranges.options import Progress, SiviaOptions, uses_cells, uses_field, uses_lazy
 from localizer.ranges.paving import Paving, SolveStats
@@ -80,10 +81,85 @@ def sivia(
     InputError
         If the options are invalid for this scan.
     """
-    opt = options or SiviaOptions()
+    t0 = time.perf_counter()
+    prob = _prepare(facets, scan, options or SiviaOptions())
+    domain = np.asarray(domain, dtype=float)
+    boxes0 = None if start_boxes is None else np.array(start_boxes, dtype=float).reshape(-1, 6)
+    stack = [root_batch(domain, prob.beams, prob.m, boxes=boxes0, lazy=prob.lazy)]
+    kept = _Kept()
+    processed = pair_tests = max_depth = 0
+    stop = "complete"
+    opt = prob.options
+    while stack:
+        batch = stack.pop()
+        if len(batch.boxes) > opt.batch_boxes or (
+            len(batch.triples) > opt.batch_triples and len(batch.boxes) > 1
+        ):
+            stack.extend(split_batch(batch))
+            continue
+        processed += len(batch.boxes)
+        max_depth = max(max_depth, batch.depth)
+        inside, undecided, tested = prob.run(
+            batch, prob.beams, prob.table, prob.n, opt.outliers, opt, prob.field
+        )
+        pair_tests += tested
+        small = np.all((batch.boxes[:, 1::2] - batch.boxes[:, 0::2]) <= prob.scale, axis=1)
+        final = undecided & small
+        split = undecided & ~small
+        if batch.cells is not None:
+            # Undecided boxes shrink to the hull of their cells that may hold solutions.
+            batch.boxes[final] = cellgrid.cells_hull(batch.boxes[final], batch.cells[final])
+        kept.add(batch.boxes[inside], inside=True)
+        kept.add(batch.boxes[final], inside=False)
+        elapsed = time.perf_counter() - t0
+        children = _children(batch, split, prob) if split.any() else None
+        over_budget = children is not None and processed + len(children.boxes) > opt.max_boxes
+        over_time = opt.time_limit is not None and elapsed > opt.time_limit
+        if children is not None and (over_budget or over_time):
+            # Anytime stop: what is left to refine is kept as boundary, a valid outer approximation.
+            stop = "max_boxes" if over_budget else "time_limit"
+            parents = batch.boxes[split]
+            if batch.cells is not None:
+                parents = cellgrid.cells_hull(parents, batch.cells[split])
+            kept.add(parents, inside=False)
+            for rest in stack:
+                kept.add(rest.boxes, inside=False)
+            break
+        if children is not None:
+            stack.append(children)
+        if progress is not None:
+            frontier = sum(len(b.boxes) for b in stack)
+            progress(Progress(processed, frontier, kept.n_inside, kept.n_boundary, elapsed))
+    stats = SolveStats(
+        boxes_processed=processed,
+        max_depth=max_depth,
+        time_s=time.perf_counter() - t0,
+        stop_reason=stop,
+        pair_tests=pair_tests,
+    )
+    boxes, inside_mask = kept.arrays()
+    return Paving(boxes=boxes, inside=inside_mask, domain=domain, periodic=is_full_turn(domain), stats=stats)
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """What every batch of one run is evaluated with: beams, facets, resolved options and engine."""
+
+    beams: Beams
+    table: FacetTable
+    n: int
+    m: int
+    scale: np.ndarray
+    lazy: bool
+    field: tuple[DistanceField, FacetGrid] | None
+    options: SiviaOptions
+    run: Callable[..., tuple[np.ndarray, np.ndarray, int]]
+
+
+def _prepare(facets: np.ndarray, scan: Scan, opt: SiviaOptions) -> _Problem:
+    """Check the options against the scan and map, and resolve the size-dependent policies."""
     if opt.model not in ("sector", "cone"):
         raise OptionError(f"{opt.model!r} is not a model (sector or cone)", "model")
-    start = time.perf_counter()
     bt = beam_table(scan, opt.model, opt.range_max)
     n = len(bt.used)
     if n == 0:
@@ -94,80 +170,40 @@ def sivia(
     m = len(facets)
     if m == 0:
         raise InputError("map has no facets")
-    domain = np.asarray(domain, dtype=float)
-    scale = np.array([opt.eps, opt.eps, opt.eps_theta])
-    n_o = opt.outliers
-    use_field = uses_field(opt, m)
-    lazy = uses_lazy(opt, m)
     opt = replace(opt, cells=uses_cells(opt, m))
-    field = build_field(facets, opt.enum_radius) if use_field else None
-    boxes0 = None if start_boxes is None else np.array(start_boxes, dtype=float).reshape(-1, 6)
+    field = build_field(facets, opt.enum_radius) if uses_field(opt, m) else None
     run = evaluate
     if engine.resolve_engine(opt.engine) == "compiled":
         run = compiled.evaluator(bt, table, engine.resolve_jobs(opt.jobs))
-    root = root_batch(domain, bt, m, boxes=boxes0, lazy=lazy)
-    stack = [root]
-    kept_boxes: list[np.ndarray] = []
-    kept_inside: list[np.ndarray] = []
-    processed = pair_tests = max_depth = 0
-    n_inside = n_boundary = 0
-    stop = "complete"
-    while stack:
-        batch = stack.pop()
-        if len(batch.boxes) > opt.batch_boxes or (
-            len(batch.triples) > opt.batch_triples and len(batch.boxes) > 1
-        ):
-            stack.extend(split_batch(batch))
-            continue
-        processed += len(batch.boxes)
-        max_depth = max(max_depth, batch.depth)
-        inside, undecided, tested = run(batch, bt, table, n, n_o, opt, field)
-        pair_tests += tested
-        small = np.all((batch.boxes[:, 1::2] - batch.boxes[:, 0::2]) <= scale, axis=1)
-        final = undecided & small
-        split = undecided & ~small
-        if batch.cells is not None:
-            # Undecided boxes shrink to the hull of their cells that may hold solutions.
-            batch.boxes[final] = cellgrid.cells_hull(batch.boxes[final], batch.cells[final])
-        kept_boxes += [batch.boxes[inside], batch.boxes[final]]
-        kept_inside += [np.ones(int(inside.sum()), bool), np.zeros(int(final.sum()), bool)]
-        n_inside += int(inside.sum())
-        n_boundary += int(final.sum())
-        elapsed = time.perf_counter() - start
-        n_split = int(split.sum())
-        children = None
-        if n_split:
-            reset = None if opt.inherit else (bt, m, lazy)
-            if batch.cells is not None:
-                children = split_cells(batch, split, scale, reset)
-            else:
-                children = bisect(batch, split, scale, reset)
-        over_budget = children is not None and processed + len(children.boxes) > opt.max_boxes
-        over_time = opt.time_limit is not None and elapsed > opt.time_limit
-        if n_split and (over_budget or over_time):
-            stop = "max_boxes" if over_budget else "time_limit"
-            parents = batch.boxes[split]
-            if batch.cells is not None:
-                parents = cellgrid.cells_hull(parents, batch.cells[split])
-            kept_boxes.append(parents)
-            kept_inside.append(np.zeros(n_split, bool))
-            for rest in stack:
-                kept_boxes.append(rest.boxes)
-                kept_inside.append(np.zeros(len(rest.boxes), bool))
-            stack.clear()
-            break
-        if children is not None:
-            stack.append(children)
-        if progress is not None:
-            frontier = sum(len(b.boxes) for b in stack)
-            progress(Progress(processed, frontier, n_inside, n_boundary, elapsed))
-    boxes = np.concatenate(kept_boxes) if kept_boxes else np.zeros((0, 6))
-    inside_mask = np.concatenate(kept_inside) if kept_inside else np.zeros(0, bool)
-    stats = SolveStats(
-        boxes_processed=processed,
-        max_depth=max_depth,
-        time_s=time.perf_counter() - start,
-        stop_reason=stop,
-        pair_tests=pair_tests,
-    )
-    return Paving(boxes=boxes, inside=inside_mask, domain=domain, periodic=is_full_turn(domain), stats=stats)
+    scale = np.array([opt.eps, opt.eps, opt.eps_theta])
+    return _Problem(bt, table, n, m, scale, uses_lazy(opt, m), field, opt, run)
+
+
+def _children(batch: Batch, split: np.ndarray, prob: _Problem) -> Batch:
+    """The children of the boxes selected by ``split``: halves that keep cells, or plain halves."""
+    reset = None if prob.options.inherit else (prob.beams, prob.m, prob.lazy)
+    if batch.cells is not None:
+        return split_cells(batch, split, prob.scale, reset)
+    return bisect(batch, split, prob.scale, reset)
+
+
+class _Kept:
+    """The boxes kept so far, inside or boundary, in the order they were decided."""
+
+    def __init__(self) -> None:
+        self.boxes: list[np.ndarray] = []
+        self.inside: list[np.ndarray] = []
+        self.n_inside = self.n_boundary = 0
+
+    def add(self, boxes: np.ndarray, inside: bool) -> None:
+        self.boxes.append(boxes)
+        self.inside.append(np.full(len(boxes), inside, dtype=bool))
+        if inside:
+            self.n_inside += len(boxes)
+        else:
+            self.n_boundary += len(boxes)
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        if not self.boxes:
+            return np.zeros((0, 6)), np.zeros(0, bool)
+        return np.concatenate(self.boxes), np.concatenate(self.inside)
