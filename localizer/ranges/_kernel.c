@@ -1046,6 +1046,26 @@ done:
     return result;
 }
 
+/* cellgrid.surviving_cells on raw arrays; pair: (nbox * nn) zeroed scratch. */
+static void surviving_core(npy_intp nbox, npy_intp nn, const int64_t *ib, const int64_t *ii, const uint64_t *pm,
+                           npy_intp n, const uint8_t *pfull, long long q, uint64_t *pair, uint64_t *po) {
+    for (npy_intp t = 0; t < n; t++) pair[ib[t] * nn + ii[t]] |= pm[t];
+    for (npy_intp x = 0; x < nbox; x++) {
+        int counts[64] = {0};
+        for (npy_intp y = 0; y < nn; y++) {
+            uint64_t v = pfull[x * nn + y] ? ~(uint64_t)0 : pair[x * nn + y];
+            while (v) {
+                counts[__builtin_ctzll(v)]++;
+                v &= v - 1;
+            }
+        }
+        uint64_t alive = 0;
+        for (int c = 0; c < 64; c++)
+            if (counts[c] >= q) alive |= (uint64_t)1 << c;
+        po[x] = alive;
+    }
+}
+
 /* cellgrid.surviving_cells: per box, the cells that at least q beams reach. */
 static PyObject *py_surviving_cells(PyObject *self, PyObject *args) {
     PyObject *o_b, *o_i, *o_m, *o_full;
@@ -1074,21 +1094,7 @@ static PyObject *py_surviving_cells(PyObject *self, PyObject *args) {
     const uint8_t *pfull = (const uint8_t *)PyArray_DATA(full);
     uint64_t *po = (uint64_t *)PyArray_DATA(out);
     Py_BEGIN_ALLOW_THREADS;
-    for (npy_intp t = 0; t < n; t++) pair[ib[t] * nn + ii[t]] |= pm[t];
-    for (npy_intp x = 0; x < nbox; x++) {
-        int counts[64] = {0};
-        for (npy_intp y = 0; y < nn; y++) {
-            uint64_t v = pfull[x * nn + y] ? ~(uint64_t)0 : pair[x * nn + y];
-            while (v) {
-                counts[__builtin_ctzll(v)]++;
-                v &= v - 1;
-            }
-        }
-        uint64_t alive = 0;
-        for (int c = 0; c < 64; c++)
-            if (counts[c] >= q) alive |= (uint64_t)1 << c;
-        po[x] = alive;
-    }
+    surviving_core(nbox, nn, ib, ii, pm, n, pfull, q, pair, po);
     Py_END_ALLOW_THREADS;
     result = (PyObject *)out;
     Py_INCREF(result);
@@ -1127,6 +1133,46 @@ static double select_kth(double *a, npy_intp n, npy_intp k) {
             return a[k];
     }
     return a[k];
+}
+
+/* evaluate.q_relaxed_contract on raw arrays: boxes shrunk in place, po[x] = 1 where emptied;
+ * hull: (6 nb nn) and work: (nn) scratch. */
+static void q_relaxed_core(double *pbox, npy_intp nb, npy_intp nn, const uint8_t *pfull, const int64_t *ib,
+                           const int64_t *ii, const double *pe, npy_intp n, long long q, uint8_t *po, double *hull,
+                           double *work) {
+    for (npy_intp t = 0; t < nb * nn; t++)
+        for (int d = 0; d < 3; d++) {
+            hull[6 * t + 2 * d] = INFINITY;
+            hull[6 * t + 2 * d + 1] = -INFINITY;
+        }
+    for (npy_intp t = 0; t < n; t++) {
+        double *h = hull + 6 * (ib[t] * nn + ii[t]);
+        for (int d = 0; d < 3; d++) {
+            h[2 * d] = npmin(h[2 * d], pe[6 * t + 2 * d]);
+            h[2 * d + 1] = npmax(h[2 * d + 1], pe[6 * t + 2 * d + 1]);
+        }
+    }
+    for (npy_intp x = 0; x < nb; x++) {
+        double *box = pbox + 6 * x;
+        const uint8_t *fx = pfull + x * nn;
+        const double *hx = hull + 6 * x * nn;
+        int emptied = 0;
+        for (int d = 0; d < 3 && !emptied; d++) {
+            for (npy_intp y = 0; y < nn; y++) work[y] = fx[y] ? box[2 * d] : hx[6 * y + 2 * d];
+            double q_lo = select_kth(work, nn, (npy_intp)q - 1);
+            /* the q-th largest of the upper bounds: the (n - q)-th smallest */
+            for (npy_intp y = 0; y < nn; y++) work[y] = fx[y] ? box[2 * d + 1] : hx[6 * y + 2 * d + 1];
+            double q_hi = select_kth(work, nn, nn - (npy_intp)q);
+            double new_lo = npmax(box[2 * d], q_lo), new_hi = npmin(box[2 * d + 1], q_hi);
+            if (new_lo > new_hi) {
+                emptied = 1;
+                break;
+            }
+            box[2 * d] = new_lo;
+            box[2 * d + 1] = new_hi;
+        }
+        po[x] = (uint8_t)emptied;
+    }
 }
 
 /* evaluate.q_relaxed_contract: shrink each box (in place) to where q beams' hulls reach; -> emptied (N,). */
@@ -1171,39 +1217,7 @@ static PyObject *py_q_relaxed(PyObject *self, PyObject *args) {
     const double *pe = (const double *)PyArray_DATA(enc);
     uint8_t *po = (uint8_t *)PyArray_DATA(out);
     Py_BEGIN_ALLOW_THREADS;
-    for (npy_intp t = 0; t < nb * nn; t++)
-        for (int d = 0; d < 3; d++) {
-            hull[6 * t + 2 * d] = INFINITY;
-            hull[6 * t + 2 * d + 1] = -INFINITY;
-        }
-    for (npy_intp t = 0; t < n; t++) {
-        double *h = hull + 6 * (ib[t] * nn + ii[t]);
-        for (int d = 0; d < 3; d++) {
-            h[2 * d] = npmin(h[2 * d], pe[6 * t + 2 * d]);
-            h[2 * d + 1] = npmax(h[2 * d + 1], pe[6 * t + 2 * d + 1]);
-        }
-    }
-    for (npy_intp x = 0; x < nb; x++) {
-        double *box = pbox + 6 * x;
-        const uint8_t *fx = pfull + x * nn;
-        const double *hx = hull + 6 * x * nn;
-        int emptied = 0;
-        for (int d = 0; d < 3 && !emptied; d++) {
-            for (npy_intp y = 0; y < nn; y++) work[y] = fx[y] ? box[2 * d] : hx[6 * y + 2 * d];
-            double q_lo = select_kth(work, nn, (npy_intp)q - 1);
-            /* the q-th largest of the upper bounds: the (n - q)-th smallest */
-            for (npy_intp y = 0; y < nn; y++) work[y] = fx[y] ? box[2 * d + 1] : hx[6 * y + 2 * d + 1];
-            double q_hi = select_kth(work, nn, nn - (npy_intp)q);
-            double new_lo = npmax(box[2 * d], q_lo), new_hi = npmin(box[2 * d + 1], q_hi);
-            if (new_lo > new_hi) {
-                emptied = 1;
-                break;
-            }
-            box[2 * d] = new_lo;
-            box[2 * d + 1] = new_hi;
-        }
-        po[x] = (uint8_t)emptied;
-    }
+    q_relaxed_core(pbox, nb, nn, pfull, ib, ii, pe, n, q, po, hull, work);
     Py_END_ALLOW_THREADS;
     result = (PyObject *)out;
     Py_INCREF(result);
@@ -1217,6 +1231,346 @@ done:
     Py_XDECREF(i);
     Py_XDECREF(enc);
     Py_XDECREF(out);
+    return result;
+}
+
+/* ---- one batch, end to end (compiled.evaluate) ---- */
+
+#define D_OPEN 0
+#define D_YES 1
+#define D_NO (-1)
+
+/* Per box: 1 where more than n_o beams are proven inconsistent (evaluate.inconsistent_count > n_o). */
+static void mark_outside(const int8_t *echo, const int8_t *block, npy_intp N, npy_intp nn, long long n_o,
+                         uint8_t *outside) {
+    for (npy_intp x = 0; x < N; x++) {
+        long long c = 0;
+        for (npy_intp y = 0; y < nn; y++) c += (echo[x * nn + y] == D_NO) | (block[x * nn + y] == D_YES);
+        outside[x] |= c > n_o;
+    }
+}
+
+/* evaluate.refute_without_candidates: open, listed pairs with no triple of `kind` among tb/ti/tk[0..K)
+ * where `use` (or every one when NULL) become NO. has: (N nn) scratch. */
+static void refute(int8_t *decision, const uint8_t *listed, npy_intp pairs, const int64_t *tb, const int64_t *ti,
+                   const int8_t *tk, const uint8_t *use, npy_intp K, int kind, npy_intp nn, uint8_t *has) {
+    memset(has, 0, (size_t)pairs);
+    for (npy_intp t = 0; t < K; t++)
+        if (tk[t] == kind && (!use || use[t])) has[tb[t] * nn + ti[t]] = 1;
+    for (npy_intp p = 0; p < pairs; p++)
+        if (decision[p] == D_OPEN && listed[p] && !has[p]) decision[p] = D_NO;
+}
+
+/* evaluate.holds_anywhere. */
+static void holds_anywhere(const int8_t *echo, const int8_t *block, const uint8_t *echo_listed, npy_intp pairs,
+                           uint8_t *full) {
+    for (npy_intp p = 0; p < pairs; p++)
+        full[p] = ((echo[p] == D_YES) | ((echo[p] == D_OPEN) & !echo_listed[p])) & (block[p] != D_YES);
+}
+
+/* The triples' working columns: box, beam, facet, kind, and what the tests left on each. */
+typedef struct {
+    int64_t *b, *i, *j;
+    int8_t *k;
+    uint8_t *out, *proven, *flag;
+    double *enc;
+    uint64_t *tm;
+} cols_t;
+
+/* Keep the triples t < K with keep[t] (in order); -> how many. */
+static npy_intp compact(cols_t *C, const uint8_t *keep, npy_intp K) {
+    npy_intp w = 0;
+    for (npy_intp t = 0; t < K; t++) {
+        if (!keep[t]) continue;
+        if (w != t) {
+            C->b[w] = C->b[t];
+            C->i[w] = C->i[t];
+            C->j[w] = C->j[t];
+            C->k[w] = C->k[t];
+            C->proven[w] = C->proven[t];
+            if (C->tm) C->tm[w] = C->tm[t];
+            memcpy(C->enc + 6 * w, C->enc + 6 * t, 6 * sizeof(double));
+        }
+        w++;
+    }
+    return w;
+}
+
+static int as_inout(PyObject *o, int type, npy_intp rows, npy_intp cols, const char *name, PyArrayObject **a) {
+    *a = (PyArrayObject *)PyArray_FROMANY(o, type, 2, 2, NPY_ARRAY_INOUT_ARRAY2);
+    if (!*a) return 0;
+    if ((rows >= 0 && PyArray_DIM(*a, 0) != rows) || PyArray_DIM(*a, 1) != cols) {
+        PyErr_Format(PyExc_ValueError, "%s has the wrong shape", name);
+        return 0;
+    }
+    return 1;
+}
+
+/* compiled.evaluate: the whole of evaluate.evaluate after the disc pruning, in one call. */
+static PyObject *py_evaluate_batch(PyObject *self, PyObject *args, PyObject *kw) {
+    static char *names[] = {"boxes", "echo",   "block",       "echo_listed", "block_listed", "b",
+                            "i",     "j",      "k",           "beams",       "facets",       "n_o",
+                            "inside_test",     "contract",    "cells",       "jobs",         NULL};
+    PyObject *o_boxes, *o_echo, *o_block, *o_el, *o_bl, *o_b, *o_i, *o_j, *o_k, *o_beams, *o_facets;
+    long long n_o;
+    int inside_test = 1, contract = 1, want_cells = 1, jobs = 0;
+    if (!PyArg_ParseTupleAndKeywords(args, kw, "OOOOOOOOOOOL|pppi", names, &o_boxes, &o_echo, &o_block, &o_el,
+                                     &o_bl, &o_b, &o_i, &o_j, &o_k, &o_beams, &o_facets, &n_o, &inside_test,
+                                     &contract, &want_cells, &jobs))
+        return NULL;
+    PyArrayObject *boxes = NULL, *echo = NULL, *block = NULL, *el = NULL, *bl = NULL, *b = NULL, *i = NULL,
+                  *j = NULL, *k = NULL, *beams = NULL, *facets = NULL;
+    PyArrayObject *rb = NULL, *ri = NULL, *rj = NULL, *rk = NULL, *rtm = NULL, *rcells = NULL, *rin = NULL,
+                  *rund = NULL;
+    PyObject *result = NULL;
+    cols_t C = {0};
+    uint8_t *outside = NULL, *has = NULL, *full = NULL, *keep = NULL, *emptied = NULL;
+    int64_t *sb = NULL, *si = NULL;
+    double *se = NULL, *hull = NULL, *work = NULL;
+    uint64_t *masks = NULL, *pair = NULL, *cells = NULL;
+    if (!as_inout(o_boxes, NPY_DOUBLE, -1, 6, "boxes", &boxes)) goto done;
+    npy_intp N = PyArray_DIM(boxes, 0);
+    if (!(echo = (PyArrayObject *)PyArray_FROMANY(o_echo, NPY_INT8, 2, 2, NPY_ARRAY_INOUT_ARRAY2))) goto done;
+    npy_intp nn = PyArray_DIM(echo, 1);
+    if (PyArray_DIM(echo, 0) != N) {
+        PyErr_SetString(PyExc_ValueError, "echo must have one row per box");
+        goto done;
+    }
+    if (!as_inout(o_block, NPY_INT8, N, nn, "block", &block)) goto done;
+    if (!(el = as_array(o_el, NPY_BOOL, 2, nn, "echo_listed")) || !(bl = as_array(o_bl, NPY_BOOL, 2, nn, "block_listed")))
+        goto done;
+    if (PyArray_DIM(el, 0) != N || PyArray_DIM(bl, 0) != N) {
+        PyErr_SetString(PyExc_ValueError, "echo_listed and block_listed must be (N, n)");
+        goto done;
+    }
+    if (!(b = as_array(o_b, NPY_INT64, 1, 0, "b")) || !(i = as_array(o_i, NPY_INT64, 1, 0, "i")) ||
+        !(j = as_array(o_j, NPY_INT64, 1, 0, "j")) || !(k = as_array(o_k, NPY_INT8, 1, 0, "k")) ||
+        !(beams = as_array(o_beams, NPY_DOUBLE, 2, B_COLS, "beams")) ||
+        !(facets = as_array(o_facets, NPY_DOUBLE, 2, F_COLS, "facets")))
+        goto done;
+    npy_intp T = PyArray_DIM(b, 0);
+    if (!check_index(b, N, T, "b") || !check_index(i, nn, T, "i") || !check_index(j, PyArray_DIM(facets, 0), T, "j"))
+        goto done;
+    if (PyArray_DIM(k, 0) != T || PyArray_DIM(beams, 0) < nn) {
+        PyErr_SetString(PyExc_ValueError, "k must have one entry per triple and beams one row per beam");
+        goto done;
+    }
+    long long q = (long long)nn - n_o;
+    if (n_o < 0 || (contract && nn > 0 && q < 1)) {
+        PyErr_SetString(PyExc_ValueError, "n_o must be in [0, n)");
+        goto done;
+    }
+    npy_intp pairs = N * nn;
+    C.b = (int64_t *)malloc(sizeof(int64_t) * (size_t)(T + 1));
+    C.i = (int64_t *)malloc(sizeof(int64_t) * (size_t)(T + 1));
+    C.j = (int64_t *)malloc(sizeof(int64_t) * (size_t)(T + 1));
+    C.k = (int8_t *)malloc((size_t)(T + 1));
+    outside = (uint8_t *)calloc((size_t)N + 1, 1);
+    has = (uint8_t *)malloc((size_t)pairs + 1);
+    full = (uint8_t *)malloc((size_t)pairs + 1);
+    if (!C.b || !C.i || !C.j || !C.k || !outside || !has || !full) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    double *pbox = (double *)PyArray_DATA(boxes);
+    int8_t *pecho = (int8_t *)PyArray_DATA(echo), *pblock = (int8_t *)PyArray_DATA(block);
+    const uint8_t *pel = (const uint8_t *)PyArray_DATA(el), *pbl = (const uint8_t *)PyArray_DATA(bl);
+    const int64_t *ib = (const int64_t *)PyArray_DATA(b), *ii = (const int64_t *)PyArray_DATA(i),
+                  *ij = (const int64_t *)PyArray_DATA(j);
+    const int8_t *ik = (const int8_t *)PyArray_DATA(k);
+    int failed = 0, have_cells = 0;
+    npy_intp K = 0, tested = 0;
+    Py_BEGIN_ALLOW_THREADS;
+    set_threads(jobs);
+    /* Boxes already refuted by enough beams spend nothing on facet tests. */
+    mark_outside(pecho, pblock, N, nn, n_o, outside);
+    for (npy_intp t = 0; t < T; t++) {
+        if (outside[ib[t]]) continue;
+        C.b[K] = ib[t];
+        C.i[K] = ii[t];
+        C.j[K] = ij[t];
+        C.k[K] = ik[t];
+        K++;
+    }
+    tested = K;
+    C.out = (uint8_t *)malloc((size_t)K + 1);
+    C.proven = (uint8_t *)malloc((size_t)K + 1);
+    C.flag = (uint8_t *)malloc((size_t)K + 1);
+    C.enc = (double *)malloc(sizeof(double) * (size_t)(6 * K + 1));
+    if (!C.out || !C.proven || !C.flag || !C.enc) failed = 1;
+    if (!failed && K) {
+        job_t J = {pbox, C.b, C.i, C.j, C.k, (const double *)PyArray_DATA(beams),
+                   (const double *)PyArray_DATA(facets), inside_test, contract, C.out, C.proven, C.enc, NULL};
+        npy_intp blocks = (K + CHUNK - 1) / CHUNK;
+#pragma omp parallel for schedule(dynamic, 4) if (K > 2048)
+        for (npy_intp c = 0; c < blocks; c++) eval_range(&J, c * CHUNK, (c + 1) * CHUNK < K ? (c + 1) * CHUNK : K);
+        for (npy_intp t = 0; t < K; t++) C.flag[t] = !C.out[t];
+        K = compact(&C, C.flag, K);
+    }
+    if (!failed) {
+        /* No candidate facet left: no echo is possible / the inner sector is free. */
+        refute(pecho, pel, pairs, C.b, C.i, C.k, NULL, K, 0, nn, has);
+        refute(pblock, pbl, pairs, C.b, C.i, C.k, NULL, K, 1, nn, has);
+        memset(outside, 0, (size_t)N);
+        mark_outside(pecho, pblock, N, nn, n_o, outside);
+    }
+    if (!failed && K) {
+        for (npy_intp t = 0; t < K; t++) C.flag[t] = !outside[C.b[t]];
+        K = compact(&C, C.flag, K);
+        if (inside_test) {
+            int any = 0;
+            for (npy_intp t = 0; t < K; t++) {
+                if (!C.proven[t]) continue;
+                any = 1;
+                (C.k[t] == 1 ? pblock : pecho)[C.b[t] * nn + C.i[t]] = D_YES;
+            }
+            if (any) mark_outside(pecho, pblock, N, nn, n_o, outside);
+        }
+        /* flag: still open; keep: selected for the contractions (open echo triples). */
+        uint8_t *still = C.flag;
+        for (npy_intp t = 0; t < K; t++) {
+            npy_intp p = C.b[t] * nn + C.i[t];
+            still[t] = (C.k[t] == 0 ? pecho[p] : pblock[p]) == D_OPEN && !outside[C.b[t]];
+        }
+        if (contract) {
+            npy_intp ns = 0;
+            int impossible = 0;
+            if (!(keep = (uint8_t *)malloc((size_t)K + 1))) failed = 1;
+            for (npy_intp t = 0; !failed && t < K; t++) {
+                keep[t] = still[t] && C.k[t] == 0;
+                if (!keep[t]) continue;
+                ns++;
+                const double *e = C.enc + 6 * t;
+                if (e[0] > e[1] || e[2] > e[3] || e[4] > e[5]) {
+                    /* A triple with no feasible pose left in its box is no candidate any more. */
+                    still[t] = 0;
+                    impossible = 1;
+                }
+            }
+            if (!failed && impossible) {
+                refute(pecho, pel, pairs, C.b, C.i, C.k, still, K, 0, nn, has);
+                mark_outside(pecho, pblock, N, nn, n_o, outside);
+            }
+            sb = (int64_t *)malloc(sizeof(int64_t) * (size_t)(ns + 1));
+            si = (int64_t *)malloc(sizeof(int64_t) * (size_t)(ns + 1));
+            se = (double *)malloc(sizeof(double) * (size_t)(6 * ns + 1));
+            hull = (double *)malloc(sizeof(double) * (size_t)(6 * pairs + 1));
+            work = (double *)malloc(sizeof(double) * (size_t)(nn + 1));
+            emptied = (uint8_t *)malloc((size_t)N + 1);
+            if (failed || !sb || !si || !se || !hull || !work || !emptied) failed = 1;
+            if (!failed) {
+                npy_intp s = 0;
+                for (npy_intp t = 0; t < K; t++) {
+                    if (!keep[t]) continue;
+                    sb[s] = C.b[t];
+                    si[s] = C.i[t];
+                    memcpy(se + 6 * s, C.enc + 6 * t, 6 * sizeof(double));
+                    s++;
+                }
+                holds_anywhere(pecho, pblock, pel, pairs, full);
+                q_relaxed_core(pbox, N, nn, full, sb, si, se, ns, q, emptied, hull, work);
+                for (npy_intp x = 0; x < N; x++) outside[x] |= emptied[x];
+            }
+            if (!failed && want_cells) {
+                masks = (uint64_t *)malloc(sizeof(uint64_t) * (size_t)(ns + 1));
+                pair = (uint64_t *)calloc((size_t)pairs + 1, sizeof(uint64_t));
+                cells = (uint64_t *)malloc(sizeof(uint64_t) * (size_t)(N + 1));
+                C.tm = (uint64_t *)malloc(sizeof(uint64_t) * (size_t)(K + 1));
+                if (!masks || !pair || !cells || !C.tm) failed = 1;
+            }
+            if (!failed && want_cells) {
+#pragma omp parallel for schedule(static, 1024) if (ns > 8192)
+                for (npy_intp s = 0; s < ns; s++) masks[s] = triple_cells(pbox + 6 * sb[s], se + 6 * s);
+                /* the decisions are unchanged since the q-relaxed contraction: `full` holds */
+                surviving_core(N, nn, sb, si, masks, ns, full, q, pair, cells);
+                for (npy_intp x = 0; x < N; x++) outside[x] |= cells[x] == 0;
+                have_cells = 1;
+                npy_intp s = 0;
+                for (npy_intp t = 0; t < K; t++) C.tm[t] = keep[t] ? masks[s++] : ~(uint64_t)0;
+            }
+            for (npy_intp t = 0; t < K; t++) still[t] = still[t] && !outside[C.b[t]];
+        }
+        if (!failed) K = compact(&C, still, K);
+    }
+    Py_END_ALLOW_THREADS;
+    if (failed) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    if (!(rb = (PyArrayObject *)PyArray_SimpleNew(1, &K, NPY_INT64)) ||
+        !(ri = (PyArrayObject *)PyArray_SimpleNew(1, &K, NPY_INT64)) ||
+        !(rj = (PyArrayObject *)PyArray_SimpleNew(1, &K, NPY_INT64)) ||
+        !(rk = (PyArrayObject *)PyArray_SimpleNew(1, &K, NPY_INT8)) ||
+        !(rin = (PyArrayObject *)PyArray_SimpleNew(1, &N, NPY_BOOL)) ||
+        !(rund = (PyArrayObject *)PyArray_SimpleNew(1, &N, NPY_BOOL)))
+        goto done;
+    memcpy(PyArray_DATA(rb), C.b, sizeof(int64_t) * (size_t)K);
+    memcpy(PyArray_DATA(ri), C.i, sizeof(int64_t) * (size_t)K);
+    memcpy(PyArray_DATA(rj), C.j, sizeof(int64_t) * (size_t)K);
+    memcpy(PyArray_DATA(rk), C.k, (size_t)K);
+    if (have_cells) {
+        if (!(rtm = (PyArrayObject *)PyArray_SimpleNew(1, &K, NPY_UINT64)) ||
+            !(rcells = (PyArrayObject *)PyArray_SimpleNew(1, &N, NPY_UINT64)))
+            goto done;
+        memcpy(PyArray_DATA(rtm), C.tm, sizeof(uint64_t) * (size_t)K);
+        memcpy(PyArray_DATA(rcells), cells, sizeof(uint64_t) * (size_t)N);
+    }
+    {
+        uint8_t *pin = (uint8_t *)PyArray_DATA(rin), *pund = (uint8_t *)PyArray_DATA(rund);
+        for (npy_intp x = 0; x < N; x++) {
+            long long c = 0;
+            for (npy_intp y = 0; y < nn; y++) c += (pecho[x * nn + y] == D_YES) & (pblock[x * nn + y] == D_NO);
+            pin[x] = !outside[x] && c >= q;
+            pund[x] = !outside[x] && !pin[x];
+        }
+    }
+    result = Py_BuildValue("OOOOOOOOn", rb, ri, rj, rk, rtm ? (PyObject *)rtm : Py_None,
+                           rcells ? (PyObject *)rcells : Py_None, rin, rund, (Py_ssize_t)tested);
+done:
+    free(C.b);
+    free(C.i);
+    free(C.j);
+    free(C.k);
+    free(C.out);
+    free(C.proven);
+    free(C.flag);
+    free(C.enc);
+    free(C.tm);
+    free(outside);
+    free(has);
+    free(full);
+    free(keep);
+    free(emptied);
+    free(sb);
+    free(si);
+    free(se);
+    free(hull);
+    free(work);
+    free(masks);
+    free(pair);
+    free(cells);
+    if (boxes) PyArray_ResolveWritebackIfCopy(boxes);
+    if (echo) PyArray_ResolveWritebackIfCopy(echo);
+    if (block) PyArray_ResolveWritebackIfCopy(block);
+    Py_XDECREF(boxes);
+    Py_XDECREF(echo);
+    Py_XDECREF(block);
+    Py_XDECREF(el);
+    Py_XDECREF(bl);
+    Py_XDECREF(b);
+    Py_XDECREF(i);
+    Py_XDECREF(j);
+    Py_XDECREF(k);
+    Py_XDECREF(beams);
+    Py_XDECREF(facets);
+    Py_XDECREF(rb);
+    Py_XDECREF(ri);
+    Py_XDECREF(rj);
+    Py_XDECREF(rk);
+    Py_XDECREF(rtm);
+    Py_XDECREF(rcells);
+    Py_XDECREF(rin);
+    Py_XDECREF(rund);
     return result;
 }
 
@@ -1244,6 +1598,11 @@ static PyMethodDef methods[] = {
      "surviving_cells(N, n, b, i, masks, full, q) -> (N,) uint64."},
     {"q_relaxed", py_q_relaxed, METH_VARARGS,
      "q_relaxed(boxes, full, b, i, enc, q) -> emptied (N,): boxes shrunk in place to where q beams reach."},
+    {"evaluate_batch", (PyCFunction)(void (*)(void))py_evaluate_batch, METH_VARARGS | METH_KEYWORDS,
+     "evaluate_batch(boxes, echo, block, echo_listed, block_listed, b, i, j, k, beams, facets, n_o,\n"
+     "               inside_test=True, contract=True, cells=True, jobs=0)\n"
+     "One batch's evaluation after the disc pruning (boxes, echo, block updated in place)\n"
+     "-> (b, i, j, k, tm or None, cells or None, inside, undecided, tested)."},
     {"max_threads", py_max_threads, METH_NOARGS, "Threads the kernel may use (1 without OpenMP)."},
     {NULL, NULL, 0, NULL}};
 

@@ -18,10 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from localizer.geometry.distfield import DistanceField, FacetGrid
-from localizer.ranges import cellgrid
-from localizer.ranges.batch import BLOCK, ECHO, NO, OPEN, YES, Batch, Beams, Triples
+from localizer.ranges.batch import BLOCK, ECHO, NO, OPEN, Batch, Beams, Triples
 from localizer.ranges.engine import KERNEL
-from localizer.ranges.evaluate import holds_anywhere, inconsistent_count, refute_without_candidates
+from localizer.ranges.evaluate import holds_anywhere
 from localizer.ranges.options import SiviaOptions
 from localizer.ranges.sector import BeamTable, FacetTable, pair_discs
 
@@ -105,59 +104,39 @@ def evaluate_compiled(
     tables: Tables,
     jobs: int,
 ) -> tuple[np.ndarray, np.ndarray, int]:
-    """The numpy engine's evaluation with the per-triple work in the kernel; the same decisions."""
+    """The numpy engine's evaluation in one kernel call after the disc pruning; the same decisions.
+
+    The kernel filters the live triples, runs ``never``, the refutations without
+    candidates, ``always``, the contractions, the q-relaxed contraction and the
+    cell counts, updates ``boxes``, ``echo`` and ``block`` in place and returns the
+    surviving triples with their cell masks.
+    """
     batch.cells = batch.tm = None
     if field is not None:
         disc_prune(batch, bt, field, jobs)
-    boxes, echo, block = batch.boxes, batch.echo, batch.block
-    b, i, j, k = batch.triples.columns()
-    live = (inconsistent_count(echo, block) <= n_o)[b]
-    b, i, j, k = b[live], i[live], j[live], k[live]
-    tested = len(b)
-    if len(b):
-        out, proven, enc = triple_tests(
-            boxes, Triples(b, i, j, k), tables, opt.inside_test, opt.contract, jobs
-        )
-        keep = ~out
-        b, i, j, k, proven, enc = b[keep], i[keep], j[keep], k[keep], proven[keep], enc[keep]
-    for kind, decision, listed in ((ECHO, echo, batch.echo_listed), (BLOCK, block, batch.block_listed)):
-        refute_without_candidates(decision, listed, b[k == kind], i[k == kind])
-    outside = inconsistent_count(echo, block) > n_o
-    if len(b):
-        live = ~outside[b]
-        b, i, j, k, proven, enc = b[live], i[live], j[live], k[live], proven[live], enc[live]
-        if opt.inside_test and proven.any():
-            two = k == BLOCK
-            echo[b[proven & ~two], i[proven & ~two]] = YES
-            block[b[proven & two], i[proven & two]] = YES
-            outside |= inconsistent_count(echo, block) > n_o
-        still = np.where(k == ECHO, echo[b, i] == OPEN, block[b, i] == OPEN) & ~outside[b]
-        if opt.contract:
-            sel = still & (k == ECHO)
-            e = enc[sel]
-            impossible = (e[:, 0] > e[:, 1]) | (e[:, 2] > e[:, 3]) | (e[:, 4] > e[:, 5])
-            if impossible.any():
-                still[np.flatnonzero(sel)[impossible]] = False
-                left = still & (k == ECHO)
-                refute_without_candidates(echo, batch.echo_listed, b[left], i[left])
-                outside |= inconsistent_count(echo, block) > n_o
-            outside |= q_relaxed_contract(boxes, echo, block, batch.echo_listed, b[sel], i[sel], e, n - n_o)
-            if opt.cells:
-                masks = KERNEL.triple_cells(np.ascontiguousarray(boxes), b[sel], e, jobs=jobs)
-                full = holds_anywhere(echo, block, batch.echo_listed)
-                cells = KERNEL.surviving_cells(len(boxes), n, b[sel], i[sel], masks, full, n - n_o)
-                outside |= cells == 0
-                batch.cells = cells
-                tm = np.full(len(b), cellgrid.ALL, dtype=np.uint64)
-                tm[sel] = masks
-            still &= ~outside[b]
-        b, i, j, k = b[still], i[still], j[still], k[still]
-        if batch.cells is not None:
-            batch.tm = tm[still]
+    if n != batch.echo.shape[1]:
+        raise ValueError(f"{n} beams, but the batch's decisions have {batch.echo.shape[1]}")
+    b, i, j, k, tm, cells, inside, undecided, tested = KERNEL.evaluate_batch(
+        batch.boxes,
+        batch.echo,
+        batch.block,
+        batch.echo_listed,
+        batch.block_listed,
+        batch.triples.box,
+        batch.triples.beam,
+        batch.triples.facet,
+        batch.triples.kind,
+        tables.beams,
+        tables.facets,
+        n_o,
+        inside_test=opt.inside_test,
+        contract=opt.contract,
+        cells=opt.cells,
+        jobs=jobs,
+    )
     batch.triples = Triples(b, i, j, k)
-    consistent = ((echo == YES) & (block == NO)).sum(axis=1)
-    inside = ~outside & (consistent >= n - n_o)
-    return inside, ~outside & ~inside, tested
+    batch.cells, batch.tm = cells, tm
+    return inside, undecided, tested
 
 
 def q_relaxed_contract(
