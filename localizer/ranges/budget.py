@@ -9,7 +9,8 @@ few problems whose first box or distance field alone would not fit, after
 leaving out the facets that no beam can reach from the search domain.
 
 The per-item figures are peak resident bytes measured on the solver (see
-``tests/test_resources.py``, which checks the bound on worst cases).
+``tests/test_resources.py``, which checks the bound on worst cases); the bytes
+per open test depend on the engine (:func:`bytes_per_test`).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import numpy as np
 
 from localizer.core.scan import Scan
 from localizer.errors import InputError, OptionError
+from localizer.ranges.engine import resolve_engine
 from localizer.ranges.options import SiviaOptions, field_step, uses_field, uses_lazy
 
 #: Peak memory a run may use (bytes), all included.
@@ -27,6 +29,10 @@ MEMORY_BUDGET = 3 * 2**30
 # Measured peaks, with margin: bytes per open (box, beam, facet) test in a
 # batch, per (box, beam) pair, per point of the distance field.
 _BYTES_PER_TEST = 1800
+# The compiled engine evaluates a batch in one kernel call without numpy's per-test
+# temporaries: on the same run (60 beams, office map, batches of 868k tests) the peak
+# grew by 227 bytes per test against numpy's 622; with a wider margin than numpy's:
+_BYTES_PER_TEST_COMPILED = 800
 _BYTES_PER_PAIR = 400
 _BYTES_PER_FIELD_POINT = 100
 # Bytes a box waiting in the frontier holds per open test (its facet, beam, box and
@@ -129,6 +135,7 @@ def plan(facets: np.ndarray, scan: Scan, domain: np.ndarray, options: SiviaOptio
     """
     n = max(int(scan.has_return.sum()) if options.model == "sector" else len(scan), 1)
     batch_bytes = _BATCH_SHARE * MEMORY_BUDGET
+    per_test = bytes_per_test(options.engine)
     index = np.arange(len(facets))
     use_field = uses_field(options, len(facets))
     if use_field and _field_points(facets) * _BYTES_PER_FIELD_POINT > MEMORY_BUDGET / 2:
@@ -147,10 +154,10 @@ def plan(facets: np.ndarray, scan: Scan, domain: np.ndarray, options: SiviaOptio
     # The tests of one box are evaluated together: the first box holds n x m of them, or, when
     # candidates are listed lazily, n x the facets of the densest disc.
     per_box = n * (_densest_disc(facets[index], options.enum_radius) if lazy else m)
-    if per_box * _BYTES_PER_TEST > batch_bytes:
+    if per_box * per_test > batch_bytes:
         raise TooManyTestsError(
             f"{n} readings x {m if not lazy else 'up to ' + str(per_box // n)} facets = {per_box} tests "
-            f"for one box: more than the memory budget allows ({int(batch_bytes / _BYTES_PER_TEST)}); "
+            f"for one box: more than the memory budget allows ({int(batch_bytes / per_test)}); "
             "use fewer readings (subsample the scan)",
         )
     # The frontier keeps about one batch per bisection level, each box with its open tests.
@@ -168,9 +175,14 @@ def plan(facets: np.ndarray, scan: Scan, domain: np.ndarray, options: SiviaOptio
                 ),
             )
         ),
-        batch_triples=int(min(options.batch_triples, batch_bytes / _BYTES_PER_TEST)),
+        batch_triples=int(min(options.batch_triples, batch_bytes / per_test)),
     )
     return SolvePlan(index, opts)
+
+
+def bytes_per_test(engine: str) -> int:
+    """Peak bytes per open test of a batch on the engine that ``engine`` resolves to (with margin)."""
+    return _BYTES_PER_TEST_COMPILED if resolve_engine(engine) == "compiled" else _BYTES_PER_TEST
 
 
 def _depth(domain: np.ndarray, options: SiviaOptions) -> int:
