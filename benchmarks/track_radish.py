@@ -155,7 +155,12 @@ def _report(records, steps, held, every) -> None:
 
 
 def _kidnap(m, steps, every, topt, at: int) -> None:
-    """From step ``at`` on, the scans (and poses) of a place >= 20 m away; odometry as before."""
+    """From step ``at`` on, the scans, poses and odometry of a place >= 20 m away.
+
+    The robot is carried off during step ``at``: that step's odometry is what its
+    wheels said before (it knows nothing of the carrying); from then on its
+    odometry measures its motion at the new place, as a real kidnapped robot's does.
+    """
     here = np.array(steps[at].truth[:2])
     far = next(
         (k for k in range(len(every)) if np.hypot(*(np.array(every[k].truth[:2]) - here)) >= 20.0), None
@@ -167,7 +172,8 @@ def _kidnap(m, steps, every, topt, at: int) -> None:
     spliced = list(steps[:at])
     for j in range(n_after):
         src = every[min(far + j, len(every) - 1)]
-        spliced.append(TrackStep(src.index, steps[at + j].t, src.scan, steps[at + j].odometry, src.truth))
+        odometry = steps[at].odometry if j == 0 else src.odometry
+        spliced.append(TrackStep(src.index, steps[at + j].t, src.scan, odometry, src.truth))
     print(
         f"\n-- kidnap at step {at}: scans jump from scan {steps[at].index} to scan {far} "
         f"({np.hypot(*(np.array(every[far].truth[:2]) - here)):.1f} m away)"
