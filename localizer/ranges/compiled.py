@@ -18,11 +18,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from localizer.geometry.distfield import DistanceField, FacetGrid
-from localizer.ranges.batch import BLOCK, ECHO, NO, OPEN, Batch, Beams, Triples
+from localizer.ranges import evaluate
+from localizer.ranges.batch import Batch, Beams, Triples
 from localizer.ranges.engine import KERNEL
 from localizer.ranges.evaluate import holds_anywhere
 from localizer.ranges.options import SiviaOptions
-from localizer.ranges.sector import BeamTable, FacetTable, pair_discs
+from localizer.ranges.sector import BeamTable, FacetTable
 
 Field = tuple[DistanceField, FacetGrid]
 Evaluate = Callable[
@@ -156,55 +157,23 @@ def q_relaxed_contract(
 
 def disc_prune(batch: Batch, bt: Beams, field: Field, jobs: int) -> None:
     """:func:`~localizer.ranges.evaluate.disc_prune` with the distances and grid look-ups in the kernel."""
-    dist_field, grid = field
-    facets = np.ascontiguousarray(grid.facets, dtype=float)
-    boxes, echo, block, beams = batch.boxes, batch.echo, batch.block, bt.table
-    discs = {}
-    new_b, new_i, new_j, new_k = [], [], [], []
-    for kind, decision, listed, lo, hi in (
-        (ECHO, echo, batch.echo_listed, beams.rho_lo, beams.rho_hi),
-        (BLOCK, block, batch.block_listed, np.zeros_like(bt.free_hi), bt.free_hi),
-    ):
-        pb, pi = np.nonzero(decision == OPEN)
-        if len(pb) == 0:
-            continue
-        cx, cy, r = pair_discs(boxes, beams, pb, pi, lo[pi], hi[pi])
-        clear = dist_field.lower_bound(cx, cy) > r
-        decision[pb[clear], pi[clear]] = NO
-        where = np.full(decision.shape, -1, dtype=np.int64)
-        where[pb, pi] = np.arange(len(pb))
-        discs[kind] = (where, cx, cy, r)
-        if listed is not None:
-            todo = np.flatnonzero(~clear & ~listed[pb, pi] & (r <= grid.cell))
-            if len(todo):
-                q, f = KERNEL.grid_near(
-                    cx[todo],
-                    cy[todo],
-                    r[todo],
-                    grid.x0,
-                    grid.y0,
-                    grid.cell,
-                    grid.nx,
-                    grid.ny,
-                    np.asarray(grid.start, dtype=np.int64),
-                    np.asarray(grid.items, dtype=np.int64),
-                    facets,
-                )
-                listed[pb[todo], pi[todo]] = True
-                new_b.append(pb[todo][q])
-                new_i.append(pi[todo][q])
-                new_j.append(f)
-                new_k.append(np.full(len(q), kind, dtype=np.int8))
-    b, i, j, k = batch.triples.columns()
-    keep = np.zeros(len(b), dtype=bool)
-    for kind, (where, cx, cy, r) in discs.items():
-        sel = np.flatnonzero(k == kind)
-        keep[sel] = KERNEL.disc_keep(where[b[sel], i[sel]], cx, cy, r, facets, j[sel], jobs=jobs)
-    decided = np.where(k == ECHO, echo[b, i] != OPEN, block[b, i] != OPEN)
-    keep &= ~decided
-    batch.triples = Triples(
-        np.concatenate([b[keep], *new_b]),
-        np.concatenate([i[keep], *new_i]),
-        np.concatenate([j[keep], *new_j]),
-        np.concatenate([k[keep], *new_k]).astype(np.int8),
-    )
+
+    def near(grid: FacetGrid, cx: np.ndarray, cy: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return KERNEL.grid_near(
+            cx,
+            cy,
+            r,
+            grid.x0,
+            grid.y0,
+            grid.cell,
+            grid.nx,
+            grid.ny,
+            np.asarray(grid.start, dtype=np.int64),
+            np.asarray(grid.items, dtype=np.int64),
+            np.ascontiguousarray(grid.facets, dtype=float),
+        )
+
+    def within(cx, cy, r, facets, disc, facet):
+        return KERNEL.disc_keep(disc, cx, cy, r, np.ascontiguousarray(facets, dtype=float), facet, jobs=jobs)
+
+    evaluate.disc_prune(batch, bt, field, near=near, within=within)
