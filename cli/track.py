@@ -73,6 +73,7 @@ def track_command(
     range_error: RangeErrorModel = options.RangeError,
     beam_width: float = options.BeamWidth,
     angle_error: float = options.AngleError,
+    override_bounds: bool = options.OverrideBounds,
     model: str = options.Model,
     range_max: float | None = options.RangeMax,
     eps: float = options.Eps,
@@ -109,7 +110,7 @@ def track_command(
     from localizer.tracking.report import record_json, totals
     from localizer.tracking.source import bag_steps, carmen_steps
 
-    defaults = BeamDefaults(range_error, beam_width, angle_error)
+    defaults = BeamDefaults(range_error, beam_width, angle_error, override=override_bounds)
     a, b, c = odometry_error_theta
     sopt = SiviaOptions(
         eps=eps, eps_theta=eps_theta, model=model, range_max=range_max, time_limit=time_limit, jobs=jobs
