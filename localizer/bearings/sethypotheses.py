@@ -15,7 +15,7 @@ import numpy as np
 from localizer.bearings.constraints import BearingConstraints
 from localizer.core.angles import TWO_PI, wrap_angle
 from localizer.ranges.components import label_touching
-from localizer.ranges.hypotheses import circular_mean, heading_arc
+from localizer.ranges.hypotheses import extent, ranked_components, weighted_centre
 from localizer.ranges.paving import Paving
 
 
@@ -140,46 +140,19 @@ def find_set_hypotheses(
     boxes = paving.boxes
     if len(boxes) == 0:
         return [], np.zeros(0, dtype=np.int64)
-    labels = label_touching(boxes, paving.periodic)
     vol = paving.volumes
-    n_comp = int(labels.max()) + 1
-    comp_vol = np.bincount(labels, weights=vol, minlength=n_comp)
-    first_x = np.full(n_comp, np.inf)
-    np.minimum.at(first_x, labels, boxes[:, 0])
-    order = np.lexsort((first_x, -comp_vol))
-    rank = np.empty(n_comp, dtype=np.int64)
-    rank[order] = np.arange(n_comp)
-    labels = rank[labels]
+    labels, groups = ranked_components(boxes, vol, label_touching(boxes, paving.periodic))
     need = len(c) - outliers
-    by_label = np.argsort(labels, kind="stable")
-    cuts = np.searchsorted(labels[by_label], np.arange(n_comp + 1))
     hyps = []
-    for comp in range(n_comp):
-        sel = by_label[cuts[comp] : cuts[comp + 1]]
-        b, w = boxes[sel], vol[sel]
-        w_safe = w if w.sum() > 0 else np.ones(len(w))
-        centre = 0.5 * (b[:, 0::2] + b[:, 1::2])
-        mean_pose = np.array(
-            [
-                float(np.average(centre[:, 0], weights=w_safe)),
-                float(np.average(centre[:, 1], weights=w_safe)),
-                circular_mean(centre[:, 2], w_safe),
-            ]
-        )
+    for sel in groups:
+        centre = 0.5 * (boxes[sel, 0::2] + boxes[sel, 1::2])
+        mean_pose = weighted_centre(centre, vol[sel])
         ins = paving.inside[sel]
         pose, lm, err, feasible = _representative(c, mean_pose, centre, ins, need)
-        start, width = heading_arc(b[:, 4], b[:, 5], paving.periodic)
         hyps.append(
             SetHypothesis(
                 pose=pose,
-                x=(float(b[:, 0].min()), float(b[:, 1].max())),
-                y=(float(b[:, 2].min()), float(b[:, 3].max())),
-                theta_from=start,
-                theta_width=width,
-                volume=float(w.sum()),
-                inside_volume=float(w[ins].sum()),
-                inside_boxes=int(ins.sum()),
-                boundary_boxes=int((~ins).sum()),
+                **vars(extent(paving, vol, sel)),
                 landmark=lm,
                 error=err,
                 pose_feasible=feasible,

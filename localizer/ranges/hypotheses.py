@@ -230,31 +230,23 @@ def find_hypotheses(
         return [], np.zeros(0, dtype=np.int64)
     labels = label_touching(boxes, paving.periodic) if labels is None else np.asarray(labels, dtype=np.int64)
     vol = paving.volumes
-    n_comp = int(labels.max()) + 1
-    comp_vol = np.bincount(labels, weights=vol, minlength=n_comp)
-    first_x = np.full(n_comp, np.inf)
-    np.minimum.at(first_x, labels, boxes[:, 0])
-    order = np.lexsort((first_x, -comp_vol))
-    rank = np.empty(n_comp, dtype=np.int64)
-    rank[order] = np.arange(n_comp)
-    labels = rank[labels]
+    labels, groups = ranked_components(boxes, vol, labels)
+    n_comp = len(groups)
     used = scan.has_return
     used_scan = scan.subset(used)
     need = int(used.sum()) - outliers
     # On large maps each reading looks only at the facets near its sector.
     grid = FacetGrid.build(facets, _GRID_CELL) if len(facets) >= POINTCHECK_GRID_FROM_FACETS else None
-    by_label = np.argsort(labels, kind="stable")
-    cuts = np.searchsorted(labels[by_label], np.arange(n_comp + 1))
     chunk = max(1, min(_CHUNK, poses_per_call(len(used_scan), len(facets)) // (_TRIES + 1)))
     hyps: list[Hypothesis] = []
     for c0 in range(0, n_comp, chunk):
         if deadline is not None and time.perf_counter() > deadline:
             rest = range(c0, n_comp)
-            hyps += [_cut(paving, boxes, vol, by_label[cuts[c] : cuts[c + 1]], len(scan)) for c in rest]
+            hyps += [_cut(paving, boxes, vol, groups[c], len(scan)) for c in rest]
             break
-        sels = [by_label[cuts[c] : cuts[c + 1]] for c in range(c0, min(c0 + chunk, n_comp))]
+        sels = groups[c0 : c0 + chunk]
         centres = [0.5 * (boxes[sel, 0::2] + boxes[sel, 1::2]) for sel in sels]
-        means = np.array([_weighted_centre(ce, vol[sel]) for ce, sel in zip(centres, sels, strict=True)])
+        means = np.array([weighted_centre(ce, vol[sel]) for ce, sel in zip(centres, sels, strict=True)])
         cands = [
             _candidates(ce, paving.inside[sel], mp) for ce, sel, mp in zip(centres, sels, means, strict=True)
         ]
@@ -265,14 +257,76 @@ def find_hypotheses(
             facet[used] = f_used[k]
             consistent[used] = ok_used[k]
             hyps.append(
-                _hypothesis(paving, boxes, vol, sel, means[k], poses[k], facet, consistent, bool(feasible[k]))
+                _hypothesis(paving, vol, sel, means[k], poses[k], facet, consistent, bool(feasible[k]))
             )
         if progress is not None:
             progress(HypothesisProgress(len(hyps), n_comp, time.perf_counter() - t0))
     return hyps, labels
 
 
-def _weighted_centre(centre: np.ndarray, w: np.ndarray) -> np.ndarray:
+def ranked_components(
+    boxes: np.ndarray, vol: np.ndarray, labels: np.ndarray
+) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Components renumbered by decreasing volume (ties: leftmost first), and each one's boxes.
+
+    Returns
+    -------
+    labels, groups
+        ``(k,)`` the new component number of each box, and per component (in that order)
+        the indices of its boxes, ascending.
+
+    Examples
+    --------
+    >>> b = np.array([[0.0, 1, 0, 1, 0, 1], [5, 7, 0, 1, 0, 1], [1, 2, 0, 1, 0, 1]])
+    >>> labels, groups = ranked_components(b, np.array([1.0, 3.0, 1.0]), np.array([0, 1, 0]))
+    >>> labels.tolist(), [g.tolist() for g in groups]
+    ([1, 0, 1], [[1], [0, 2]])
+    """
+    n_comp = int(labels.max()) + 1
+    comp_vol = np.bincount(labels, weights=vol, minlength=n_comp)
+    first_x = np.full(n_comp, np.inf)
+    np.minimum.at(first_x, labels, boxes[:, 0])
+    order = np.lexsort((first_x, -comp_vol))
+    rank = np.empty(n_comp, dtype=np.int64)
+    rank[order] = np.arange(n_comp)
+    labels = rank[labels]
+    by_label = np.argsort(labels, kind="stable")
+    cuts = np.searchsorted(labels[by_label], np.arange(n_comp + 1))
+    return labels, [by_label[cuts[c] : cuts[c + 1]] for c in range(n_comp)]
+
+
+@dataclass(frozen=True)
+class Extent:
+    """Where a component of a paving lies, and how much of it is proven: bounds, heading arc,
+    volumes (m²·rad) and box counts."""
+
+    x: tuple[float, float]
+    y: tuple[float, float]
+    theta_from: float
+    theta_width: float
+    volume: float
+    inside_volume: float
+    inside_boxes: int
+    boundary_boxes: int
+
+
+def extent(paving: Paving, vol: np.ndarray, sel: np.ndarray) -> Extent:
+    """The :class:`Extent` of the boxes ``sel`` of ``paving`` (``vol``: the volume of each box)."""
+    b, w, ins = paving.boxes[sel], vol[sel], paving.inside[sel]
+    start, width = heading_arc(b[:, 4], b[:, 5], paving.periodic)
+    return Extent(
+        x=(float(b[:, 0].min()), float(b[:, 1].max())),
+        y=(float(b[:, 2].min()), float(b[:, 3].max())),
+        theta_from=start,
+        theta_width=width,
+        volume=float(w.sum()),
+        inside_volume=float(w[ins].sum()),
+        inside_boxes=int(ins.sum()),
+        boundary_boxes=int((~ins).sum()),
+    )
+
+
+def weighted_centre(centre: np.ndarray, w: np.ndarray) -> np.ndarray:
     """Volume-weighted centre of box centres (equal weights when every box is flat)."""
     w_safe = w if w.sum() > 0 else np.ones(len(w))
     x = float(np.average(centre[:, 0], weights=w_safe))
@@ -282,7 +336,6 @@ def _weighted_centre(centre: np.ndarray, w: np.ndarray) -> np.ndarray:
 
 def _hypothesis(
     paving: Paving,
-    boxes: np.ndarray,
     vol: np.ndarray,
     sel: np.ndarray,
     centre: np.ndarray,
@@ -293,18 +346,9 @@ def _hypothesis(
     cut: bool = False,
 ) -> Hypothesis:
     """The hypothesis of the boxes ``sel``: their bounds, volumes and counts, with the pose given."""
-    b, w, ins = boxes[sel], vol[sel], paving.inside[sel]
-    start, width = heading_arc(b[:, 4], b[:, 5], paving.periodic)
     return Hypothesis(
         pose=pose,
-        x=(float(b[:, 0].min()), float(b[:, 1].max())),
-        y=(float(b[:, 2].min()), float(b[:, 3].max())),
-        theta_from=start,
-        theta_width=width,
-        volume=float(w.sum()),
-        inside_volume=float(w[ins].sum()),
-        inside_boxes=int(ins.sum()),
-        boundary_boxes=int((~ins).sum()),
+        **vars(extent(paving, vol, sel)),
         facet=facet,
         consistent=consistent,
         pose_feasible=feasible,
@@ -315,6 +359,6 @@ def _hypothesis(
 
 def _cut(paving: Paving, boxes: np.ndarray, vol: np.ndarray, sel: np.ndarray, n: int) -> Hypothesis:
     """A component left unrefined: exact bounds and volumes, its centre as pose, no matching."""
-    centre = _weighted_centre(0.5 * (boxes[sel, 0::2] + boxes[sel, 1::2]), vol[sel])
+    centre = weighted_centre(0.5 * (boxes[sel, 0::2] + boxes[sel, 1::2]), vol[sel])
     none = np.full(n, -1)
-    return _hypothesis(paving, boxes, vol, sel, centre, centre, none, np.zeros(n, dtype=bool), None, cut=True)
+    return _hypothesis(paving, vol, sel, centre, centre, none, np.zeros(n, dtype=bool), None, cut=True)
