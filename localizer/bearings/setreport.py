@@ -17,6 +17,7 @@ import numpy as np
 from localizer.bearings.setpipeline import BearingSet, PointEstimate
 from localizer.core.angles import wrap_turn_float
 from localizer.io.outputs import clean_json
+from localizer.ranges.report import hypothesis_doc
 
 BOX_COLUMNS = ("x_lo", "x_hi", "y_lo", "y_hi", "theta_lo", "theta_hi", "status", "component")
 
@@ -89,24 +90,7 @@ def set_summary(
             }
             for i in range(len(c))
         ]
-        hyps.append(
-            {
-                "id": k,
-                "pose": _pose(h.pose),
-                "pose_feasible": h.pose_feasible,
-                "centre": _pose(h.centre),
-                "bounds": {
-                    "x": list(h.x),
-                    "y": list(h.y),
-                    "theta": {"from": h.theta_from, "width": h.theta_width},
-                },
-                "volume": h.volume,
-                "inside_volume": h.inside_volume,
-                "boxes": {"inside": h.inside_boxes, "boundary": h.boundary_boxes},
-                "matching": matching,
-                "outliers": [int(i) for i in h.outliers],
-            }
-        )
+        hyps.append(hypothesis_doc(k, h, matching, [int(i) for i in h.outliers], pose_doc=_pose))
     stats: dict[str, Any] = {
         "complete": pav.complete,
         "stop_reason": pav.stats.stop_reason,

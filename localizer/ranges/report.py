@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -18,7 +18,6 @@ from localizer.core.angles import wrap_turn_float
 from localizer.core.map import Map
 from localizer.core.scan import Scan
 from localizer.io.outputs import clean_json, to_json
-from localizer.ranges.hypotheses import Hypothesis
 from localizer.ranges.pipeline import RangeLocalization
 
 # The summary lists the first warnings only; ``readings_dropped`` counts them all.
@@ -71,28 +70,11 @@ def summary(
                 }
             )
         if h.cut:
-            hyps.append(_cut_hypothesis(k, h))
+            # Left unrefined: exact bounds, volumes and counts; no checked pose, no matching.
+            hyps.append(hypothesis_doc(k, h, [], None, cut=True))
             continue
-        hyps.append(
-            {
-                "id": k,
-                "pose": _pose(h.pose),
-                "pose_feasible": h.pose_feasible,
-                "centre": _pose(h.centre),
-                "bounds": {
-                    "x": list(h.x),
-                    "y": list(h.y),
-                    "theta": {"from": h.theta_from, "width": h.theta_width},
-                },
-                "volume": h.volume,
-                "inside_volume": h.inside_volume,
-                "boxes": {"inside": h.inside_boxes, "boundary": h.boundary_boxes},
-                "matching": matching,
-                "outliers": [
-                    i for i in range(len(scan)) if np.isfinite(scan.ranges[i]) and not h.consistent[i]
-                ],
-            }
-        )
+        outliers = [i for i in range(len(scan)) if np.isfinite(scan.ranges[i]) and not h.consistent[i]]
+        hyps.append(hypothesis_doc(k, h, matching, outliers))
     stats: dict[str, Any] = {
         "complete": pav.complete,
         "stop_reason": pav.stats.stop_reason,
@@ -145,21 +127,39 @@ def cut_warning(cut: int, total: int) -> str:
     return f"hypotheses: {cut:,} of {total:,} not refined (time limit): their pose is a centre, unchecked"
 
 
-def _cut_hypothesis(k: int, h: Hypothesis) -> dict[str, Any]:
-    """A hypothesis left unrefined: exact bounds, volumes and counts; no checked pose, no matching."""
-    return {
-        "id": k,
-        "pose": _pose(h.pose),
-        "pose_feasible": None,
-        "cut": True,
-        "centre": _pose(h.centre),
-        "bounds": {"x": list(h.x), "y": list(h.y), "theta": {"from": h.theta_from, "width": h.theta_width}},
-        "volume": h.volume,
-        "inside_volume": h.inside_volume,
-        "boxes": {"inside": h.inside_boxes, "boundary": h.boundary_boxes},
-        "matching": [],
-        "outliers": None,
-    }
+def hypothesis_doc(
+    k: int,
+    h: Any,
+    matching: list[dict[str, Any]],
+    outliers: list[int] | None,
+    pose_doc: Callable[[np.ndarray], dict[str, Any]] = _pose,
+    cut: bool = False,
+) -> dict[str, Any]:
+    """The summary's object for hypothesis ``k``: poses, bounds (the heading as an arc), volumes,
+    box counts, then the matching and outliers given; ``cut`` marks one left unrefined.
+
+    ``h`` is any hypothesis with an extent (:class:`~localizer.ranges.hypotheses.Extent`'s
+    fields), a ``pose``, a ``centre`` and ``pose_feasible``.
+    """
+    doc: dict[str, Any] = {"id": k, "pose": pose_doc(h.pose), "pose_feasible": h.pose_feasible}
+    if cut:
+        doc["cut"] = True
+    doc.update(
+        {
+            "centre": pose_doc(h.centre),
+            "bounds": {
+                "x": list(h.x),
+                "y": list(h.y),
+                "theta": {"from": h.theta_from, "width": h.theta_width},
+            },
+            "volume": h.volume,
+            "inside_volume": h.inside_volume,
+            "boxes": {"inside": h.inside_boxes, "boundary": h.boundary_boxes},
+            "matching": matching,
+            "outliers": outliers,
+        }
+    )
+    return doc
 
 
 def summary_json(doc: dict[str, Any]) -> str:
