@@ -98,6 +98,7 @@ def pave_bearings(
     c: BearingConstraints,
     domain: np.ndarray,
     options: SetOptions | None = None,
+    start_boxes: np.ndarray | None = None,
 ) -> Paving:
     """Pave the poses consistent with the measurements ``c`` over the search box ``domain``.
 
@@ -109,6 +110,12 @@ def pave_bearings(
         ``(6,)`` search box ``x_lo, x_hi, y_lo, y_hi, theta_lo, theta_hi``.
     options
         Precision, outlier allowance and budgets.
+    start_boxes
+        ``(k, 6)`` boxes to start from instead of ``domain`` (a tracker's
+        predicted cells), as for :func:`localizer.ranges.solver.sivia`: the
+        paving then brackets ``Q ∩ ⋃ start_boxes``; ``domain`` still fixes the
+        heading convention of the result. They count against ``max_boxes`` as
+        they are evaluated.
 
     Returns
     -------
@@ -132,14 +139,18 @@ def pave_bearings(
     with_dist = bool(np.isfinite(c.ranges).any())
     scale = np.array([opts.eps, opts.eps, opts.eps_theta])
     t0 = time.perf_counter()
-    stack = [
-        _Frontier(
-            dom[None, :].copy(),
-            np.zeros((1, n), dtype=np.int8),
-            c.candidates.reshape(1, n, kk).copy(),
-            np.zeros(1, dtype=np.int64),
+    roots = dom[None, :].copy() if start_boxes is None else np.array(start_boxes, dtype=float).reshape(-1, 6)
+    k0 = len(roots)
+    stack: list[_Frontier] = []
+    if k0:
+        stack.append(
+            _Frontier(
+                roots,
+                np.zeros((k0, n), dtype=np.int8),
+                np.broadcast_to(c.candidates.reshape(1, n, kk), (k0, n, kk)).copy(),
+                np.zeros(k0, dtype=np.int64),
+            )
         )
-    ]
     kept_boxes: list[np.ndarray] = []
     kept_inside: list[np.ndarray] = []
     processed = tests = max_depth = 0

@@ -128,9 +128,12 @@ def _representative(
 
 
 def find_set_hypotheses(
-    paving: Paving, c: BearingConstraints, outliers: int
+    paving: Paving, c: BearingConstraints, outliers: int, labels: np.ndarray | None = None
 ) -> tuple[list[SetHypothesis], np.ndarray]:
     """Split the paving into hypotheses, largest first, and match the measurements at each.
+
+    ``labels``: ``(k,)`` integers from 0 grouping the boxes instead of their
+    connected components (a tracker joins parts that lie within a cell).
 
     Returns
     -------
@@ -141,7 +144,8 @@ def find_set_hypotheses(
     if len(boxes) == 0:
         return [], np.zeros(0, dtype=np.int64)
     vol = paving.volumes
-    labels, groups = ranked_components(boxes, vol, label_touching(boxes, paving.periodic))
+    given = label_touching(boxes, paving.periodic) if labels is None else labels
+    labels, groups = ranked_components(boxes, vol, given)
     need = len(c) - outliers
     hyps = []
     for sel in groups:

@@ -2,14 +2,18 @@
 
 State ``X_k``: the boxes (inside ∪ boundary) after scan ``k``. Each new scan:
 the boxes are mapped through the odometry increments with their error bounds
-(:mod:`predict`), snapped onto grid cells (:mod:`regrid`), and SIVIA runs
-from those cells (the correction). A correction that comes out empty is a bad
+(:mod:`predict`), snapped onto grid cells (:mod:`regrid`), and the set
+inversion of the step's observation runs from those cells (the correction:
+SIVIA on a range scan, the bearing-set paver on landmark sightings, see
+:mod:`correct`). A step whose sightings constrain nothing (none seen, or no
+more than ``n_o``) keeps the prediction as its set, all boundary, and neither
+counts as bad nor ends a run of bad scans. A correction that comes out empty is a bad
 scan: up to ``bad_scans`` in a row keep the prediction (status ``skipped``);
 one more and the robot is ``lost``, and then, unless re-localization is off,
 global localization on the current scan starts afresh (``relocalized``).
 
-The guarantee: if every odometry and range bound held (with at most ``n_o``
-wrong readings per scan), the true pose is in ``X_k`` at every step.
+The guarantee: if every odometry and range (or bearing) bound held (with at
+most ``n_o`` wrong readings per scan), the true pose is in ``X_k`` at every step.
 """
 
 from __future__ import annotations
@@ -17,20 +21,16 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from localizer.core.bounds import Domain, OutlierAllowance
 from localizer.core.map import Map
-from localizer.core.scan import Scan
-from localizer.ranges.batch import used_mask
-from localizer.ranges.budget import plan
-from localizer.ranges.hypotheses import Hypothesis, find_hypotheses
 from localizer.ranges.options import SiviaOptions
 from localizer.ranges.paving import Paving
-from localizer.ranges.pipeline import RangeLocalization, search_domain
-from localizer.ranges.solver import sivia
+from localizer.ranges.pipeline import search_domain
+from localizer.tracking.correct import AnyHypothesis, Correction, Observation, corrector_for
 from localizer.tracking.odometry import OdometryErrorModel
 from localizer.tracking.predict import predict_through
 from localizer.tracking.regrid import FULL_TURN_HI, Grid, box_keys, cell_boxes, regrid
@@ -117,18 +117,21 @@ class TrackRecord:
         ``n_o`` used for this scan.
     time_s
         Wall time of the step.
+    unexplained
+        Per hypothesis, the readings its pose does not explain (its outliers).
     """
 
     step: TrackStep
     status: str
     boxes: np.ndarray
     inside: np.ndarray
-    hypotheses: list[Hypothesis]
+    hypotheses: list[AnyHypothesis]
     labels: np.ndarray
     predicted_cells: int
     complete: bool
     outliers: int
     time_s: float
+    unexplained: tuple[tuple[int, ...], ...] = ()
 
     @property
     def volume(self) -> float:
@@ -204,21 +207,12 @@ class Observer:
         self.started = False
         self.stopped = False
 
-    def _solve(self, scan: Scan, start: np.ndarray | None) -> tuple[RangeLocalization, int]:
+    def _solve(self, observation: Observation, start: np.ndarray | None) -> Correction:
         opt = self.options
-        n_used = int(used_mask(scan, opt.sivia.model, opt.sivia.range_max).sum())
-        n_o = opt.sivia.outliers if opt.outliers is None else opt.outliers.of(n_used)
-        n_o = max(0, min(n_o, n_used - 1))
-        sopt = replace(opt.sivia, outliers=n_o)
-        # As localize_ranges, but hypotheses join the parts of the set less than a cell apart.
-        solve = plan(self.map.facets, scan, self.domain, sopt)
-        pav = sivia(self.map.facets[solve.facet_index], scan, self.domain, solve.options, start_boxes=start)
-        order = np.lexsort(pav.boxes.T[::-1]) if len(pav.boxes) else np.zeros(0, dtype=np.int64)
-        pav = replace(pav, boxes=pav.boxes[order], inside=pav.inside[order])
-        t0 = time.perf_counter()
-        labels = join_labels(pav.boxes, self.grid)
-        hyps, labels = find_hypotheses(pav, self.map.facets, scan, n_o, labels)
-        return RangeLocalization(pav, hyps, labels, sopt, time.perf_counter() - t0), n_o
+        fix = corrector_for(
+            observation, self.map, opt.sivia, opt.outliers, self.domain, lambda b: join_labels(b, self.grid)
+        )
+        return fix.correct(observation, start)
 
     def predict(self, boxes: np.ndarray, step: TrackStep) -> np.ndarray:
         """The predicted cells ``(K, 6)`` from ``boxes`` through the step's odometry."""
@@ -227,7 +221,7 @@ class Observer:
         return cell_boxes(keys, grid)
 
     def _record(
-        self, step: TrackStep, status: str | None, res: RangeLocalization, cells: int, n_o: int, t0: float
+        self, step: TrackStep, status: str | None, res: Correction, cells: int, t0: float
     ) -> TrackRecord:
         hyps = res.hypotheses
         if status is None:
@@ -242,8 +236,9 @@ class Observer:
             res.labels,
             cells,
             res.paving.complete,
-            n_o,
+            res.outliers,
             time.perf_counter() - t0,
+            res.unexplained,
         )
 
     def _empty(self, step: TrackStep, status: str, boxes: np.ndarray, cells: int, n_o: int, t0: float):
@@ -260,6 +255,13 @@ class Observer:
             time.perf_counter() - t0,
         )
 
+    def _predicted_only(self, step: TrackStep, res: Correction, cells: int, t0: float) -> TrackRecord:
+        """A step whose observation constrains nothing: the prediction is the set (bad count unchanged)."""
+        if self.bad:
+            self.boxes, self.inside = res.paving.boxes, res.paving.inside
+            return self._empty(step, SKIPPED, self.boxes, cells, res.outliers, t0)
+        return self._record(step, None, res, cells, t0)
+
     def update(self, step: TrackStep) -> TrackRecord:
         """Process one step and return what is known after it."""
         t0 = time.perf_counter()
@@ -271,17 +273,23 @@ class Observer:
             if first and opt.init is not None:
                 keys, grid = regrid(opt.init.box()[None, :], self.grid, opt.max_cells)
                 start = cell_boxes(keys, grid)
-            res, n_o = self._solve(step.scan, start)
-            if not res.hypotheses:
-                return self._empty(step, LOST, np.zeros((0, 6)), 0, n_o, t0)
-            self.bad = 0
+            res = self._solve(step.observation, start)
             n_cells = 0 if start is None else len(start)
-            return self._record(step, None if first else RELOCALIZED, res, n_cells, n_o, t0)
+            if not res.constrained and not first:
+                # Nothing to re-localize with: still lost.
+                return self._empty(step, LOST, np.zeros((0, 6)), 0, res.outliers, t0)
+            if not res.hypotheses:
+                return self._empty(step, LOST, np.zeros((0, 6)), 0, res.outliers, t0)
+            self.bad = 0
+            return self._record(step, None if first else RELOCALIZED, res, n_cells, t0)
         cells = self.predict(self.boxes, step)
-        res, n_o = self._solve(step.scan, cells) if len(cells) else (None, 0)
+        res = self._solve(step.observation, cells) if len(cells) else None
+        if res is not None and not res.constrained:
+            return self._predicted_only(step, res, len(cells), t0)
         if res is not None and res.hypotheses:
             self.bad = 0
-            return self._record(step, None, res, len(cells), n_o, t0)
+            return self._record(step, None, res, len(cells), t0)
+        n_o = 0 if res is None else res.outliers
         self.bad += 1
         if self.bad <= opt.bad_scans and len(cells):
             self.boxes, self.inside = cells, np.zeros(len(cells), bool)
@@ -290,11 +298,11 @@ class Observer:
         if not opt.relocalize:
             self.stopped = True
             return self._empty(step, LOST, np.zeros((0, 6)), len(cells), n_o, t0)
-        res, n_o = self._solve(step.scan, None)
-        if not res.hypotheses:
-            return self._empty(step, LOST, np.zeros((0, 6)), len(cells), n_o, t0)
+        res = self._solve(step.observation, None)
+        if not res.constrained or not res.hypotheses:
+            return self._empty(step, LOST, np.zeros((0, 6)), len(cells), res.outliers, t0)
         self.bad = 0
-        return self._record(step, RELOCALIZED, res, len(cells), n_o, t0)
+        return self._record(step, RELOCALIZED, res, len(cells), t0)
 
 
 def track(m: Map, steps: Iterable[TrackStep], options: TrackOptions | None = None) -> Iterator[TrackRecord]:

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from localizer.core.angles import wrap_turn_float
-from localizer.ranges.hypotheses import Hypothesis
+from localizer.tracking.correct import AnyHypothesis
 from localizer.tracking.observer import LOST, SKIPPED, TRACKING, TrackRecord, as_paving
 from localizer.tracking.smooth import Smoothing
 
@@ -17,8 +17,8 @@ def _pose(p: np.ndarray | tuple[float, float, float]) -> dict[str, float]:
     return {"x": float(p[0]), "y": float(p[1]), "theta": wrap_turn_float(float(p[2]))}
 
 
-def hypothesis_json(k: int, h: Hypothesis, ranges: np.ndarray) -> dict[str, Any]:
-    """A hypothesis as in ``sivia``'s summary, without the per-beam matching (listed by outliers)."""
+def hypothesis_json(k: int, h: AnyHypothesis, outliers: tuple[int, ...]) -> dict[str, Any]:
+    """A hypothesis as in ``sivia``'s summary, without the per-reading matching (listed by outliers)."""
     return {
         "id": k,
         "pose": _pose(h.pose),
@@ -28,7 +28,7 @@ def hypothesis_json(k: int, h: Hypothesis, ranges: np.ndarray) -> dict[str, Any]
         "volume": h.volume,
         "inside_volume": h.inside_volume,
         "boxes": {"inside": h.inside_boxes, "boundary": h.boundary_boxes},
-        "outliers": [int(i) for i in np.flatnonzero(~h.consistent & np.isfinite(ranges))],
+        "outliers": [int(i) for i in outliers],
     }
 
 
@@ -36,9 +36,10 @@ def record_json(rec: TrackRecord, truth: bool, timings: bool = True) -> dict[str
     """One line of the output: the scan, its status and its set."""
     doc: dict[str, Any] = {
         "scan": rec.step.index,
+        **({} if rec.step.name is None else {"scan_id": rec.step.name}),
         "t": rec.step.t,
         "status": rec.status,
-        "hypotheses": [hypothesis_json(k, h, rec.step.scan.ranges) for k, h in enumerate(rec.hypotheses)],
+        "hypotheses": [hypothesis_json(k, h, rec.unexplained[k]) for k, h in enumerate(rec.hypotheses)],
         "volume": rec.volume,
         "boxes": {"inside": int(rec.inside.sum()), "boundary": int((~rec.inside).sum())},
         "predicted_cells": rec.predicted_cells,

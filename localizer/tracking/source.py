@@ -26,6 +26,7 @@ from localizer.core.selection import ScanSelection
 from localizer.errors import InputError
 from localizer.io import carmen, rosbag
 from localizer.tracking.odometry import OdometryStep, relative_pose
+from localizer.tracking.sightings import LandmarkSightings
 
 Pose = tuple[float, float, float]
 
@@ -40,20 +41,28 @@ class TrackStep:
         The scan's index in its source (0-based laser record).
     t
         Time stamp (s).
-    scan
-        The readings.
+    observation
+        The readings: a range scan, or landmark sightings.
     odometry
         The increments since the previous step, in order (several when scans
         are skipped; empty for the first step).
     truth
         A logged reference pose, when the source has one.
+    name
+        The step's id in its source when it has one besides its index (a bearings file's ``scan``).
     """
 
     index: int
     t: float
-    scan: Scan
+    observation: Scan | LandmarkSightings
     odometry: tuple[OdometryStep, ...]
     truth: Pose | None = None
+    name: str | None = None
+
+    @property
+    def scan(self) -> Scan | LandmarkSightings:
+        """The observation (the name of range logs)."""
+        return self.observation
 
 
 def _pose_tokens(tokens: list[str], at: int, source: str, item: str) -> Pose:
