@@ -19,22 +19,46 @@ from localizer.core.selection import ScanSelection
 from localizer.errors import InputError
 
 if TYPE_CHECKING:  # names for annotations; the modules load when a command runs
-    pass
+    from localizer.core.map import Map
+    from localizer.io.load import TrackLog
+    from localizer.tracking.source import TrackStep
 
 log = logging.getLogger("localizer")
 
+BearingError = options.option(
+    None,
+    "--bearing-error",
+    parse=options.bearing_sigma,
+    metavar="ANGLE",
+    help="Bound on each bearing's error, e.g. 2deg (a bearings file as LOG; required there).",
+)
+Anonymous = typer.Option(
+    False, "--anonymous", help="Unknown association: any landmark may explain a bearing (a bearings file)."
+)
 
-def _read_log(path: str) -> tuple[str, str]:
-    from localizer.io.carmen import looks_like_carmen
-    from localizer.io.text import read_gzip_text, read_text
 
-    if path != "-" and path.endswith(".gz"):
-        text, source = read_gzip_text(path), path
-    else:
-        text, source = read_text(path)
-    if not looks_like_carmen(text) and not path.endswith((".log", ".log.gz")):
-        raise InputError("not a CARMEN log (ODOM and FLASER or ROBOTLASER1 records)", source)
-    return text, source
+def _bearing_steps(
+    found: TrackLog,
+    m: Map,
+    map_file: str,
+    bearing_error: float | None,
+    anonymous: bool,
+    range_error: RangeErrorModel,
+    selection: ScanSelection | None,
+) -> list[TrackStep]:
+    """The steps of a bearings log, after the checks that name the command's inputs."""
+    from localizer.io.bearinglog import parse_bearing_log
+    from localizer.tracking.bearingsource import bearing_steps
+
+    if not m.landmark_ids:
+        raise InputError("map has no landmarks to take bearings to", map_file)
+    if bearing_error is None:
+        raise InputError(
+            "a bearings file needs the bound on each bearing's error, e.g. --bearing-error 2deg",
+            "--bearing-error",
+        )
+    bearing_log = parse_bearing_log(found.text, found.source, m.landmark_ids, anonymous)
+    return bearing_steps(bearing_log, m, bearing_error, anonymous, range_error, selection)
 
 
 class _Progress:
@@ -62,7 +86,8 @@ def track_command(
     log_file: str = typer.Argument(
         ...,
         metavar="LOG",
-        help="CARMEN log (.log, .log.gz) with ODOM and laser records, or a ROS bag (LaserScan, Odometry).",
+        help="CARMEN log (.log, .log.gz) with ODOM and laser records, a ROS bag (LaserScan, Odometry), "
+        "or a bearings file (CSV or JSON) with odom_x, odom_y, odom_theta per scan.",
     ),
     topic: str | None = ros.Topic,
     odom_topic: str = options.OdomTopic,
@@ -71,6 +96,8 @@ def track_command(
     odometry_error_theta: HeadingBound = options.OdometryErrorTheta,
     outliers: OutlierAllowance = options.Outliers,
     range_error: RangeErrorModel = options.RangeError,
+    bearing_error: float | None = BearingError,
+    anonymous: bool = Anonymous,
     beam_width: float = options.BeamWidth,
     angle_error: float = options.AngleError,
     override_bounds: bool = options.OverrideBounds,
@@ -101,9 +128,8 @@ def track_command(
 ) -> None:
     """Track the robot through a log: one guaranteed pose set per scan (JSON Lines)."""
     from localizer.core.scan import BeamDefaults
-    from localizer.io.load import load_map
+    from localizer.io.load import load_map, read_track_log
     from localizer.io.outputs import OutputBatch, check_destinations, clean_json, to_json
-    from localizer.io.rosbag import is_bag
     from localizer.ranges.options import SiviaOptions
     from localizer.tracking.observer import LOST, InitialRegion, Observer, TrackOptions
     from localizer.tracking.odometry import OdometryErrorModel
@@ -129,7 +155,12 @@ def track_command(
     selection = scans
     check_destinations({"--output": output, "--summary": summary, "--plot": plot})
     m = load_map(map_file)
-    if is_bag(log_file):
+    found = read_track_log(log_file)
+    if found.kind != "bearings":
+        for flag, given in (("--bearing-error", bearing_error is not None), ("--anonymous", anonymous)):
+            if given:
+                raise InputError(f"{flag} needs a bearings file as LOG", flag)
+    if found.kind == "ros-bag":
         steps, notes = bag_steps(
             log_file, defaults, selection, topic=topic, odom_topic=odom_topic, base_frame=base_frame
         )
@@ -137,10 +168,12 @@ def track_command(
             log.warning(note)
         if truth_from_log:
             log.warning("a ROS bag logs no reference pose: --truth-from-log has nothing to check")
+    elif found.kind == "bearings":
+        steps = _bearing_steps(found, m, map_file, bearing_error, anonymous, range_error, selection)
     else:
-        text, source = _read_log(log_file)
-        steps = carmen_steps(text, source, defaults, selection)
-        del text
+        assert found.text is not None
+        steps = carmen_steps(found.text, found.source, defaults, selection)
+    del found
     obs = Observer(m, topt)
     progress = _Progress(len(steps), not state.get("quiet", False))
     records = []

@@ -33,7 +33,19 @@ from localizer.errors import InputError
 from localizer.io.scanfile import check_csv_header, read_csv_rows
 from localizer.io.text import read_text
 
-COLUMNS = ("landmark", "bearing_deg", "bearing_rad", "sigma_deg", "sigma_rad", "range", "range_error", "scan")
+#: Per-scan time and poses, read by :mod:`localizer.io.bearinglog` for tracking (ignored here).
+POSE_COLUMNS = ("t", "odom_x", "odom_y", "odom_theta", "truth_x", "truth_y", "truth_theta")
+COLUMNS = (
+    "landmark",
+    "bearing_deg",
+    "bearing_rad",
+    "sigma_deg",
+    "sigma_rad",
+    "range",
+    "range_error",
+    "scan",
+    *POSE_COLUMNS,
+)
 _MAX_DEG = 1e6
 _MAX_RANGE = 1e6
 

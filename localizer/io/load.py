@@ -1,7 +1,8 @@
 """The one place that recognises what a file is, for every command.
 
 A map is a map YAML (SPEC.md), a segment CSV or a ROS map_server grid; a scan
-is a scan CSV, a scan or LaserScan JSON object, or a record of a CARMEN log.
+is a scan CSV, a scan or LaserScan JSON object, or a record of a CARMEN log;
+a log to track is a ROS bag, a CARMEN log or a bearings file with odometry poses.
 Each format's reader lives in its own module; this one only picks the reader.
 """
 
@@ -14,6 +15,7 @@ from localizer.core.map import Map
 from localizer.core.scan import BeamDefaults, Scan
 from localizer.errors import InputError
 from localizer.geometry.facing import orientation_warnings
+from localizer.io.bearinglog import looks_like_bearings
 from localizer.io.carmen import looks_like_carmen, parse_carmen
 from localizer.io.mapfile import map_from_dict
 from localizer.io.rosbag import import_bag_map, is_bag, read_scan
@@ -24,6 +26,8 @@ from localizer.io.text import load_yaml, read_gzip_text, read_text
 
 #: What a map file was: its kind as :func:`load_map_report` names it.
 MAP_KINDS = ("yaml", "segments-csv", "ros-map")
+#: What a log to track was: its kind as :func:`read_track_log` names it.
+TRACK_KINDS = ("ros-bag", "carmen", "bearings")
 
 
 @dataclass(frozen=True)
@@ -205,3 +209,53 @@ def load_sensor_layout(path: str, defaults: BeamDefaults, stdin_text: str | None
             return parse_scan_csv(text, source, defaults, layout=True)
         return parse_scan(text, source, defaults)
     return load_scan(path, defaults)
+
+
+@dataclass(frozen=True)
+class TrackLog:
+    """A log to track, recognised: its kind (one of :data:`TRACK_KINDS`) and, but for a bag, its text.
+
+    Attributes
+    ----------
+    kind
+        ``ros-bag``, ``carmen`` or ``bearings``.
+    text
+        The file's text (``None`` for a bag, which is read by its own reader).
+    source
+        The name for messages.
+    """
+
+    kind: str
+    text: str | None
+    source: str
+
+
+def read_track_log(path: str, stdin_text: str | None = None) -> TrackLog:
+    """Recognise and read a log to track (``-`` for standard input).
+
+    A ROS bag (folder, ``.bag``, ``.db3``, ``.mcap``); a bearings file (CSV
+    with a ``bearing_deg``/``bearing_rad`` column, or ``{"bearings": ...}``);
+    otherwise a CARMEN log (``.gz`` gunzipped first; a name ending in ``.log``
+    or ``.log.gz`` is one whatever its first line).
+
+    Raises
+    ------
+    InputError
+        If the file cannot be read or is none of these.
+    """
+    if stdin_text is None and is_bag(path):
+        return TrackLog("ros-bag", None, str(path))
+    name = str(path)
+    if name != "-" and name.endswith(".gz"):
+        text, source = read_gzip_text(name), name
+    else:
+        text, source = read_text(path, stdin_text)
+    if not name.endswith((".log", ".log.gz")) and looks_like_bearings(text):
+        return TrackLog("bearings", text, source)
+    if not looks_like_carmen(text) and not name.endswith((".log", ".log.gz")):
+        raise InputError(
+            "not a CARMEN log (ODOM and FLASER or ROBOTLASER1 records) nor a bearings file "
+            "(scan, landmark, bearing_deg or bearing_rad, odom_x, odom_y, odom_theta)",
+            source,
+        )
+    return TrackLog("carmen", text, source)

@@ -206,6 +206,7 @@ class Observer:
         self.bad = 0
         self.started = False
         self.stopped = False
+        self.status: str | None = None  # of the last step that produced a set
 
     def _solve(self, observation: Observation, start: np.ndarray | None) -> Correction:
         opt = self.options
@@ -227,6 +228,7 @@ class Observer:
         if status is None:
             status = TRACKING if len(hyps) == 1 else AMBIGUOUS
         self.boxes, self.inside = res.paving.boxes, res.paving.inside
+        self.status = status
         return TrackRecord(
             step,
             status,
@@ -256,11 +258,16 @@ class Observer:
         )
 
     def _predicted_only(self, step: TrackStep, res: Correction, cells: int, t0: float) -> TrackRecord:
-        """A step whose observation constrains nothing: the prediction is the set (bad count unchanged)."""
+        """A step whose observation constrains nothing: the prediction is the set, the status unchanged.
+
+        The bad-scan count is neither raised nor reset; after a ``relocalized``
+        step the status follows the hypotheses' count.
+        """
         if self.bad:
             self.boxes, self.inside = res.paving.boxes, res.paving.inside
             return self._empty(step, SKIPPED, self.boxes, cells, res.outliers, t0)
-        return self._record(step, None, res, cells, t0)
+        keep = self.status if self.status in (TRACKING, AMBIGUOUS) else None
+        return self._record(step, keep, res, cells, t0)
 
     def update(self, step: TrackStep) -> TrackRecord:
         """Process one step and return what is known after it."""
@@ -278,6 +285,9 @@ class Observer:
             if not res.constrained and not first:
                 # Nothing to re-localize with: still lost.
                 return self._empty(step, LOST, np.zeros((0, 6)), 0, res.outliers, t0)
+            if not res.constrained and start is None:
+                # A global start that saw nothing: the whole domain, not one place found.
+                return self._record(step, AMBIGUOUS, res, n_cells, t0)
             if not res.hypotheses:
                 return self._empty(step, LOST, np.zeros((0, 6)), 0, res.outliers, t0)
             self.bad = 0
