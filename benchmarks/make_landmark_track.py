@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import itertools
 import math
 from pathlib import Path
 
@@ -59,7 +60,7 @@ def main() -> None:
     m = load_map(ROOT / "maps" / "landmarks.yaml")
     truth = waypoints_walk(rng, args.steps)
     odom = [truth[0]]
-    for a, b in zip(truth[:-1], truth[1:], strict=True):
+    for a, b in itertools.pairwise(truth):
         c, s = math.cos(a[2]), math.sin(a[2])
         dx, dy = b[0] - a[0], b[1] - a[1]
         true = OdometryStep(c * dx + s * dy, -s * dx + c * dy, wrap_pi(b[2] - a[2]))

@@ -31,7 +31,7 @@ from localizer.ranges.options import SiviaOptions
 from localizer.ranges.paving import Paving
 from localizer.ranges.pipeline import search_domain
 from localizer.tracking.correct import AnyHypothesis, Correction, Observation, corrector_for
-from localizer.tracking.odometry import OdometryErrorModel
+from localizer.tracking.odometry import OdometryErrorModel, OdometryStep
 from localizer.tracking.predict import predict_through
 from localizer.tracking.regrid import FULL_TURN_HI, Grid, box_keys, cell_boxes, regrid
 from localizer.tracking.source import TrackStep
@@ -207,6 +207,8 @@ class Observer:
         self.started = False
         self.stopped = False
         self.status: str | None = None  # of the last step that produced a set
+        # Increments since the set in ``boxes``, over steps that constrained nothing.
+        self.pending: tuple[OdometryStep, ...] = ()
 
     def _solve(self, observation: Observation, start: np.ndarray | None) -> Correction:
         opt = self.options
@@ -216,8 +218,13 @@ class Observer:
         return fix.correct(observation, start)
 
     def predict(self, boxes: np.ndarray, step: TrackStep) -> np.ndarray:
-        """The predicted cells ``(K, 6)`` from ``boxes`` through the step's odometry."""
-        pred = predict_through(boxes, step.odometry, self.options.odometry)
+        """The predicted cells ``(K, 6)`` from ``boxes`` through the step's odometry.
+
+        After steps that constrained nothing, the prediction runs from the last
+        corrected set through their increments too, snapped once: snapping at
+        each of them would grow the set by up to a cell per step.
+        """
+        pred = predict_through(boxes, (*self.pending, *step.odometry), self.options.odometry)
         keys, grid = regrid(pred, self.grid, self.options.max_cells)
         return cell_boxes(keys, grid)
 
@@ -227,7 +234,7 @@ class Observer:
         hyps = res.hypotheses
         if status is None:
             status = TRACKING if len(hyps) == 1 else AMBIGUOUS
-        self.boxes, self.inside = res.paving.boxes, res.paving.inside
+        self.boxes, self.inside, self.pending = res.paving.boxes, res.paving.inside, ()
         self.status = status
         return TrackRecord(
             step,
@@ -263,11 +270,15 @@ class Observer:
         The bad-scan count is neither raised nor reset; after a ``relocalized``
         step the status follows the hypotheses' count.
         """
+        boxes, inside, pending = self.boxes, self.inside, (*self.pending, *step.odometry)
         if self.bad:
-            self.boxes, self.inside = res.paving.boxes, res.paving.inside
-            return self._empty(step, SKIPPED, self.boxes, cells, res.outliers, t0)
-        keep = self.status if self.status in (TRACKING, AMBIGUOUS) else None
-        return self._record(step, keep, res, cells, t0)
+            rec = self._empty(step, SKIPPED, res.paving.boxes, cells, res.outliers, t0)
+        else:
+            keep = self.status if self.status in (TRACKING, AMBIGUOUS) else None
+            rec = self._record(step, keep, res, cells, t0)
+        # The record shows the prediction; the state stays the last corrected set.
+        self.boxes, self.inside, self.pending = boxes, inside, pending
+        return rec
 
     def update(self, step: TrackStep) -> TrackRecord:
         """Process one step and return what is known after it."""
@@ -302,9 +313,9 @@ class Observer:
         n_o = 0 if res is None else res.outliers
         self.bad += 1
         if self.bad <= opt.bad_scans and len(cells):
-            self.boxes, self.inside = cells, np.zeros(len(cells), bool)
+            self.boxes, self.inside, self.pending = cells, np.zeros(len(cells), bool), ()
             return self._empty(step, SKIPPED, cells, len(cells), n_o, t0)
-        self.boxes = None
+        self.boxes, self.pending = None, ()
         if not opt.relocalize:
             self.stopped = True
             return self._empty(step, LOST, np.zeros((0, 6)), len(cells), n_o, t0)
