@@ -62,11 +62,13 @@ class TrackOptions:
     ----------
     sivia
         Solver options of each correction (precision, model, budgets);
-        their ``outliers`` is used unless ``outliers`` is given here.
+        their ``outliers`` is used unless ``outliers`` is given here. A
+        bearing correction uses their ``eps``, ``eps_theta``, ``max_boxes`` and ``time_limit``.
     odometry
         Error bounds of the increments.
     outliers
-        ``n_o`` of each scan, as a count or a share of its readings used; ``None``: the solver's.
+        ``n_o`` of each scan, as a count or a share of its readings used (of its
+        sightings, for landmark bearings); ``None``: the solver's.
     domain
         Search domain (default: the map's bounds, full turn).
     init
