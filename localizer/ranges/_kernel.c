@@ -119,8 +119,8 @@ static inline iv_t isqrt(iv_t a) {
  * can differ from libm's in the last bit, and calling them keeps the kernel's bounds the numpy
  * engine's, bit for bit. libm's functions stand in when a loop cannot be found. */
 typedef void (*loop_t)(char **, npy_intp const *, npy_intp const *, void *);
-static loop_t L_ACOS, L_ASIN, L_ATAN, L_ATAN2;
-static void *D_ACOS, *D_ASIN, *D_ATAN, *D_ATAN2;
+static loop_t L_ACOS, L_ASIN, L_ATAN, L_ATAN2, L_COS, L_SIN, L_HYPOT;
+static void *D_ACOS, *D_ASIN, *D_ATAN, *D_ATAN2, *D_COS, *D_SIN, *D_HYPOT;
 
 static inline double np_unary(loop_t f, void *data, double x) {
     double y;
@@ -1306,6 +1306,354 @@ static int as_inout(PyObject *o, int type, npy_intp rows, npy_intp cols, const c
     return 1;
 }
 
+/* ---- disc pruning (evaluate.disc_prune, sector.pair_discs, distfield.lower_bound) ---- */
+
+/* out[q] = f(y[q], x[q]) by numpy's loop, or `fallback`. */
+static void apply_binary(loop_t f, void *data, double (*fallback)(double, double), const double *y,
+                         const double *x, double *out, npy_intp n) {
+    if (n == 0) return;
+    if (f) {
+        char *argv[3] = {(char *)y, (char *)x, (char *)out};
+        npy_intp steps[3] = {sizeof(double), sizeof(double), sizeof(double)};
+        f(argv, &n, steps, data);
+    } else {
+        for (npy_intp q = 0; q < n; q++) out[q] = fallback(y[q], x[q]);
+    }
+}
+
+typedef struct {
+    double x0, y0, cell;
+    int64_t nx, ny;
+    const int64_t *start, *items;
+    const double *facets;
+} facet_grid_t;
+
+/* FacetGrid.near for one query: its facets within radius r, sorted, once each, appended to *out. */
+static int near_one(const facet_grid_t *G, double px, double py, double r, int64_t **cand, npy_intp *ccap,
+                    npy_intp *nc_out) {
+    npy_intp nc = 0;
+    double fx = floor((px - G->x0) / G->cell), fy = floor((py - G->y0) / G->cell);
+    if (isfinite(fx) && isfinite(fy)) {
+        int64_t ix = (int64_t)fx, iy = (int64_t)fy;
+        for (int dx = -1; dx <= 1; dx++)
+            for (int dy = -1; dy <= 1; dy++) {
+                int64_t jx = ix + dx, jy = iy + dy;
+                if (jx < 0 || jx >= G->nx || jy < 0 || jy >= G->ny) continue;
+                int64_t cid = jy * G->nx + jx;
+                for (int64_t e = G->start[cid]; e < G->start[cid + 1]; e++) {
+                    int64_t fid = G->items[e];
+                    if (!(seg_dist(px, py, G->facets + 4 * fid) <= r * (1 + 1e-12) + 1e-9)) continue;
+                    if (nc == *ccap) {
+                        int64_t *grown = (int64_t *)realloc(*cand, 2 * (size_t)*ccap * sizeof(int64_t));
+                        if (!grown) return 0;
+                        *cand = grown;
+                        *ccap *= 2;
+                    }
+                    (*cand)[nc++] = fid;
+                }
+            }
+    }
+    qsort(*cand, (size_t)nc, sizeof(int64_t), cmp_i64);
+    npy_intp u = 0;
+    for (npy_intp c = 0; c < nc; c++)
+        if (!c || (*cand)[c] != (*cand)[c - 1]) (*cand)[u++] = (*cand)[c];
+    *nc_out = u;
+    return 1;
+}
+
+/* A growable list of triples. */
+typedef struct {
+    int64_t *b, *i, *j;
+    int8_t *k;
+    npy_intp n, cap;
+} tlist_t;
+
+static int tlist_push(tlist_t *L, int64_t b, int64_t i, int64_t j, int8_t k) {
+    if (L->n == L->cap) {
+        npy_intp cap = L->cap ? 2 * L->cap : 1024;
+        int64_t *nb = (int64_t *)realloc(L->b, (size_t)cap * sizeof(int64_t));
+        if (nb) L->b = nb;
+        int64_t *ni = (int64_t *)realloc(L->i, (size_t)cap * sizeof(int64_t));
+        if (ni) L->i = ni;
+        int64_t *nj = (int64_t *)realloc(L->j, (size_t)cap * sizeof(int64_t));
+        if (nj) L->j = nj;
+        int8_t *nk = (int8_t *)realloc(L->k, (size_t)cap);
+        if (nk) L->k = nk;
+        if (!nb || !ni || !nj || !nk) return 0;
+        L->cap = cap;
+    }
+    L->b[L->n] = b;
+    L->i[L->n] = i;
+    L->j[L->n] = j;
+    L->k[L->n] = k;
+    L->n++;
+    return 1;
+}
+
+/* One kind's discs: sector.pair_discs then DistanceField.lower_bound, over the open pairs pb, pi;
+ * whole arrays through numpy's cos, sin and hypot loops, as the numpy engine computes them. */
+static int kind_discs(const double *boxes, const double *beams, const int64_t *pb, const int64_t *pi, npy_intp P,
+                      int block_kind, double fx0, double fy0, double fstep, npy_intp fnx, npy_intp fny,
+                      const double *dist, double *cx, double *cy, double *R, uint8_t *clear) {
+    double *buf = (double *)malloc(sizeof(double) * (size_t)(10 * P + 1));
+    if (!buf) return 0;
+    double *phim = buf, *sarg = buf + P, *cs = buf + 2 * P, *sn = buf + 3 * P, *sh = buf + 4 * P;
+    double *wx = buf + 5 * P, *wy = buf + 6 * P, *hyp = buf + 7 * P, *mx = buf + 8 * P, *my = buf + 9 * P;
+    int any_mount = 0;
+    for (npy_intp p = 0; p < P; p++) any_mount |= beams[B_COLS * pi[p] + B_MOUNT_R] != 0.0;
+    for (npy_intp p = 0; p < P; p++) {
+        const double *bx = boxes + 6 * pb[p], *beam = beams + B_COLS * pi[p];
+        iv_t theta = mk(bx[4], bx[5]), tx = mk(bx[0], bx[1]), ty = mk(bx[2], bx[3]);
+        if (any_mount) {
+            /* sector.mount_offset: every pair offset once any beam is off the robot's origin */
+            iv_t cw, sw;
+            cos_sin(add(theta, pt(beam[B_MOUNT_PHI])), &cw, &sw);
+            tx = add(tx, scale(cw, beam[B_MOUNT_R]));
+            ty = add(ty, scale(sw, beam[B_MOUNT_R]));
+        }
+        double half = 0.5 * (theta.hi - theta.lo) + beam[B_GAMMA];
+        phim[p] = 0.5 * (theta.lo + theta.hi) + beam[B_ALPHA];
+        sarg[p] = 0.5 * npmin(half, PI);
+        wx[p] = tx.hi - tx.lo;
+        wy[p] = ty.hi - ty.lo;
+        mx[p] = mid(tx);
+        my[p] = mid(ty);
+    }
+    apply_loop(L_COS, D_COS, cos, phim, cs, P);
+    apply_loop(L_SIN, D_SIN, sin, phim, sn, P);
+    apply_loop(L_SIN, D_SIN, sin, sarg, sh, P);
+    apply_binary(L_HYPOT, D_HYPOT, hypot, wx, wy, hyp, P);
+    for (npy_intp p = 0; p < P; p++) {
+        const double *beam = beams + B_COLS * pi[p];
+        double lo = block_kind ? 0.0 : beam[B_RHO_LO], hi = block_kind ? beam[B_FREE_HI] : beam[B_RHO_HI];
+        double rho_m = 0.5 * (lo + hi);
+        cx[p] = mx[p] + rho_m * cs[p];
+        cy[p] = my[p] + rho_m * sn[p];
+        double r_t = 0.5 * hyp[p];
+        double radius = r_t + 0.5 * (hi - lo) + 2 * rho_m * sh[p];
+        R[p] = radius * (1 + 1e-12) + ETA;
+    }
+    /* DistanceField.lower_bound at (cx, cy): the nearest grid point's distance less the offset. */
+    int64_t *ix = (int64_t *)malloc(sizeof(int64_t) * (size_t)(2 * P + 1));
+    if (!ix) {
+        free(buf);
+        return 0;
+    }
+    int64_t *iy = ix + P;
+    for (npy_intp p = 0; p < P; p++) {
+        ix[p] = (int64_t)clip(nearbyint((cx[p] - fx0) / fstep), 0, (double)(fnx - 1));
+        iy[p] = (int64_t)clip(nearbyint((cy[p] - fy0) / fstep), 0, (double)(fny - 1));
+        wx[p] = cx[p] - (fx0 + (double)ix[p] * fstep);
+        wy[p] = cy[p] - (fy0 + (double)iy[p] * fstep);
+    }
+    apply_binary(L_HYPOT, D_HYPOT, hypot, wx, wy, hyp, P);
+    for (npy_intp p = 0; p < P; p++) {
+        double off = hyp[p] * (1 + 1e-12) + 1e-9;
+        clear[p] = (dist[iy[p] * fnx + ix[p]] - off) > R[p];
+    }
+    free(ix);
+    free(buf);
+    return 1;
+}
+
+/* evaluate.disc_prune in one call: decisions and listed flags updated in place; the triples kept,
+ * then the new candidates (echo pairs, then block pairs), returned. */
+static PyObject *py_disc_prune(PyObject *self, PyObject *args, PyObject *kw) {
+    static char *names[] = {"boxes", "echo",  "block", "echo_listed", "block_listed", "b",     "i",
+                            "j",     "k",     "beams", "field_x0",    "field_y0",     "field_step",
+                            "dist",  "grid_x0", "grid_y0", "grid_cell", "grid_nx",    "grid_ny",
+                            "grid_start", "grid_items", "grid_facets", NULL};
+    PyObject *o_boxes, *o_echo, *o_block, *o_el, *o_bl, *o_b, *o_i, *o_j, *o_k, *o_beams, *o_dist, *o_start,
+        *o_items, *o_gf;
+    double fx0, fy0, fstep, gx0, gy0, gcell;
+    long long gnx, gny;
+    if (!PyArg_ParseTupleAndKeywords(args, kw, "OOOOOOOOOOdddOdddLLOOO", names, &o_boxes, &o_echo, &o_block,
+                                     &o_el, &o_bl, &o_b, &o_i, &o_j, &o_k, &o_beams, &fx0, &fy0, &fstep, &o_dist,
+                                     &gx0, &gy0, &gcell, &gnx, &gny, &o_start, &o_items, &o_gf))
+        return NULL;
+    PyArrayObject *boxes = NULL, *echo = NULL, *block = NULL, *el = NULL, *bl = NULL, *b = NULL, *i = NULL,
+                  *j = NULL, *k = NULL, *beams = NULL, *dist = NULL, *st = NULL, *it = NULL, *gf = NULL;
+    PyArrayObject *rb = NULL, *ri = NULL, *rj = NULL, *rk = NULL;
+    PyObject *result = NULL;
+    int64_t *pb = NULL, *pi = NULL, *where = NULL, *cand = NULL;
+    double *cx = NULL, *cy = NULL, *R = NULL;
+    uint8_t *clear = NULL;
+    tlist_t out = {0}, fresh = {0};
+    npy_intp ccap = 256;
+    if (!(boxes = as_array(o_boxes, NPY_DOUBLE, 2, 6, "boxes"))) goto done;
+    npy_intp N = PyArray_DIM(boxes, 0);
+    if (!(echo = (PyArrayObject *)PyArray_FROMANY(o_echo, NPY_INT8, 2, 2, NPY_ARRAY_INOUT_ARRAY2))) goto done;
+    npy_intp nn = PyArray_DIM(echo, 1);
+    if (PyArray_DIM(echo, 0) != N) {
+        PyErr_SetString(PyExc_ValueError, "echo must have one row per box");
+        goto done;
+    }
+    if (!as_inout(o_block, NPY_INT8, N, nn, "block", &block)) goto done;
+    if (o_el != Py_None && !as_inout(o_el, NPY_BOOL, N, nn, "echo_listed", &el)) goto done;
+    if (o_bl != Py_None && !as_inout(o_bl, NPY_BOOL, N, nn, "block_listed", &bl)) goto done;
+    if (!(b = as_array(o_b, NPY_INT64, 1, 0, "b")) || !(i = as_array(o_i, NPY_INT64, 1, 0, "i")) ||
+        !(j = as_array(o_j, NPY_INT64, 1, 0, "j")) || !(k = as_array(o_k, NPY_INT8, 1, 0, "k")) ||
+        !(beams = as_array(o_beams, NPY_DOUBLE, 2, B_COLS, "beams")) ||
+        !(dist = (PyArrayObject *)PyArray_FROMANY(o_dist, NPY_DOUBLE, 2, 2, NPY_ARRAY_IN_ARRAY)) ||
+        !(st = as_array(o_start, NPY_INT64, 1, 0, "grid_start")) ||
+        !(it = as_array(o_items, NPY_INT64, 1, 0, "grid_items")) ||
+        !(gf = as_array(o_gf, NPY_DOUBLE, 2, 4, "grid_facets")))
+        goto done;
+    npy_intp T = PyArray_DIM(b, 0), m = PyArray_DIM(gf, 0);
+    npy_intp fny = PyArray_DIM(dist, 0), fnx = PyArray_DIM(dist, 1);
+    if (!check_index(b, N, T, "b") || !check_index(i, nn, T, "i") || !check_index(j, m, T, "j")) goto done;
+    if (PyArray_DIM(k, 0) != T || PyArray_DIM(beams, 0) < nn || fnx < 1 || fny < 1 || gnx < 1 || gny < 1 ||
+        PyArray_DIM(st, 0) != gnx * gny + 1) {
+        PyErr_SetString(PyExc_ValueError, "inconsistent triples, beams, field or grid");
+        goto done;
+    }
+    {
+        const int64_t *ps = (const int64_t *)PyArray_DATA(st), *pit = (const int64_t *)PyArray_DATA(it);
+        npy_intp n_items = PyArray_DIM(it, 0);
+        for (npy_intp c = 0; c <= gnx * gny; c++)
+            if (ps[c] < 0 || ps[c] > n_items || (c && ps[c] < ps[c - 1])) {
+                PyErr_SetString(PyExc_IndexError, "grid start out of range");
+                goto done;
+            }
+        for (npy_intp e = 0; e < n_items; e++)
+            if (pit[e] < 0 || pit[e] >= m) {
+                PyErr_SetString(PyExc_IndexError, "grid item out of range");
+                goto done;
+            }
+    }
+    npy_intp pairs = N * nn;
+    pb = (int64_t *)malloc(sizeof(int64_t) * (size_t)(pairs + 1));
+    pi = (int64_t *)malloc(sizeof(int64_t) * (size_t)(pairs + 1));
+    where = (int64_t *)malloc(sizeof(int64_t) * (size_t)(2 * pairs + 1));
+    cx = (double *)malloc(sizeof(double) * (size_t)(2 * pairs + 1));
+    cy = (double *)malloc(sizeof(double) * (size_t)(2 * pairs + 1));
+    R = (double *)malloc(sizeof(double) * (size_t)(2 * pairs + 1));
+    clear = (uint8_t *)malloc((size_t)pairs + 1);
+    cand = (int64_t *)malloc(sizeof(int64_t) * (size_t)ccap);
+    if (!pb || !pi || !where || !cx || !cy || !R || !clear || !cand) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    const double *pbox = (const double *)PyArray_DATA(boxes), *pbeam = (const double *)PyArray_DATA(beams);
+    const int64_t *ib = (const int64_t *)PyArray_DATA(b), *ii = (const int64_t *)PyArray_DATA(i),
+                  *ij = (const int64_t *)PyArray_DATA(j);
+    const int8_t *ik = (const int8_t *)PyArray_DATA(k);
+    facet_grid_t G = {gx0, gy0, gcell, gnx, gny, (const int64_t *)PyArray_DATA(st),
+                      (const int64_t *)PyArray_DATA(it), (const double *)PyArray_DATA(gf)};
+    int failed = 0;
+    Py_BEGIN_ALLOW_THREADS;
+    for (int kind = 0; kind < 2 && !failed; kind++) {
+        int8_t *dec = (int8_t *)PyArray_DATA(kind ? block : echo);
+        uint8_t *listed = (kind ? bl : el) ? (uint8_t *)PyArray_DATA(kind ? bl : el) : NULL;
+        int64_t *wk = where + kind * pairs;
+        double *kx = cx + kind * pairs, *ky = cy + kind * pairs, *kr = R + kind * pairs;
+        for (npy_intp p = 0; p < pairs; p++) wk[p] = -1;
+        npy_intp P = 0;
+        for (npy_intp p = 0; p < pairs; p++)
+            if (dec[p] == D_OPEN) {
+                pb[P] = p / nn;
+                pi[P] = p % nn;
+                P++;
+            }
+        if (P == 0) continue;
+        if (!kind_discs(pbox, pbeam, pb, pi, P, kind, fx0, fy0, fstep, fnx, fny,
+                        (const double *)PyArray_DATA(dist), kx, ky, kr, clear)) {
+            failed = 1;
+            break;
+        }
+        for (npy_intp q = 0; q < P; q++) {
+            npy_intp p = pb[q] * nn + pi[q];
+            wk[p] = q;
+            if (clear[q]) dec[p] = D_NO;
+        }
+        if (!listed) continue;
+        for (npy_intp q = 0; q < P && !failed; q++) {
+            npy_intp p = pb[q] * nn + pi[q];
+            if (clear[q] || listed[p] || !(kr[q] <= gcell)) continue;
+            npy_intp nc = 0;
+            if (!near_one(&G, kx[q], ky[q], kr[q], &cand, &ccap, &nc)) {
+                failed = 1;
+                break;
+            }
+            listed[p] = 1;
+            for (npy_intp c = 0; c < nc && !failed; c++)
+                if (!tlist_push(&fresh, pb[q], pi[q], cand[c], (int8_t)kind)) failed = 1;
+        }
+    }
+    /* The triples kept: in the disc of their (open) pair, and the pair still open. */
+    for (npy_intp t = 0; t < T && !failed; t++) {
+        int kind = ik[t] == 1;
+        npy_intp p = ib[t] * nn + ii[t];
+        int64_t q = where[kind * pairs + p];
+        if (q < 0) continue;
+        const int8_t *dec = (const int8_t *)PyArray_DATA(kind ? block : echo);
+        if (dec[p] != D_OPEN) continue;
+        double *kx = cx + kind * pairs, *ky = cy + kind * pairs, *kr = R + kind * pairs;
+        if (!(seg_dist(kx[q], ky[q], G.facets + 4 * ij[t]) <= kr[q] * (1 + 1e-12) + 1e-9)) continue;
+        if (!tlist_push(&out, ib[t], ii[t], ij[t], ik[t])) failed = 1;
+    }
+    for (npy_intp t = 0; t < fresh.n && !failed; t++)
+        if (!tlist_push(&out, fresh.b[t], fresh.i[t], fresh.j[t], fresh.k[t])) failed = 1;
+    Py_END_ALLOW_THREADS;
+    if (failed) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    npy_intp K = out.n;
+    if (!(rb = (PyArrayObject *)PyArray_SimpleNew(1, &K, NPY_INT64)) ||
+        !(ri = (PyArrayObject *)PyArray_SimpleNew(1, &K, NPY_INT64)) ||
+        !(rj = (PyArrayObject *)PyArray_SimpleNew(1, &K, NPY_INT64)) ||
+        !(rk = (PyArrayObject *)PyArray_SimpleNew(1, &K, NPY_INT8)))
+        goto done;
+    if (K) {
+        memcpy(PyArray_DATA(rb), out.b, sizeof(int64_t) * (size_t)K);
+        memcpy(PyArray_DATA(ri), out.i, sizeof(int64_t) * (size_t)K);
+        memcpy(PyArray_DATA(rj), out.j, sizeof(int64_t) * (size_t)K);
+        memcpy(PyArray_DATA(rk), out.k, (size_t)K);
+    }
+    result = Py_BuildValue("OOOO", rb, ri, rj, rk);
+done:
+    free(pb);
+    free(pi);
+    free(where);
+    free(cx);
+    free(cy);
+    free(R);
+    free(clear);
+    free(cand);
+    free(out.b);
+    free(out.i);
+    free(out.j);
+    free(out.k);
+    free(fresh.b);
+    free(fresh.i);
+    free(fresh.j);
+    free(fresh.k);
+    if (echo) PyArray_ResolveWritebackIfCopy(echo);
+    if (block) PyArray_ResolveWritebackIfCopy(block);
+    if (el) PyArray_ResolveWritebackIfCopy(el);
+    if (bl) PyArray_ResolveWritebackIfCopy(bl);
+    Py_XDECREF(boxes);
+    Py_XDECREF(echo);
+    Py_XDECREF(block);
+    Py_XDECREF(el);
+    Py_XDECREF(bl);
+    Py_XDECREF(b);
+    Py_XDECREF(i);
+    Py_XDECREF(j);
+    Py_XDECREF(k);
+    Py_XDECREF(beams);
+    Py_XDECREF(dist);
+    Py_XDECREF(st);
+    Py_XDECREF(it);
+    Py_XDECREF(gf);
+    Py_XDECREF(rb);
+    Py_XDECREF(ri);
+    Py_XDECREF(rj);
+    Py_XDECREF(rk);
+    return result;
+}
+
 /* compiled.evaluate: the whole of evaluate.evaluate after the disc pruning, in one call. */
 static PyObject *py_evaluate_batch(PyObject *self, PyObject *args, PyObject *kw) {
     static char *names[] = {"boxes", "echo",   "block",       "echo_listed", "block_listed", "b",
@@ -1598,6 +1946,8 @@ static PyMethodDef methods[] = {
      "surviving_cells(N, n, b, i, masks, full, q) -> (N,) uint64."},
     {"q_relaxed", py_q_relaxed, METH_VARARGS,
      "q_relaxed(boxes, full, b, i, enc, q) -> emptied (N,): boxes shrunk in place to where q beams reach."},
+    {"disc_prune", (PyCFunction)(void (*)(void))py_disc_prune, METH_VARARGS | METH_KEYWORDS,
+     "disc_prune(boxes, echo, block, echo_listed, block_listed, b, i, j, k, beams, field..., grid...) -> (b, i, j, k)."},
     {"evaluate_batch", (PyCFunction)(void (*)(void))py_evaluate_batch, METH_VARARGS | METH_KEYWORDS,
      "evaluate_batch(boxes, echo, block, echo_listed, block_listed, b, i, j, k, beams, facets, n_o,\n"
      "               inside_test=True, contract=True, cells=True, jobs=0)\n"
@@ -1638,6 +1988,9 @@ PyMODINIT_FUNC PyInit__kernel(void) {
         L_ASIN = find_loop(numpy_mod, "arcsin", &D_ASIN);
         L_ATAN = find_loop(numpy_mod, "arctan", &D_ATAN);
         L_ATAN2 = find_loop(numpy_mod, "arctan2", &D_ATAN2);
+        L_COS = find_loop(numpy_mod, "cos", &D_COS);
+        L_SIN = find_loop(numpy_mod, "sin", &D_SIN);
+        L_HYPOT = find_loop(numpy_mod, "hypot", &D_HYPOT);
         Py_DECREF(numpy_mod);
     }
     PyErr_Clear();

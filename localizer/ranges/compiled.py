@@ -18,7 +18,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from localizer.geometry.distfield import DistanceField, FacetGrid
-from localizer.ranges import evaluate
 from localizer.ranges.batch import Batch, Beams, Triples
 from localizer.ranges.engine import KERNEL
 from localizer.ranges.evaluate import holds_anywhere
@@ -114,7 +113,7 @@ def evaluate_compiled(
     """
     batch.cells = batch.tm = None
     if field is not None:
-        disc_prune(batch, bt, field, jobs)
+        disc_prune(batch, bt, field, tables)
     if n != batch.echo.shape[1]:
         raise ValueError(f"{n} beams, but the batch's decisions have {batch.echo.shape[1]}")
     b, i, j, k, tm, cells, inside, undecided, tested = KERNEL.evaluate_batch(
@@ -155,25 +154,34 @@ def q_relaxed_contract(
     return KERNEL.q_relaxed(boxes, full, b, i, np.ascontiguousarray(enc), q)
 
 
-def disc_prune(batch: Batch, bt: Beams, field: Field, jobs: int) -> None:
-    """:func:`~localizer.ranges.evaluate.disc_prune` with the distances and grid look-ups in the kernel."""
-
-    def near(grid: FacetGrid, cx: np.ndarray, cy: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return KERNEL.grid_near(
-            cx,
-            cy,
-            r,
-            grid.x0,
-            grid.y0,
-            grid.cell,
-            grid.nx,
-            grid.ny,
-            np.asarray(grid.start, dtype=np.int64),
-            np.asarray(grid.items, dtype=np.int64),
-            np.ascontiguousarray(grid.facets, dtype=float),
-        )
-
-    def within(cx, cy, r, facets, disc, facet):
-        return KERNEL.disc_keep(disc, cx, cy, r, np.ascontiguousarray(facets, dtype=float), facet, jobs=jobs)
-
-    evaluate.disc_prune(batch, bt, field, near=near, within=within)
+def disc_prune(batch: Batch, bt: Beams, field: Field, tables: Tables | None = None) -> None:
+    """:func:`~localizer.ranges.evaluate.disc_prune` in one kernel call: the same decisions and triples."""
+    dist_field, grid = field
+    if tables is None:
+        tables = Tables.pack(bt.table, bt.free_hi, FacetTable.from_facets(grid.facets))
+    t = batch.triples
+    b, i, j, k = KERNEL.disc_prune(
+        batch.boxes,
+        batch.echo,
+        batch.block,
+        batch.echo_listed,
+        batch.block_listed,
+        t.box,
+        t.beam,
+        t.facet,
+        t.kind,
+        tables.beams,
+        dist_field.x0,
+        dist_field.y0,
+        dist_field.step,
+        np.ascontiguousarray(dist_field.dist, dtype=float),
+        grid.x0,
+        grid.y0,
+        grid.cell,
+        grid.nx,
+        grid.ny,
+        np.asarray(grid.start, dtype=np.int64),
+        np.asarray(grid.items, dtype=np.int64),
+        np.ascontiguousarray(grid.facets, dtype=float),
+    )
+    batch.triples = Triples(b, i, j, k)

@@ -1,0 +1,56 @@
+"""The disc pruning in one kernel call (``compiled.disc_prune``) against the numpy engine's.
+
+Random batches (boxes near the pose and far from it, decisions already taken,
+unlisted pairs, a random part of the triples; mounted and centred sensors;
+maps near the origin and far from it) are pruned by both; the decisions, the
+listed flags and the triples left (in order) must be equal.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from localizer.ranges import compiled, engine
+from localizer.ranges.evaluate import build_field, disc_prune
+from localizer.ranges.options import SiviaOptions
+from tests.unit.ranges.test_kernel_batch import _batch, _copy
+
+pytestmark = pytest.mark.skipif(not engine.available(), reason="localizer.ranges._kernel is not built")
+
+
+@pytest.mark.parametrize("seed", range(16))
+@pytest.mark.parametrize("radius", [0.3, 2.0])
+def test_one_call_prunes_as_the_numpy_engine(seed: int, radius: float) -> None:
+    batch, bt, table, _, _ = _batch(seed)
+    facets = np.column_stack([table.a, table.b])
+    field = build_field(facets, SiviaOptions(enum_radius=radius).enum_radius)
+    ref, got = _copy(batch), _copy(batch)
+    disc_prune(ref, bt, field)
+    compiled.disc_prune(got, bt, field)
+    for name in ("echo", "block", "echo_listed", "block_listed"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(ref, name), err_msg=name)
+    for name in ("box", "beam", "facet", "kind"):
+        np.testing.assert_array_equal(getattr(got.triples, name), getattr(ref.triples, name), err_msg=name)
+
+
+def test_prunes_something_on_the_random_cases() -> None:
+    pruned = listed = 0
+    for seed in range(16):
+        batch, bt, table, _, _ = _batch(seed)
+        facets = np.column_stack([table.a, table.b])
+        got = _copy(batch)
+        compiled.disc_prune(got, bt, build_field(facets, 2.0))
+        pruned += len(batch.triples.box) - len(got.triples.box)
+        listed += int(got.echo_listed.sum() - batch.echo_listed.sum())
+    assert pruned > 0
+    assert listed > 0
+
+
+def test_rejects_a_grid_that_does_not_fit() -> None:
+    batch, bt, table, _, _ = _batch(0)
+    facets = np.column_stack([table.a, table.b])
+    dist_field, grid = build_field(facets, 2.0)
+    bad = type(grid)(grid.x0, grid.y0, grid.cell, grid.nx, grid.ny, grid.start, grid.items + 10**6, grid.facets)
+    with pytest.raises(IndexError):
+        compiled.disc_prune(_copy(batch), bt, (dist_field, bad))
