@@ -17,16 +17,23 @@ p99 6.5–10°); range ``0.2 m + 1 %``, beam ``±0.5°``, 45 % outliers as in
 ``radish_global.py``. The script prints the share of steps inside them.
 
 Data: Radish / University of Freiburg corrected CARMEN logs (../shared/data/README.md).
+Hard starts: ``--start sK`` begins at test scan ``K`` of ``<env>_50scans_index.csv``
+(as ``particle_filter.py --start ENV:sK``; e.g. ``s22`` of ACES, a scan that fits
+several places) and runs ``--steps`` records from there.
+
 Run:  python benchmarks/track_radish.py --env aces --scans 0:60 [--init-from-log] [--kidnap 30]
+      python benchmarks/track_radish.py --env aces --start s22 --steps 100
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import itertools
 import math
 import sys
 import time
+from dataclasses import replace
 from fractions import Fraction
 from pathlib import Path
 
@@ -36,6 +43,7 @@ from localize_cli.values import parse_heading_error, parse_range_error, parse_sc
 from localizer.core.bounds import OutlierAllowance, RangeErrorModel
 from localizer.core.scan import BeamDefaults
 from localizer.core.selection import ScanSelection
+from localizer.io.carmen import read_carmen_log
 from localizer.io.load import load_map
 from localizer.io.text import read_gzip_text
 from localizer.ranges.options import SiviaOptions
@@ -65,6 +73,15 @@ def odometry_table(steps: list[TrackStep], err: OdometryErrorModel) -> np.ndarra
     return np.array(rows, dtype=float)
 
 
+def start_record(env: str, text: str, spec: str) -> int:
+    """Laser record index of ``K`` or of test scan ``sK`` (as ``particle_filter.start_record``)."""
+    if not spec.startswith("s"):
+        return int(spec)
+    with open(DATA / f"{env}_50scans_index.csv", newline="") as fh:
+        line = {int(r["scan_id"]): int(r["log_line"]) for r in csv.DictReader(fh)}[int(spec[1:])]
+    return [r.line for r in read_carmen_log(text, env).records].index(line)
+
+
 def _q(a: np.ndarray, q: float) -> float:
     return float(np.quantile(a, q)) if len(a) else float("nan")
 
@@ -84,8 +101,15 @@ def run(env: str, a: argparse.Namespace, err: OdometryErrorModel) -> None:
         f"inside the bounds: {int(table[:, 2].sum())}/{len(table)} steps"
     )
     start, stop, step = a.scans
+    if a.start is not None:
+        start = start_record(env, text, a.start)
+        stop = None if a.steps is None else start + a.steps
+        print(f"start: {a.start} = laser record {start}")
     sel = ScanSelection(start, stop, step)
     steps = carmen_steps(text, env, defaults, sel)
+    if a.beam_step > 1:
+        steps = [replace(s, scan=s.scan.subset(np.arange(len(s.scan)) % a.beam_step == 0)) for s in steps]
+        print(f"every {a.beam_step}th reading: {len(steps[0].scan)} of each scan")
     held = {s.index for s, ok in zip(every[1:], table[:, 2], strict=True) if ok}
     sopt = SiviaOptions(eps=a.eps, eps_theta=math.radians(a.eps_theta_deg), time_limit=a.time_limit)
     init = InitialRegion(steps[0].truth, 0.5, math.radians(10)) if a.init_from_log else None
@@ -206,6 +230,9 @@ def main() -> None:
         "--init-from-log", action="store_true", help="start from the logged first pose (±0.5 m, ±10°)"
     )
     p.add_argument("--kidnap", type=int, help="splice a jump of >= 20 m at this step")
+    p.add_argument("--start", help="K (laser record) or sK (test scan K of the 50-scan index)")
+    p.add_argument("--beam-step", type=int, default=1, help="use every K-th reading of each scan")
+    p.add_argument("--steps", type=int, help="records from --start (default: to the end)")
     a = p.parse_args()
     if not DATA.is_dir():
         print(f"radish data not found at {DATA}: nothing to run", file=sys.stderr)

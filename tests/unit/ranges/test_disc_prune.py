@@ -8,6 +8,8 @@ listed flags and the triples left (in order) must be equal.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -51,6 +53,6 @@ def test_rejects_a_grid_that_does_not_fit() -> None:
     batch, bt, table, _, _ = _batch(0)
     facets = np.column_stack([table.a, table.b])
     dist_field, grid = build_field(facets, 2.0)
-    bad = type(grid)(grid.x0, grid.y0, grid.cell, grid.nx, grid.ny, grid.start, grid.items + 10**6, grid.facets)
+    bad = replace(grid, items=grid.items + 10**6)
     with pytest.raises(IndexError):
         compiled.disc_prune(_copy(batch), bt, (dist_field, bad))
