@@ -1654,6 +1654,189 @@ done:
     return result;
 }
 
+/* ---- children of a cell-grid batch (batch.split_cells, cellgrid.halves, cellgrid.cells_hull) ---- */
+
+/* cellgrid.cells_hull for one frame box and its cells. */
+static void hull_of_cells(const double *frame, uint64_t cells, double *out) {
+    for (int d = 0; d < 3; d++) {
+        int k0 = GRID, k1 = -1;
+        for (int c = 0; c < GRID * GRID * GRID; c++) {
+            if (!((cells >> c) & 1)) continue;
+            int idx = d == 0 ? c % GRID : d == 1 ? (c / GRID) % GRID : c / (GRID * GRID);
+            if (idx < k0) k0 = idx;
+            if (idx > k1) k1 = idx;
+        }
+        double lo = frame[2 * d], hi = frame[2 * d + 1], w = hi - lo;
+        double new_lo = lo + w * ((double)k0 / GRID), new_hi = lo + w * ((double)(k1 + 1) / GRID);
+        new_lo = nextafter(new_lo - (w * 1e-9 + fabs(new_lo) * 8.881784197001252e-16), -INFINITY);
+        new_hi = nextafter(new_hi + (w * 1e-9 + fabs(new_hi) * 8.881784197001252e-16), INFINITY);
+        out[2 * d] = k0 <= 0 ? lo : npmax(lo, new_lo);
+        out[2 * d + 1] = k1 >= GRID - 1 ? hi : npmin(hi, new_hi);
+    }
+}
+
+static PyObject *py_cells_hull(PyObject *self, PyObject *args) {
+    PyObject *o_f, *o_c;
+    if (!PyArg_ParseTuple(args, "OO", &o_f, &o_c)) return NULL;
+    PyArrayObject *f = NULL, *c = NULL, *out = NULL;
+    PyObject *result = NULL;
+    if (!(f = as_array(o_f, NPY_DOUBLE, 2, 6, "frames")) || !(c = as_array(o_c, NPY_UINT64, 1, 0, "cells")))
+        goto done;
+    npy_intp n = PyArray_DIM(f, 0);
+    if (PyArray_DIM(c, 0) != n) {
+        PyErr_SetString(PyExc_ValueError, "one cell mask per frame");
+        goto done;
+    }
+    npy_intp dims[2] = {n, 6};
+    if (!(out = (PyArrayObject *)PyArray_SimpleNew(2, dims, NPY_DOUBLE))) goto done;
+    const double *pf = (const double *)PyArray_DATA(f);
+    const uint64_t *pc = (const uint64_t *)PyArray_DATA(c);
+    double *po = (double *)PyArray_DATA(out);
+    for (npy_intp r = 0; r < n; r++) hull_of_cells(pf + 6 * r, pc[r], po + 6 * r);
+    result = (PyObject *)out;
+    Py_INCREF(result);
+done:
+    Py_XDECREF(f);
+    Py_XDECREF(c);
+    Py_XDECREF(out);
+    return result;
+}
+
+/* batch.split_cells without the reset: per box to split (rows), the halves along its widest
+ * dimension (relative to scale; the first on ties) that keep cells, each the hull of its cells;
+ * each triple goes to the children of its box whose cells it reaches, octant by octant.
+ * Returns (children (C, 6), src (C,) parent rows, child cells (C,), triple index (T',), child (T',)). */
+static PyObject *py_split_cells(PyObject *self, PyObject *args) {
+    PyObject *o_boxes, *o_cells, *o_rows, *o_tb, *o_tm;
+    double s0, s1, s2;
+    if (!PyArg_ParseTuple(args, "OOO(ddd)OO", &o_boxes, &o_cells, &o_rows, &s0, &s1, &s2, &o_tb, &o_tm))
+        return NULL;
+    PyArrayObject *boxes = NULL, *cells = NULL, *rows = NULL, *tb = NULL, *tm = NULL;
+    PyArrayObject *rch = NULL, *rsrc = NULL, *rcells = NULL, *rt = NULL, *rc = NULL;
+    PyObject *result = NULL;
+    int64_t *child_of = NULL, *pos = NULL;
+    if (!(boxes = as_array(o_boxes, NPY_DOUBLE, 2, 6, "boxes")) ||
+        !(cells = as_array(o_cells, NPY_UINT64, 1, 0, "cells")) ||
+        !(rows = as_array(o_rows, NPY_INT64, 1, 0, "rows")) || !(tb = as_array(o_tb, NPY_INT64, 1, 0, "b")))
+        goto done;
+    if (o_tm != Py_None && !(tm = as_array(o_tm, NPY_UINT64, 1, 0, "tm"))) goto done;
+    npy_intp N = PyArray_DIM(boxes, 0), P = PyArray_DIM(rows, 0), T = PyArray_DIM(tb, 0);
+    if (PyArray_DIM(cells, 0) != N || (tm && PyArray_DIM(tm, 0) != T)) {
+        PyErr_SetString(PyExc_ValueError, "one cell mask per box and per triple");
+        goto done;
+    }
+    if (!check_index(rows, N, P, "rows") || !check_index(tb, N, T, "b")) goto done;
+    const double *pb = (const double *)PyArray_DATA(boxes), scale[3] = {s0, s1, s2};
+    const uint64_t *pc = (const uint64_t *)PyArray_DATA(cells);
+    const int64_t *pr = (const int64_t *)PyArray_DATA(rows), *ptb = (const int64_t *)PyArray_DATA(tb);
+    const uint64_t *ptm = tm ? (const uint64_t *)PyArray_DATA(tm) : NULL;
+    /* Children in parent order, the lower half first (cellgrid.halves' order). */
+    npy_intp C = 0, dims[2];
+    child_of = (int64_t *)malloc(sizeof(int64_t) * (size_t)(2 * N + 1));
+    pos = (int64_t *)malloc(sizeof(int64_t) * (size_t)(2 * P + 1));
+    uint64_t *cm = (uint64_t *)malloc(sizeof(uint64_t) * (size_t)(2 * P + 1));
+    int *dim_of = (int *)malloc(sizeof(int) * (size_t)(N + 1));
+    if (!child_of || !pos || !cm || !dim_of) {
+        free(cm);
+        free(dim_of);
+        PyErr_NoMemory();
+        goto done;
+    }
+    for (npy_intp x = 0; x < 2 * N; x++) child_of[x] = -1;
+    for (npy_intp r = 0; r < P; r++) {
+        const double *f = pb + 6 * pr[r];
+        /* np.argmax: the first maximum, or the first NaN */
+        int d = 0;
+        double best = (f[1] - f[0]) / scale[0];
+        for (int e = 1; e < 3 && best == best; e++) {
+            double w = (f[2 * e + 1] - f[2 * e]) / scale[e];
+            if (w > best || w != w) {
+                best = w;
+                d = e;
+            }
+        }
+        dim_of[pr[r]] = d;
+        for (int upper = 0; upper < 2; upper++) {
+            uint64_t part = upper ? RANGE_MASKS[d][2][3] : RANGE_MASKS[d][0][1];
+            uint64_t c = pc[pr[r]] & part;
+            if (!c) continue;
+            pos[C] = pr[r];
+            cm[C] = c;
+            child_of[2 * pr[r] + upper] = C;
+            C++;
+        }
+    }
+    dims[0] = C;
+    dims[1] = 6;
+    if (!(rch = (PyArrayObject *)PyArray_SimpleNew(2, dims, NPY_DOUBLE)) ||
+        !(rsrc = (PyArrayObject *)PyArray_SimpleNew(1, &C, NPY_INT64)) ||
+        !(rcells = (PyArrayObject *)PyArray_SimpleNew(1, &C, NPY_UINT64))) {
+        free(cm);
+        free(dim_of);
+        goto done;
+    }
+    double *pch = (double *)PyArray_DATA(rch);
+    for (npy_intp c = 0; c < C; c++) hull_of_cells(pb + 6 * pos[c], cm[c], pch + 6 * c);
+    memcpy(PyArray_DATA(rsrc), pos, sizeof(int64_t) * (size_t)C);
+    memcpy(PyArray_DATA(rcells), cm, sizeof(uint64_t) * (size_t)C);
+    /* Triples: all lower halves (octant 0) in triple order, then every upper half, by octant 1, 2, 4. */
+    npy_intp K = 0;
+    int64_t *ot = (int64_t *)malloc(sizeof(int64_t) * (size_t)(2 * T + 1));
+    int64_t *oc = (int64_t *)malloc(sizeof(int64_t) * (size_t)(2 * T + 1));
+    if (!ot || !oc) {
+        free(ot);
+        free(oc);
+        free(cm);
+        free(dim_of);
+        PyErr_NoMemory();
+        goto done;
+    }
+    for (int oct = 0; oct < 8; oct++) {
+        if (oct != 0 && oct != 1 && oct != 2 && oct != 4) continue;
+        for (npy_intp t = 0; t < T; t++) {
+            int64_t x = ptb[t];
+            int64_t c = -1;
+            if (oct == 0)
+                c = child_of[2 * x];
+            else if (child_of[2 * x + 1] >= 0 && (1 << dim_of[x]) == oct)
+                c = child_of[2 * x + 1];
+            if (c < 0) continue;
+            uint64_t m = ptm ? ptm[t] : ~(uint64_t)0;
+            if (!(m & cm[c])) continue;
+            ot[K] = t;
+            oc[K] = c;
+            K++;
+        }
+    }
+    free(cm);
+    free(dim_of);
+    if (!(rt = (PyArrayObject *)PyArray_SimpleNew(1, &K, NPY_INT64)) ||
+        !(rc = (PyArrayObject *)PyArray_SimpleNew(1, &K, NPY_INT64))) {
+        free(ot);
+        free(oc);
+        goto done;
+    }
+    memcpy(PyArray_DATA(rt), ot, sizeof(int64_t) * (size_t)K);
+    memcpy(PyArray_DATA(rc), oc, sizeof(int64_t) * (size_t)K);
+    free(ot);
+    free(oc);
+    result = Py_BuildValue("OOOOO", rch, rsrc, rcells, rt, rc);
+done:
+    free(child_of);
+    free(pos);
+    Py_XDECREF(boxes);
+    Py_XDECREF(cells);
+    Py_XDECREF(rows);
+    Py_XDECREF(tb);
+    Py_XDECREF(tm);
+    Py_XDECREF(rch);
+    Py_XDECREF(rsrc);
+    Py_XDECREF(rcells);
+    Py_XDECREF(rt);
+    Py_XDECREF(rc);
+    return result;
+}
+
 /* compiled.evaluate: the whole of evaluate.evaluate after the disc pruning, in one call. */
 static PyObject *py_evaluate_batch(PyObject *self, PyObject *args, PyObject *kw) {
     static char *names[] = {"boxes", "echo",   "block",       "echo_listed", "block_listed", "b",
@@ -1946,6 +2129,9 @@ static PyMethodDef methods[] = {
      "surviving_cells(N, n, b, i, masks, full, q) -> (N,) uint64."},
     {"q_relaxed", py_q_relaxed, METH_VARARGS,
      "q_relaxed(boxes, full, b, i, enc, q) -> emptied (N,): boxes shrunk in place to where q beams reach."},
+    {"cells_hull", py_cells_hull, METH_VARARGS, "cells_hull(frames, cells) -> (K, 6) hulls."},
+    {"split_cells", py_split_cells, METH_VARARGS,
+     "split_cells(boxes, cells, rows, scale, b, tm) -> (children, src, cells, triple, child)."},
     {"disc_prune", (PyCFunction)(void (*)(void))py_disc_prune, METH_VARARGS | METH_KEYWORDS,
      "disc_prune(boxes, echo, block, echo_listed, block_listed, b, i, j, k, beams, field..., grid...) -> (b, i, j, k)."},
     {"evaluate_batch", (PyCFunction)(void (*)(void))py_evaluate_batch, METH_VARARGS | METH_KEYWORDS,

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from localizer.geometry.distfield import DistanceField, FacetGrid
-from localizer.ranges.batch import Batch, Beams, Triples
+from localizer.ranges.batch import Batch, Beams, Triples, root_batch
 from localizer.ranges.engine import KERNEL
 from localizer.ranges.evaluate import holds_anywhere
 from localizer.ranges.options import SiviaOptions
@@ -185,3 +185,36 @@ def disc_prune(batch: Batch, bt: Beams, field: Field, tables: Tables | None = No
         np.ascontiguousarray(grid.facets, dtype=float),
     )
     batch.triples = Triples(b, i, j, k)
+
+
+def cells_hull(frames: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """:func:`~localizer.ranges.cellgrid.cells_hull` in the kernel (the same bounds)."""
+    return KERNEL.cells_hull(np.ascontiguousarray(frames, dtype=float), np.asarray(cells, dtype=np.uint64))
+
+
+def split_cells(
+    batch: Batch, split: np.ndarray, scale: np.ndarray, reset: tuple[Beams, int, bool] | None = None
+) -> Batch:
+    """:func:`~localizer.ranges.batch.split_cells` in one kernel call: the same children and triples."""
+    t = batch.triples
+    children, src, _, ti, tc = KERNEL.split_cells(
+        batch.boxes,
+        np.asarray(batch.cells, dtype=np.uint64),
+        np.flatnonzero(split),
+        tuple(float(v) for v in scale),
+        t.box,
+        batch.tm,
+    )
+    if reset is not None:
+        child = root_batch(children[0], reset[0], reset[1], boxes=children, lazy=reset[2])
+        child.depth = batch.depth + 1
+        return child
+    return Batch(
+        boxes=children,
+        echo=batch.echo[src],
+        block=batch.block[src],
+        triples=Triples(tc, t.beam[ti], t.facet[ti], t.kind[ti]),
+        depth=batch.depth + 1,
+        echo_listed=batch.echo_listed[src],
+        block_listed=batch.block_listed[src],
+    )

@@ -108,7 +108,7 @@ def sivia(
         split = undecided & ~small
         if batch.cells is not None:
             # Undecided boxes shrink to the hull of their cells that may hold solutions.
-            batch.boxes[final] = cellgrid.cells_hull(batch.boxes[final], batch.cells[final])
+            batch.boxes[final] = prob.hull(batch.boxes[final], batch.cells[final])
         kept.add(batch.boxes[inside], inside=True)
         kept.add(batch.boxes[final], inside=False)
         elapsed = time.perf_counter() - t0
@@ -120,7 +120,7 @@ def sivia(
             stop = "max_boxes" if over_budget else "time_limit"
             parents = batch.boxes[split]
             if batch.cells is not None:
-                parents = cellgrid.cells_hull(parents, batch.cells[split])
+                parents = prob.hull(parents, batch.cells[split])
             kept.add(parents, inside=False)
             for rest in stack:
                 kept.add(rest.boxes, inside=False)
@@ -154,6 +154,8 @@ class _Problem:
     field: tuple[DistanceField, FacetGrid] | None
     options: SiviaOptions
     run: Callable[..., tuple[np.ndarray, np.ndarray, int]]
+    hull: Callable[[np.ndarray, np.ndarray], np.ndarray] = cellgrid.cells_hull
+    split: Callable[..., Batch] = split_cells
 
 
 def _prepare(facets: np.ndarray, scan: Scan, opt: SiviaOptions) -> _Problem:
@@ -172,18 +174,20 @@ def _prepare(facets: np.ndarray, scan: Scan, opt: SiviaOptions) -> _Problem:
         raise InputError("map has no facets")
     opt = replace(opt, cells=uses_cells(opt, m))
     field = build_field(facets, opt.enum_radius) if uses_field(opt, m) else None
-    run = evaluate
+    scale = np.array([opt.eps, opt.eps, opt.eps_theta])
+    lazy = uses_lazy(opt, m)
     if engine.resolve_engine(opt.engine) == "compiled":
         run = compiled.evaluator(bt, table, engine.resolve_jobs(opt.jobs))
-    scale = np.array([opt.eps, opt.eps, opt.eps_theta])
-    return _Problem(bt, table, n, m, scale, uses_lazy(opt, m), field, opt, run)
+        hull, split = compiled.cells_hull, compiled.split_cells
+        return _Problem(bt, table, n, m, scale, lazy, field, opt, run, hull, split)
+    return _Problem(bt, table, n, m, scale, lazy, field, opt, evaluate)
 
 
 def _children(batch: Batch, split: np.ndarray, prob: _Problem) -> Batch:
     """The children of the boxes selected by ``split``: halves that keep cells, or plain halves."""
     reset = None if prob.options.inherit else (prob.beams, prob.m, prob.lazy)
     if batch.cells is not None:
-        return split_cells(batch, split, prob.scale, reset)
+        return prob.split(batch, split, prob.scale, reset)
     return bisect(batch, split, prob.scale, reset)
 
 
