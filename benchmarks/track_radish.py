@@ -4,7 +4,9 @@ For each log: the real odometry error (the last ``ODOM`` before each laser
 record against the corrected increment, METHOD.md §4) and the share of steps
 that the chosen bounds cover; then the observer from a global start (or the
 logged first pose with ``--init-from-log``) over the selected scans, against
-the segment map: truth covered at each step where the bounds held, steps and
+the segment map: truth covered at each step where the bounds held (the odometry
+increments and, by the point checker at the logged pose, the range bounds with
+their outlier allowance), steps and
 metres to a single hypothesis, set size over time, time per step and the run
 against the log's own duration; then a kidnapping splice (the scans jump to
 a place at least 20 m away while the odometry goes on as before): steps to
@@ -47,6 +49,7 @@ from localizer.io.carmen import read_carmen_log
 from localizer.io.load import load_map
 from localizer.io.text import read_gzip_text
 from localizer.ranges.options import SiviaOptions
+from localizer.ranges.pointcheck import explain
 from localizer.tracking.observer import (
     LOST,
     RELOCALIZED,
@@ -111,17 +114,20 @@ def run(env: str, a: argparse.Namespace, err: OdometryErrorModel) -> None:
         steps = [replace(s, scan=s.scan.subset(np.arange(len(s.scan)) % a.beam_step == 0)) for s in steps]
         print(f"every {a.beam_step}th reading: {len(steps[0].scan)} of each scan")
     held = {s.index for s, ok in zip(every[1:], table[:, 2], strict=True) if ok}
+    allowance = OutlierAllowance(share=Fraction(a.outliers).limit_denominator(1000))
+    fits = range_bounds_hold(m.facets, steps, allowance)
+    print(f"range bounds hold at the logged pose in {int(fits.sum())} of {len(steps)} scans")
     sopt = SiviaOptions(eps=a.eps, eps_theta=math.radians(a.eps_theta_deg), time_limit=a.time_limit)
     init = InitialRegion(steps[0].truth, 0.5, math.radians(10)) if a.init_from_log else None
     topt = TrackOptions(
         sivia=sopt,
         odometry=err,
-        outliers=OutlierAllowance(share=Fraction(a.outliers).limit_denominator(1000)),
+        outliers=allowance,
         init=init,
         bad_scans=a.bad_scans,
     )
     records = _track(m, steps, topt, label="run")
-    _report(records, steps, held, every)
+    _report(records, steps, held, fits)
     if a.kidnap is not None:
         _kidnap(m, steps, every, topt, a.kidnap)
 
@@ -141,10 +147,20 @@ def _track(m, steps, topt, label: str):
     return records
 
 
-def _report(records, steps, held, every) -> None:
+def range_bounds_hold(facets: np.ndarray, steps: list[TrackStep], allowance: OutlierAllowance) -> np.ndarray:
+    """Per step: at most ``n_o`` readings are explained by no facet at the logged pose (point checker)."""
+    out = []
+    for s in steps:
+        used = np.isfinite(s.scan.ranges)
+        _, consistent = explain(facets, s.scan, np.array(s.truth))
+        out.append(int((used & ~consistent).sum()) <= allowance.of(int(used.sum())))
+    return np.array(out, dtype=bool)
+
+
+def _report(records, steps, held, fits) -> None:
     def ok_chain(k: int) -> bool:
-        # The guarantee needs every increment since the start to be within bounds.
-        return all(i in held for s in steps[1 : k + 1] for i in _indices(s))
+        # The guarantee needs every increment and every scan since the start to be within bounds.
+        return bool(fits[: k + 1].all()) and all(i in held for s in steps[1 : k + 1] for i in _indices(s))
 
     def _indices(s):
         return range(s.index - len(s.odometry) + 1, s.index + 1)
@@ -157,9 +173,16 @@ def _report(records, steps, held, every) -> None:
     span = steps[-1].t - steps[0].t
     vols = np.array([r.volume for r in records])
     print(
-        f"truth covered where the bounds held: {covered}/{len(checked)}; all steps: "
+        f"truth covered where the bounds held (odometry and ranges, from the start on): "
+        f"{covered}/{len(checked)}; all steps: "
         f"{sum(r.covers(s.truth) for r, s in zip(records, steps, strict=True))}/{len(records)}"
     )
+    missed = [k for k, (r, s) in enumerate(zip(records, steps, strict=True)) if not r.covers(s.truth)]
+    if missed:
+        print(
+            "steps whose set misses the logged pose: "
+            + ", ".join(f"{k} (range bounds {'hold' if fits[k] else 'fail'} there)" for k in missed)
+        )
     print(
         f"first single hypothesis: step {single} ({metres:.1f} m of odometry); statuses: "
         + ", ".join(
