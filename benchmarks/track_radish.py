@@ -4,7 +4,9 @@ For each log: the real odometry error (the last ``ODOM`` before each laser
 record against the corrected increment, METHOD.md §4) and the share of steps
 that the chosen bounds cover; then the observer from a global start (or the
 logged first pose with ``--init-from-log``) over the selected scans, against
-the segment map: truth covered at each step where the bounds held, steps and
+the segment map: truth covered at each step where the bounds held (the odometry
+increments and, by the point checker at the logged pose, the range bounds with
+their outlier allowance), steps and
 metres to a single hypothesis, set size over time, time per step and the run
 against the log's own duration; then a kidnapping splice (the scans jump to
 a place at least 20 m away while the odometry goes on as before): steps to
@@ -17,16 +19,23 @@ p99 6.5–10°); range ``0.2 m + 1 %``, beam ``±0.5°``, 45 % outliers as in
 ``radish_global.py``. The script prints the share of steps inside them.
 
 Data: Radish / University of Freiburg corrected CARMEN logs (../shared/data/README.md).
+Hard starts: ``--start sK`` begins at test scan ``K`` of ``<env>_50scans_index.csv``
+(as ``particle_filter.py --start ENV:sK``; e.g. ``s22`` of ACES, a scan that fits
+several places) and runs ``--steps`` records from there.
+
 Run:  python benchmarks/track_radish.py --env aces --scans 0:60 [--init-from-log] [--kidnap 30]
+      python benchmarks/track_radish.py --env aces --start s22 --steps 100
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import itertools
 import math
 import sys
 import time
+from dataclasses import replace
 from fractions import Fraction
 from pathlib import Path
 
@@ -36,9 +45,11 @@ from localize_cli.values import parse_heading_error, parse_range_error, parse_sc
 from localizer.core.bounds import OutlierAllowance, RangeErrorModel
 from localizer.core.scan import BeamDefaults
 from localizer.core.selection import ScanSelection
+from localizer.io.carmen import read_carmen_log
 from localizer.io.load import load_map
 from localizer.io.text import read_gzip_text
 from localizer.ranges.options import SiviaOptions
+from localizer.ranges.pointcheck import explain
 from localizer.tracking.observer import (
     LOST,
     RELOCALIZED,
@@ -65,6 +76,15 @@ def odometry_table(steps: list[TrackStep], err: OdometryErrorModel) -> np.ndarra
     return np.array(rows, dtype=float)
 
 
+def start_record(env: str, text: str, spec: str) -> int:
+    """Laser record index of ``K`` or of test scan ``sK`` (as ``particle_filter.start_record``)."""
+    if not spec.startswith("s"):
+        return int(spec)
+    with open(DATA / f"{env}_50scans_index.csv", newline="") as fh:
+        line = {int(r["scan_id"]): int(r["log_line"]) for r in csv.DictReader(fh)}[int(spec[1:])]
+    return [r.line for r in read_carmen_log(text, env).records].index(line)
+
+
 def _q(a: np.ndarray, q: float) -> float:
     return float(np.quantile(a, q)) if len(a) else float("nan")
 
@@ -84,20 +104,30 @@ def run(env: str, a: argparse.Namespace, err: OdometryErrorModel) -> None:
         f"inside the bounds: {int(table[:, 2].sum())}/{len(table)} steps"
     )
     start, stop, step = a.scans
+    if a.start is not None:
+        start = start_record(env, text, a.start)
+        stop = None if a.steps is None else start + a.steps
+        print(f"start: {a.start} = laser record {start}")
     sel = ScanSelection(start, stop, step)
     steps = carmen_steps(text, env, defaults, sel)
+    if a.beam_step > 1:
+        steps = [replace(s, scan=s.scan.subset(np.arange(len(s.scan)) % a.beam_step == 0)) for s in steps]
+        print(f"every {a.beam_step}th reading: {len(steps[0].scan)} of each scan")
     held = {s.index for s, ok in zip(every[1:], table[:, 2], strict=True) if ok}
+    allowance = OutlierAllowance(share=Fraction(a.outliers).limit_denominator(1000))
+    fits = range_bounds_hold(m.facets, steps, allowance)
+    print(f"range bounds hold at the logged pose in {int(fits.sum())} of {len(steps)} scans")
     sopt = SiviaOptions(eps=a.eps, eps_theta=math.radians(a.eps_theta_deg), time_limit=a.time_limit)
     init = InitialRegion(steps[0].truth, 0.5, math.radians(10)) if a.init_from_log else None
     topt = TrackOptions(
         sivia=sopt,
         odometry=err,
-        outliers=OutlierAllowance(share=Fraction(a.outliers).limit_denominator(1000)),
+        outliers=allowance,
         init=init,
         bad_scans=a.bad_scans,
     )
     records = _track(m, steps, topt, label="run")
-    _report(records, steps, held, every)
+    _report(records, steps, held, fits)
     if a.kidnap is not None:
         _kidnap(m, steps, every, topt, a.kidnap)
 
@@ -117,10 +147,20 @@ def _track(m, steps, topt, label: str):
     return records
 
 
-def _report(records, steps, held, every) -> None:
+def range_bounds_hold(facets: np.ndarray, steps: list[TrackStep], allowance: OutlierAllowance) -> np.ndarray:
+    """Per step: at most ``n_o`` readings are explained by no facet at the logged pose (point checker)."""
+    out = []
+    for s in steps:
+        used = np.isfinite(s.scan.ranges)
+        _, consistent = explain(facets, s.scan, np.array(s.truth))
+        out.append(int((used & ~consistent).sum()) <= allowance.of(int(used.sum())))
+    return np.array(out, dtype=bool)
+
+
+def _report(records, steps, held, fits) -> None:
     def ok_chain(k: int) -> bool:
-        # The guarantee needs every increment since the start to be within bounds.
-        return all(i in held for s in steps[1 : k + 1] for i in _indices(s))
+        # The guarantee needs every increment and every scan since the start to be within bounds.
+        return bool(fits[: k + 1].all()) and all(i in held for s in steps[1 : k + 1] for i in _indices(s))
 
     def _indices(s):
         return range(s.index - len(s.odometry) + 1, s.index + 1)
@@ -133,9 +173,16 @@ def _report(records, steps, held, every) -> None:
     span = steps[-1].t - steps[0].t
     vols = np.array([r.volume for r in records])
     print(
-        f"truth covered where the bounds held: {covered}/{len(checked)}; all steps: "
+        f"truth covered where the bounds held (odometry and ranges, from the start on): "
+        f"{covered}/{len(checked)}; all steps: "
         f"{sum(r.covers(s.truth) for r, s in zip(records, steps, strict=True))}/{len(records)}"
     )
+    missed = [k for k, (r, s) in enumerate(zip(records, steps, strict=True)) if not r.covers(s.truth)]
+    if missed:
+        print(
+            "steps whose set misses the logged pose: "
+            + ", ".join(f"{k} (range bounds {'hold' if fits[k] else 'fail'} there)" for k in missed)
+        )
     print(
         f"first single hypothesis: step {single} ({metres:.1f} m of odometry); statuses: "
         + ", ".join(
@@ -206,6 +253,9 @@ def main() -> None:
         "--init-from-log", action="store_true", help="start from the logged first pose (±0.5 m, ±10°)"
     )
     p.add_argument("--kidnap", type=int, help="splice a jump of >= 20 m at this step")
+    p.add_argument("--start", help="K (laser record) or sK (test scan K of the 50-scan index)")
+    p.add_argument("--beam-step", type=int, default=1, help="use every K-th reading of each scan")
+    p.add_argument("--steps", type=int, help="records from --start (default: to the end)")
     a = p.parse_args()
     if not DATA.is_dir():
         print(f"radish data not found at {DATA}: nothing to run", file=sys.stderr)
