@@ -86,6 +86,24 @@ class Scan:
         """Boolean mask of the beams that returned an echo."""
         return np.isfinite(self.ranges)
 
+    def evenly(self, count: int | None) -> Scan:
+        """At most ``count`` readings, evenly spaced: every ``ceil(n / count)``-th (all for ``None``).
+
+        Fewer readings constrain less but keep every guarantee: the poses
+        consistent with all readings are consistent with any subset.
+
+        Examples
+        --------
+        >>> s = Scan(np.arange(360.0), np.zeros(360), np.zeros((360, 2)), np.zeros(360), np.zeros(360))
+        >>> len(s.evenly(180)), len(s.evenly(100)), len(s.evenly(None)), s.evenly(180).sensors[:2]
+        (180, 90, 360, ('beam0', 'beam2'))
+        """
+        n = len(self)
+        if count is None or n <= count:
+            return self
+        step = -(-n // count)
+        return self.subset(np.arange(n) % step == 0)
+
     def subset(self, mask: np.ndarray) -> Scan:
         """The scan restricted to the beams selected by ``mask``."""
         idx = np.flatnonzero(mask)
