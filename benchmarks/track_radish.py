@@ -17,6 +17,8 @@ translation ``0.10 m + 10 %`` per component (position error p90 0.08–0.10 m,
 p99 0.13–0.21 m), heading ``3° + 15 %`` of the rotation ``+ 1°/m`` (p90 4°,
 p99 6.5–10°); range ``0.2 m + 1 %``, beam ``±0.5°``, 45 % outliers as in
 ``radish_global.py``. The script prints the share of steps inside them.
+Precision and readings: the tracker's defaults (``localizer.tracking.defaults``:
+0.2 m, 4°, at most 180 readings a scan, evenly spaced).
 
 Data: Radish / University of Freiburg corrected CARMEN logs (../shared/data/README.md).
 Hard starts: ``--start sK`` begins at test scan ``K`` of ``<env>_50scans_index.csv``
@@ -35,7 +37,6 @@ import itertools
 import math
 import sys
 import time
-from dataclasses import replace
 from fractions import Fraction
 from pathlib import Path
 
@@ -50,6 +51,7 @@ from localizer.io.load import load_map
 from localizer.io.text import read_gzip_text
 from localizer.ranges.options import SiviaOptions
 from localizer.ranges.pointcheck import explain
+from localizer.tracking.defaults import TRACK_EPS, TRACK_EPS_THETA, TRACK_MAX_READINGS
 from localizer.tracking.observer import (
     LOST,
     RELOCALIZED,
@@ -110,9 +112,6 @@ def run(env: str, a: argparse.Namespace, err: OdometryErrorModel) -> None:
         print(f"start: {a.start} = laser record {start}")
     sel = ScanSelection(start, stop, step)
     steps = carmen_steps(text, env, defaults, sel)
-    if a.beam_step > 1:
-        steps = [replace(s, scan=s.scan.subset(np.arange(len(s.scan)) % a.beam_step == 0)) for s in steps]
-        print(f"every {a.beam_step}th reading: {len(steps[0].scan)} of each scan")
     held = {s.index for s, ok in zip(every[1:], table[:, 2], strict=True) if ok}
     allowance = OutlierAllowance(share=Fraction(a.outliers).limit_denominator(1000))
     fits = range_bounds_hold(m.facets, steps, allowance)
@@ -125,6 +124,7 @@ def run(env: str, a: argparse.Namespace, err: OdometryErrorModel) -> None:
         outliers=allowance,
         init=init,
         bad_scans=a.bad_scans,
+        max_readings=a.max_readings or None,
     )
     records = _track(m, steps, topt, label="run")
     _report(records, steps, held, fits)
@@ -245,8 +245,8 @@ def main() -> None:
     p.add_argument("--outliers", type=float, default=0.45)
     p.add_argument("--range-abs", type=float, default=0.2)
     p.add_argument("--range-rel", type=float, default=0.01)
-    p.add_argument("--eps", type=float, default=0.1)
-    p.add_argument("--eps-theta-deg", type=float, default=2.0)
+    p.add_argument("--eps", type=float, default=TRACK_EPS)
+    p.add_argument("--eps-theta-deg", type=float, default=math.degrees(TRACK_EPS_THETA))
     p.add_argument("--time-limit", type=float, default=60.0, help="per solve (s); the set stays guaranteed")
     p.add_argument("--bad-scans", type=int, default=2)
     p.add_argument(
@@ -254,7 +254,9 @@ def main() -> None:
     )
     p.add_argument("--kidnap", type=int, help="splice a jump of >= 20 m at this step")
     p.add_argument("--start", help="K (laser record) or sK (test scan K of the 50-scan index)")
-    p.add_argument("--beam-step", type=int, default=1, help="use every K-th reading of each scan")
+    p.add_argument(
+        "--max-readings", type=int, default=TRACK_MAX_READINGS, help="readings per correction (0: all)"
+    )
     p.add_argument("--steps", type=int, help="records from --start (default: to the end)")
     a = p.parse_args()
     if not DATA.is_dir():

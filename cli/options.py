@@ -19,6 +19,7 @@ from localize_cli import values
 
 from localizer.core.limits import MAX_RANGE
 from localizer.errors import InputError
+from localizer.tracking.defaults import TRACK_EPS, TRACK_EPS_THETA, TRACK_MAX_READINGS
 
 #: Output formats of a summary on stdout.
 FORMATS = ("json", "text")
@@ -123,6 +124,11 @@ def count(text: str, what: str) -> int:
 def at_least_one(text: str, what: str) -> int:
     """A whole number, one or more."""
     return values.parse_count(text, what, minimum=1)
+
+
+def count_or_all(text: str, what: str) -> int | None:
+    """A whole number, one or more, or ``all`` (``None``)."""
+    return None if text.strip().lower() == "all" else values.parse_count(text, what, minimum=1)
 
 
 def range_max(text: str, what: str) -> float:
@@ -411,6 +417,28 @@ MaxCells = option(
     parse=at_least_one,
     metavar="N",
     help="Bound on the predicted cells (the grid coarsens past it).",
+)
+# A tracker's precision and readings (localizer.tracking.defaults): coarser than one localization's.
+TrackEps = option(
+    f"{TRACK_EPS:g}",
+    "--eps",
+    parse=positive_length,
+    metavar="METRES",
+    help="Precision of each correction in x and y (m, cm, mm); the set is carried on cells of 4 eps.",
+)
+TrackEpsTheta = option(
+    f"{math.degrees(TRACK_EPS_THETA):g}deg",
+    "--eps-theta",
+    parse=positive_angle,
+    metavar="ANGLE",
+    help="Precision of each correction in heading.",
+)
+MaxReadings = option(
+    str(TRACK_MAX_READINGS),
+    "--max-readings",
+    parse=count_or_all,
+    metavar="N|all",
+    help="Readings of a scan used per correction, evenly spaced (fewer: faster, still guaranteed).",
 )
 Summary = typer.Option(None, "--summary", metavar="PATH", help="Write the run totals (JSON) to this file.")
 MapTopic = typer.Option(

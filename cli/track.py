@@ -103,8 +103,9 @@ def track_command(
     override_bounds: bool = options.OverrideBounds,
     model: str = options.Model,
     range_max: float | None = options.RangeMax,
-    eps: float = options.Eps,
-    eps_theta: float = options.EpsTheta,
+    eps: float = options.TrackEps,
+    eps_theta: float = options.TrackEpsTheta,
+    max_readings: int | None = options.MaxReadings,
     domain: Domain | None = options.SearchDomain,
     init: Pose | None = options.InitPose,
     init_radius: float = options.InitRadius,
@@ -151,6 +152,7 @@ def track_command(
         bad_scans=bad_scans,
         relocalize=not no_relocalize,
         max_cells=max_cells,
+        max_readings=max_readings,
     )
     selection = scans
     check_destinations({"--output": output, "--summary": summary, "--plot": plot})

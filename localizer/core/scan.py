@@ -86,23 +86,28 @@ class Scan:
         """Boolean mask of the beams that returned an echo."""
         return np.isfinite(self.ranges)
 
-    def evenly(self, count: int | None) -> Scan:
-        """At most ``count`` readings, evenly spaced: every ``ceil(n / count)``-th (all for ``None``).
+    def evenly(self, count: int | None) -> tuple[Scan, np.ndarray]:
+        """At most ``count`` readings, evenly spaced (every ``ceil(n / count)``-th; all for ``None``).
 
         Fewer readings constrain less but keep every guarantee: the poses
         consistent with all readings are consistent with any subset.
 
+        Returns
+        -------
+        scan, index
+            The readings kept and their indices in this scan.
+
         Examples
         --------
         >>> s = Scan(np.arange(360.0), np.zeros(360), np.zeros((360, 2)), np.zeros(360), np.zeros(360))
-        >>> len(s.evenly(180)), len(s.evenly(100)), len(s.evenly(None)), s.evenly(180).sensors[:2]
-        (180, 90, 360, ('beam0', 'beam2'))
+        >>> [len(s.evenly(c)[0]) for c in (180, 100, None)], s.evenly(180)[1][:3].tolist()
+        ([180, 90, 360], [0, 2, 4])
         """
         n = len(self)
         if count is None or n <= count:
-            return self
-        step = -(-n // count)
-        return self.subset(np.arange(n) % step == 0)
+            return self, np.arange(n)
+        keep = np.arange(n) % -(-n // count) == 0
+        return self.subset(keep), np.flatnonzero(keep)
 
     def subset(self, mask: np.ndarray) -> Scan:
         """The scan restricted to the beams selected by ``mask``."""

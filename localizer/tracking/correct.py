@@ -97,6 +97,9 @@ class RangeCorrector:
         ``(6,)`` search box.
     join
         Labels of the boxes' groups (parts a grid cell apart are one).
+    max_readings
+        Readings used per scan, evenly spaced (``None``: all); the
+        hypotheses' outliers are indices of the whole scan.
     """
 
     map: Map
@@ -104,11 +107,12 @@ class RangeCorrector:
     outliers: OutlierAllowance | None
     domain: np.ndarray
     join: Callable[[np.ndarray], np.ndarray]
+    max_readings: int | None = None
 
     def correct(self, observation: Observation, start: np.ndarray | None) -> Correction:
         """The scan's paving within ``start``, and its hypotheses."""
-        scan = observation
-        assert isinstance(scan, Scan)
+        assert isinstance(observation, Scan)
+        scan, index = observation.evenly(self.max_readings)
         opt = self.options
         n_used = int(used_mask(scan, opt.model, opt.range_max).sum())
         n_o = opt.outliers if self.outliers is None else self.outliers.of(n_used)
@@ -120,7 +124,7 @@ class RangeCorrector:
         pav = _sorted(pav)
         hyps, labels = find_hypotheses(pav, self.map.facets, scan, n_o, self.join(pav.boxes))
         finite = np.isfinite(scan.ranges)
-        unexplained = tuple(tuple(int(i) for i in np.flatnonzero(~h.consistent & finite)) for h in hyps)
+        unexplained = tuple(tuple(int(i) for i in index[~h.consistent & finite]) for h in hyps)
         return Correction(pav, list(hyps), labels, n_o, unexplained)
 
 
@@ -188,6 +192,7 @@ def corrector_for(
     outliers: OutlierAllowance | None,
     domain: np.ndarray,
     join: Callable[[np.ndarray], np.ndarray],
+    max_readings: int | None = None,
 ) -> Corrector:
     """The correction strategy for this kind of observation.
 
@@ -200,4 +205,4 @@ def corrector_for(
         if not len(m.landmarks):
             raise InputError("map has no landmarks to take bearings to", f"map {m.name!r}")
         return BearingCorrector(options, outliers, domain, join)
-    return RangeCorrector(m, options, outliers, domain, join)
+    return RangeCorrector(m, options, outliers, domain, join, max_readings)

@@ -31,10 +31,14 @@ from localizer.ranges.options import SiviaOptions
 from localizer.ranges.paving import Paving
 from localizer.ranges.pipeline import search_domain
 from localizer.tracking.correct import AnyHypothesis, Correction, Observation, corrector_for
+from localizer.tracking.defaults import TRACK_EPS, TRACK_EPS_THETA, TRACK_MAX_READINGS
 from localizer.tracking.odometry import OdometryErrorModel, OdometryStep
 from localizer.tracking.predict import predict_through
 from localizer.tracking.regrid import FULL_TURN_HI, Grid, box_keys, cell_boxes, regrid
 from localizer.tracking.source import TrackStep
+
+#: The solver options of a tracker's corrections by default.
+TRACK_SOLVER = SiviaOptions(eps=TRACK_EPS, eps_theta=TRACK_EPS_THETA)
 
 TRACKING, AMBIGUOUS, SKIPPED, LOST, RELOCALIZED = "tracking", "ambiguous", "skipped", "lost", "relocalized"
 
@@ -81,9 +85,14 @@ class TrackOptions:
         Grid cell size of the prediction (default: 4 ``eps`` and 4 ``eps_theta``).
     max_cells
         Bound on the predicted cells; the grid is coarsened to keep it.
+    max_readings
+        Readings of a range scan used per correction, evenly spaced (``None``: all).
+
+    The defaults (:mod:`~localizer.tracking.defaults`) are a tracker's: a
+    coarser precision than one localization's, at most 180 readings a scan.
     """
 
-    sivia: SiviaOptions = field(default_factory=SiviaOptions)
+    sivia: SiviaOptions = field(default_factory=lambda: TRACK_SOLVER)
     odometry: OdometryErrorModel = field(default_factory=OdometryErrorModel)
     outliers: OutlierAllowance | None = None
     domain: Domain | None = None
@@ -93,6 +102,7 @@ class TrackOptions:
     cell_xy: float | None = None
     cell_theta: float | None = None
     max_cells: int = 20_000
+    max_readings: int | None = TRACK_MAX_READINGS
 
 
 @dataclass(frozen=True)
@@ -215,7 +225,13 @@ class Observer:
     def _solve(self, observation: Observation, start: np.ndarray | None) -> Correction:
         opt = self.options
         fix = corrector_for(
-            observation, self.map, opt.sivia, opt.outliers, self.domain, lambda b: join_labels(b, self.grid)
+            observation,
+            self.map,
+            opt.sivia,
+            opt.outliers,
+            self.domain,
+            lambda b: join_labels(b, self.grid),
+            opt.max_readings,
         )
         return fix.correct(observation, start)
 

@@ -132,6 +132,16 @@ def test_track_scan_subset_composes_odometry(files) -> None:
     assert all(d["truth"]["covered"] for d in lines)
 
 
+@pytest.mark.parametrize("readings", ["8", "all"])
+def test_track_with_fewer_readings_still_covers_the_truth(files, readings: str) -> None:
+    room, log = files
+    odometry = ["--odometry-error", "0.03+5%", "--odometry-error-theta", "1deg+10%"]
+    res = run(["-q", "track", room, log, *BASE, *odometry, "--truth-from-log", "--max-readings", readings])
+    assert res.exit_code == 0, res.output
+    lines = [json.loads(x) for x in res.stdout.splitlines()]
+    assert len(lines) == 6 and all(d["truth"]["covered"] for d in lines)
+
+
 def test_track_odometry_beyond_its_bounds_ends_lost(files, tmp_path: Path) -> None:
     room, _ = files
     log = str(_log(tmp_path / "still.log", still=True))
@@ -169,6 +179,8 @@ def test_track_odometry_beyond_its_bounds_ends_lost(files, tmp_path: Path) -> No
         (["--odometry-error-theta", "2+10%"], "--odometry-error-theta"),
         (["--scans", "5:2"], "--scans"),
         (["--outliers", "120%"], "--outliers"),
+        (["--max-readings", "0"], "--max-readings"),
+        (["--max-readings", "some"], "--max-readings"),
     ],
 )
 def test_track_bad_options_exit_2(files, args: list[str], needle: str) -> None:

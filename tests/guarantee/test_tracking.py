@@ -160,7 +160,8 @@ def _steps(m, rng, poses, incs, layout, err, noise_ok: bool = True) -> list[Trac
 
 
 @pytest.mark.parametrize("seed", range(4))
-def test_true_pose_in_every_set_along_random_trajectories(seed: int) -> None:
+@pytest.mark.parametrize("max_readings", [None, 5])
+def test_true_pose_in_every_set_along_random_trajectories(seed: int, max_readings: int | None) -> None:
     rng = np.random.default_rng(1000 + seed)
     pose = None
     while pose is None:
@@ -171,7 +172,8 @@ def test_true_pose_in_every_set_along_random_trajectories(seed: int) -> None:
     steps = _steps(m, rng, poses, incs, layout, ERR)
     checker = Checker(m.facets)
     init = InitialRegion(poses[0], 0.3, math.radians(15)) if seed % 2 else None
-    opts = TrackOptions(sivia=SOLVE, odometry=ERR, init=init)
+    # With max_readings, each correction uses every third reading only: larger sets, still guaranteed.
+    opts = TrackOptions(sivia=SOLVE, odometry=ERR, init=init, max_readings=max_readings)
     records = list(track(m, steps, opts))
     assert len(records) == len(steps)
     assert sum(len(r.boxes) for r in records) > 10 * len(records)  # real sets, not a trivial cover
