@@ -139,14 +139,14 @@ def noisy(rng: np.random.Generator, true: OdometryStep) -> OdometryStep:
             return meas
 
 
-def bound_holds(m: Map, rows: np.ndarray, beta: np.ndarray, pose: np.ndarray) -> bool:
+def bound_holds(m: Map, rows: np.ndarray, beta: np.ndarray, pose: np.ndarray, n_o: int) -> bool:
     """All but ``n_o`` bearings within ``δβ`` of their landmark seen from ``pose`` (plain atan2)."""
     bad = 0
     for r, b in zip(rows, beta, strict=True):
         lx, ly = m.landmarks[r]
         e = math.remainder(b - (math.atan2(ly - pose[1], lx - pose[0]) - pose[2]), 2 * math.pi)
         bad += abs(e) > BOUND
-    return bad <= OUTLIERS
+    return bad <= n_o
 
 
 def main() -> None:
@@ -163,12 +163,11 @@ def main() -> None:
         help="start from the Vicon pose ± R m, ± 10° (default: global)",
     )
     args = ap.parse_args()
-    globals()["OUTLIERS"] = args.outliers
     if not args.data.exists():
         sys.exit(f"{args.data} not found (the shared data folder ../shared/data is absent)")
     m, barcode = load_map(args.data)
     print(
-        f"MR.CLAM dataset 6; δβ = {BOUND} rad, n_o = {OUTLIERS}, eps {EPS} m / {EPS_DEG}°, "
+        f"MR.CLAM dataset 6; δβ = {BOUND} rad, n_o = {args.outliers}, eps {EPS} m / {EPS_DEG}°, "
         f"arena {ARENA[:4].tolist()}; "
         "SYNTHETIC odometry: Vicon increments + uniform errors within "
         f"{ODOMETRY.trans_abs} m + {ODOMETRY.trans_rel:.0%}, {math.degrees(ODOMETRY.theta_abs):g}° + "
@@ -176,7 +175,7 @@ def main() -> None:
         + ("global start" if args.init_radius is None else f"start: Vicon pose ± {args.init_radius} m, ± 10°")
     )
     for robot in args.robot:
-        run_robot(m, barcode, args.data, robot, args.frames, args.seed, args.init_radius)
+        run_robot(m, barcode, args.data, robot, args.frames, args.seed, args.init_radius, args.outliers)
 
 
 def run_robot(
@@ -187,6 +186,7 @@ def run_robot(
     n_frames: int | None,
     seed: int,
     init: float | None,
+    n_o: int,
 ) -> None:
     fr = frames(data, robot, barcode)[:n_frames]
     times = np.array([f[0] for f in fr])
@@ -197,7 +197,7 @@ def run_robot(
         init=region,
         sivia=SiviaOptions(eps=EPS, eps_theta=math.radians(EPS_DEG), time_limit=STEP_TIME_LIMIT),
         odometry=ODOMETRY,
-        outliers=OutlierAllowance(OUTLIERS),
+        outliers=OutlierAllowance(n_o),
         domain=Domain((ARENA[0], ARENA[1]), (ARENA[2], ARENA[3])),
     )
     obs = Observer(m, opts)
@@ -210,7 +210,7 @@ def run_robot(
         seen = LandmarkSightings(c, tuple(m.landmark_ids[r] for r in rows))
         step = TrackStep(k, t, seen, odo, (float(pose[0]), float(pose[1]), float(pose[2])))
         rec = obs.update(step)
-        holds = bound_holds(m, rows, beta, pose)
+        holds = bound_holds(m, rows, beta, pose, n_o)
         held_since_start &= holds
         if rec.status in ("lost", "relocalized"):
             held_since_start = holds
@@ -230,8 +230,8 @@ def run_robot(
             }
         )
     print(f"\nrobot {robot}: {len(fr)} frames over {times[-1] - times[0]:.0f} s of the log")
-    report_robot(robot, rec_rows)
-    compare_snapshots(m, fr, truth, rec_rows)
+    report_robot(robot, rec_rows, n_o)
+    compare_snapshots(m, fr, truth, rec_rows, n_o)
 
 
 def _share(flags) -> str:
@@ -239,7 +239,7 @@ def _share(flags) -> str:
     return f"{100 * sum(flags) / len(flags):.1f} % of {len(flags)}" if flags else "–"
 
 
-def report_robot(robot: int, rows: list[dict]) -> None:
+def report_robot(robot: int, rows: list[dict], n_o: int) -> None:
     n = np.array([r["n"] for r in rows])
     print(
         "bearings per frame 0/1/2/≥3: "
@@ -247,7 +247,7 @@ def report_robot(robot: int, rows: list[dict]) -> None:
     )
     statuses = [r["status"] for r in rows]
     print("statuses:", {s: statuses.count(s) for s in dict.fromkeys(statuses)})
-    first = next((k for k, r in enumerate(rows) if r["status"] == TRACKING and r["n"] > OUTLIERS), None)
+    first = next((k for k, r in enumerate(rows) if r["status"] == TRACKING and r["n"] > n_o), None)
     fix = [k for k, r in enumerate(rows) if r["hyps"] == 1 and r["area"] <= FIX_AREA]
     print(
         f"first single hypothesis after a constraining frame: step {first}; first fix (one hypothesis, "
@@ -274,9 +274,9 @@ def report_robot(robot: int, rows: list[dict]) -> None:
     )
 
 
-def compare_snapshots(m: Map, fr, truth: np.ndarray, rows: list[dict]) -> None:
+def compare_snapshots(m: Map, fr, truth: np.ndarray, rows: list[dict], n_o: int) -> None:
     """Single-snapshot sets on the frames with at least three bearings, beside the tracker's there."""
-    opts = SetOptions(eps=EPS, eps_theta=math.radians(EPS_DEG), outliers=OUTLIERS, time_limit=STEP_TIME_LIMIT)
+    opts = SetOptions(eps=EPS, eps_theta=math.radians(EPS_DEG), outliers=n_o, time_limit=STEP_TIME_LIMIT)
     snap, track = [], []
     for k, (_t, lm_rows, beta) in enumerate(fr):
         if len(lm_rows) < 3:
@@ -300,7 +300,7 @@ def compare_snapshots(m: Map, fr, truth: np.ndarray, rows: list[dict]) -> None:
         print("no frame with three bearings or more")
         return
     print(
-        f"\nframes with ≥ 3 bearings ({len(snap)}): tracker against single-snapshot sets (n_o = {OUTLIERS})"
+        f"\nframes with ≥ 3 bearings ({len(snap)}): tracker against single-snapshot sets (n_o = {n_o})"
     )
     print(
         "| method | Vicon pose in the set | where the bound held | hypotheses median / max "
