@@ -124,9 +124,10 @@ def test_dask_without_dask_installed_says_how_to_install_it(files, monkeypatch) 
 
 def test_ctrl_c_stops_with_130_and_leaves_only_whole_lines(files, tmp_path: Path) -> None:
     room, _, _ = files
-    log = write_log(tmp_path / "long.log", n=12)
+    # About 5 s of work on two cores: interrupted well before the end, however fast the engine.
+    log = write_log(tmp_path / "long.log", n=200)
     out = tmp_path / "o.jsonl"
-    slow = ["--range-error", "0.02+1%", "--beam-width", "4deg", "--eps", "0.02", "--eps-theta", "1deg"]
+    slow = ["--range-error", "0.02+1%", "--beam-width", "4deg", "--eps", "0.005", "--eps-theta", "0.25deg"]
     localize = str(Path(sys.executable).parent / "localize")
     proc = subprocess.Popen(
         [localize, "-q", "sivia", room, str(log), "--all-scans", *slow, "--jobs", "2", "-o", str(out)],
@@ -145,7 +146,7 @@ def test_ctrl_c_stops_with_130_and_leaves_only_whole_lines(files, tmp_path: Path
     text = out.read_text()
     assert text.endswith("\n")
     recs = [json.loads(ln) for ln in text.splitlines()]
-    assert 1 <= len(recs) < 12 and [r["scan"] for r in recs] == list(range(len(recs)))
+    assert 1 <= len(recs) < 200 and [r["scan"] for r in recs] == list(range(len(recs)))
 
 
 def test_a_dask_cluster_gives_the_local_output(files, reference: str, tmp_path: Path) -> None:
