@@ -23,6 +23,7 @@ from localizer.errors import InconsistentDataError, InputError
 
 if TYPE_CHECKING:  # names for annotations; the modules load when a command runs
     from localizer.bearings.results import BearingSolution
+    from localizer.io.bearingsfile import BearingScans
 
 log = logging.getLogger("localizer")
 
@@ -56,6 +57,21 @@ def _failure(sol: BearingSolution, landmark_ids: tuple[str, ...], rejecting: boo
         f"the bearings do not fit one pose: chi2 = {sol.chi2:.1f} for {sol.dof} dof "
         f"(p = {sol.p_value:.2g} < {CHI2_ALPHA:g}); try {hint}"
     )
+
+
+def _require_identities(obs: BearingScans) -> None:
+    """Refuse a row naming a class of several landmarks: the point estimators need to know which."""
+    from localizer.io.landmarkclasses import first_ambiguous
+
+    at = None if obs.classes is None else first_ambiguous(obs.classes, obs.mask)
+    if at is not None:
+        b, j = at
+        raise InputError(
+            f"landmark {obs.landmark_ids[b][j]!r} is a class of {len(obs.classes[b, j])} landmarks: "
+            "the point estimators need known landmarks (use --guaranteed for a set over the class)",
+            obs.source,
+            str(obs.where[b, j]),
+        )
 
 
 def bearings_command(
@@ -134,7 +150,9 @@ def bearings_command(
         m = load_map(map_file)
         if not m.landmark_ids:
             raise InputError("map has no landmarks to take bearings to", map_file)
-        obs = load_bearings(bearings_file, m.landmark_ids, anonymous=anonymous).with_default_sigma(sigma_rad)
+        obs = load_bearings(
+            bearings_file, m.landmark_ids, anonymous=anonymous, classes=m.class_members()
+        ).with_default_sigma(sigma_rad)
         inputs = {"map_file": map_file, "bearings_file": obs.source, "anonymous": anonymous, "method": method}
         run_guaranteed(m, obs, request, anonymous, inputs, output, output_format, boxes, plot, truth_pose)
         return
@@ -144,7 +162,9 @@ def bearings_command(
     m = load_map(map_file)
     if not m.landmark_ids:
         raise InputError("map has no landmarks to take bearings to", map_file)
-    obs = load_bearings(bearings_file, m.landmark_ids).with_default_sigma(sigma_rad)
+    obs = load_bearings(bearings_file, m.landmark_ids, classes=m.class_members())
+    obs = obs.with_default_sigma(sigma_rad)
+    _require_identities(obs)
     positions = obs.landmark_positions(m)
     if max_outliers == 0:
         batch = solve_batch(positions, obs.bearings, obs.mask, obs.sigmas, method)

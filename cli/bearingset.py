@@ -62,9 +62,10 @@ def constraints_of(obs: BearingScans, m: Map, i: int, req: SetRequest, anonymous
         m.landmarks,
         obs.bearings[i][keep],
         req.bearing_error,
-        None if anonymous else obs.landmark_index[i][keep],
+        None,
         ranges,
         range_error,
+        None if anonymous else obs.candidate_sets(i),
     )
 
 

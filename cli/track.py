@@ -57,7 +57,7 @@ def _bearing_steps(
             "a bearings file needs the bound on each bearing's error, e.g. --bearing-error 2deg",
             "--bearing-error",
         )
-    bearing_log = parse_bearing_log(found.text, found.source, m.landmark_ids, anonymous)
+    bearing_log = parse_bearing_log(found.text, found.source, m.landmark_ids, anonymous, m.class_members())
     return bearing_steps(bearing_log, m, bearing_error, anonymous, range_error, selection)
 
 

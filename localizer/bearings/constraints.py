@@ -3,13 +3,15 @@
 A measurement ``i`` is a bearing ``β_i`` (robot frame, counter-clockwise)
 with bound ``|e| ≤ δβ_i``, optionally a range ``d_i`` to the same landmark with
 bound ``δr_i``, and the landmarks that may explain it: one with a known
-identity, every landmark of the map when the association is unknown
-(METHOD.md §3). The tests here are the interval ones: over a box of poses,
-a (measurement, landmark) pair is *never* consistent or *always* consistent.
+identity, those of its class when the bearing names a landmark class, every
+landmark of the map when the association is unknown (METHOD.md §3). The
+tests here are the interval ones: over a box of poses, a (measurement,
+landmark) pair is *never* consistent or *always* consistent.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -57,8 +59,13 @@ class BearingConstraints:
         landmark_index: np.ndarray | None = None,
         ranges: np.ndarray | None = None,
         range_error: float | np.ndarray = 0.0,
+        candidate_sets: Sequence[Sequence[int]] | None = None,
     ) -> BearingConstraints:
         """Measurements with known landmarks (``landmark_index`` row per bearing) or unknown (``None``).
+
+        ``candidate_sets``, when given, says instead per bearing which landmark rows may
+        explain it (one for a known landmark, a class's landmarks for a class); it is the
+        one place where the candidate matrix is made.
 
         Raises
         ------
@@ -70,6 +77,9 @@ class BearingConstraints:
         >>> c = BearingConstraints.build(np.array([[0.0, 0], [1, 0]]), np.array([0.1]), 0.02)
         >>> c.candidates.tolist(), bool(np.isnan(c.ranges[0]))
         ([[True, True]], True)
+        >>> lm = np.array([[0.0, 0], [1, 0], [2, 0]])
+        >>> BearingConstraints.build(lm, np.zeros(2), 0.02, candidate_sets=[(2,), (0, 1)]).candidates.tolist()
+        [[False, False, True], [True, True, False]]
         """
         lm = np.asarray(landmarks, dtype=float).reshape(-1, 2)
         beta = np.asarray(bearings, dtype=float).reshape(-1)
@@ -77,7 +87,14 @@ class BearingConstraints:
         db = np.broadcast_to(np.asarray(bearing_error, dtype=float), (n,)).copy()
         if n and not ((db > 0) & (db < np.pi)).all():
             raise OptionError("the bearing bound must be positive and below 180 degrees", "bearing_error")
-        if landmark_index is None:
+        if candidate_sets is not None:
+            if len(candidate_sets) != n:
+                raise OptionError("one candidate set is needed per bearing", "candidate_sets")
+            cand = np.zeros((n, len(lm)), dtype=bool)
+            for i, rows in enumerate(candidate_sets):
+                rows = np.asarray(rows, dtype=int).reshape(-1)
+                cand[i, rows[rows >= 0]] = True
+        elif landmark_index is None:
             cand = np.ones((n, len(lm)), dtype=bool)
         else:
             idx = np.asarray(landmark_index, dtype=int).reshape(-1)

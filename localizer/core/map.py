@@ -30,6 +30,8 @@ class Map:
         ``(k, 2)`` float array of landmark positions.
     warnings
         What the loader found suspicious (facets facing no free space), one message each.
+    landmark_classes
+        Class of each landmark (``""`` where it has none), or empty when no landmark has one.
     """
 
     name: str
@@ -38,6 +40,7 @@ class Map:
     landmark_ids: tuple[str, ...] = ()
     landmarks: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     warnings: tuple[str, ...] = ()
+    landmark_classes: tuple[str, ...] = ()
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:
@@ -54,6 +57,21 @@ class Map:
     def landmark_index(self) -> dict[str, int]:
         """Map from landmark id to its row in :attr:`landmarks`."""
         return {lid: i for i, lid in enumerate(self.landmark_ids)}
+
+    def class_members(self) -> dict[str, tuple[int, ...]]:
+        """Map from each landmark class to the rows of its landmarks, classes in order of first use.
+
+        Examples
+        --------
+        >>> m = Map("m", np.zeros((0, 4)), (), ("a", "b", "c"), np.zeros((3, 2)), (), ("pole", "", "pole"))
+        >>> m.class_members()
+        {'pole': (0, 2)}
+        """
+        out: dict[str, list[int]] = {}
+        for i, cls in enumerate(self.landmark_classes):
+            if cls:
+                out.setdefault(cls, []).append(i)
+        return {cls: tuple(rows) for cls, rows in out.items()}
 
 
 def facets_from_segments(segments: np.ndarray, labels: Sequence[str] | None = None) -> np.ndarray:

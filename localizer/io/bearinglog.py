@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -132,9 +132,13 @@ def _require(values: np.ndarray, names: Sequence[str], obs: BearingScans, source
 
 
 def parse_bearing_log(
-    text: str, source: str, landmark_ids: Sequence[str], anonymous: bool = False
+    text: str,
+    source: str,
+    landmark_ids: Sequence[str],
+    anonymous: bool = False,
+    classes: Mapping[str, Sequence[int]] | None = None,
 ) -> BearingLog:
-    """Parse a bearings file with odometry poses (see the module notes).
+    """Parse a bearings file with odometry poses (see the module notes; ``classes``: name → map rows).
 
     Raises
     ------
@@ -150,7 +154,7 @@ def parse_bearing_log(
     >>> log.odometry.tolist(), log.t.tolist(), log.truth is None
     ([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]], [0.0, 1.0], True)
     """
-    obs = parse_bearings(text, source, landmark_ids, anonymous)
+    obs = parse_bearings(text, source, landmark_ids, anonymous, classes)
     cols, rows, header_at = _raw_rows(text, source)
     absent = [c for c in ODOMETRY if c not in cols]
     if absent:

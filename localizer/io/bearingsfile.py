@@ -1,6 +1,7 @@
 """Bearings files (CSV or JSON of SPEC.md): parsing and validation.
 
-A bearings file has one observation per row: ``landmark`` (an id of the map),
+A bearings file has one observation per row: ``landmark`` (an id of the map, or
+a landmark class of the map: any landmark of that class may explain the row),
 ``bearing_deg`` or ``bearing_rad`` (robot frame, counter-clockwise), optional
 ``sigma_deg``/``sigma_rad``, optional ``range`` (m) and ``range_error`` (m) to
 the same landmark, and optional ``scan``. With unknown association
@@ -22,7 +23,7 @@ import csv
 import io
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -74,6 +75,9 @@ class BearingScans:
         ``(B, N)`` where each observation came from: ``"line 4"`` or ``"bearings[3]"``.
     ranges, range_errors
         ``(B, N)`` range to the landmark and its bound (m); NaN where not given.
+    classes
+        ``(B, N)`` object array: for a row naming a landmark class, the map rows of its
+        landmarks (a tuple); ``None`` elsewhere. ``None`` when no row names a class.
     """
 
     source: str
@@ -86,6 +90,7 @@ class BearingScans:
     where: np.ndarray
     ranges: np.ndarray | None = None
     range_errors: np.ndarray | None = None
+    classes: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.bearings)
@@ -94,6 +99,23 @@ class BearingScans:
         """``(B, N, 2)`` positions of the observed landmarks in ``m`` (0 for padding)."""
         xy = m.landmarks[np.maximum(self.landmark_index, 0)]
         return np.where(self.mask[..., None], xy, 0.0)
+
+    def candidate_sets(self, i: int) -> list[tuple[int, ...]]:
+        """Per observation of scan ``i`` (padding left out), the map rows of the landmarks that may
+        explain it.
+
+        Examples
+        --------
+        >>> obs = parse_bearings("landmark,bearing_deg\\nA,1\\npole,2\\n", "b.csv", ["A", "B", "C"],
+        ...                      classes={"pole": (1, 2)})
+        >>> obs.candidate_sets(0)
+        [(0,), (1, 2)]
+        """
+        out = []
+        for j in np.flatnonzero(self.mask[i]):
+            members = None if self.classes is None else self.classes[i, j]
+            out.append(tuple(members) if members is not None else (int(self.landmark_index[i, j]),))
+        return out
 
     def with_default_sigma(self, sigma: float | None) -> BearingScans:
         """Fill missing ``σ`` with ``sigma``; without one, a scan must give all or none.
@@ -151,19 +173,33 @@ def _landmark_id(value: Any, source: str, item: str) -> str:
     return text
 
 
-def _observation(
-    raw: dict[str, Any], source: str, item: str, known: dict[str, int], anonymous: bool = False
-) -> tuple[str | None, str, int, float, float, float, float]:
-    """Validate one row/item: ``(scan, landmark, map index, bearing rad, sigma rad or NaN, range, bound)``.
+_Row = tuple[str | None, str, int, float, float, float, float, "tuple[int, ...] | None"]
 
-    ``anonymous``: the landmark is a free label (``"?"`` when absent), index ``-1``.
+
+def _observation(
+    raw: dict[str, Any],
+    source: str,
+    item: str,
+    known: dict[str, int],
+    anonymous: bool = False,
+    classes: Mapping[str, Sequence[int]] | None = None,
+) -> _Row:
+    """Validate one row/item: ``(scan, landmark, map index, bearing rad, sigma rad or NaN, range, bound,
+    class members)``.
+
+    ``anonymous``: the landmark is a free label (``"?"`` when absent), index ``-1``. A landmark
+    naming a class of ``classes`` has the class's members, and index ``-1`` unless the class has one.
     """
+    classes = classes or {}
     if anonymous:
         lid = "?" if raw.get("landmark") in (None, "") else _landmark_id(raw.get("landmark"), source, item)
     else:
         lid = _landmark_id(raw.get("landmark"), source, item)
-    if not anonymous and lid not in known:
+    members = None if anonymous or lid in known or lid not in classes else tuple(classes[lid])
+    if not anonymous and lid not in known and members is None:
         shown = ", ".join(list(known)[:10]) + (", ..." if len(known) > 10 else "")
+        if classes:
+            shown += "; classes " + ", ".join(list(classes)[:10]) + (", ..." if len(classes) > 10 else "")
         raise InputError(f"unknown landmark {lid!r} (the map has {shown})", source, item)
     deg = _number(raw.get("bearing_deg"), source, item, "bearing_deg")
     rad = _number(raw.get("bearing_rad"), source, item, "bearing_rad")
@@ -199,19 +235,24 @@ def _observation(
         raise InputError("range_error must not be negative", source, item)
     if rerr is not None and rng is None:
         raise InputError("range_error is given without a range", source, item)
+    if members is not None:
+        index = members[0] if len(members) == 1 else -1
+    else:
+        index = known.get(lid, -1) if anonymous else known[lid]
     return (
         scan,
         lid,
-        known.get(lid, -1) if anonymous else known[lid],
+        index,
         float(bearing),
         math.nan if sigma is None else float(sigma),
         math.nan if rng is None else float(rng),
         math.nan if rerr is None else float(rerr),
+        members,
     )
 
 
 def _group(
-    rows: list[tuple[str | None, str, int, float, float, float, float]],
+    rows: list[_Row],
     wheres: list[str],
     source: str,
     has_scan: bool,
@@ -233,17 +274,21 @@ def _group(
     where = np.full((nb, width), "", dtype=object)
     ranges = np.full((nb, width), np.nan)
     range_errors = np.full((nb, width), np.nan)
+    classes = np.full((nb, width), None, dtype=object)
     ids: list[tuple[str, ...]] = []
     for b, group in enumerate(members):
-        seen: dict[str, str] = {}
+        seen: dict[int, str] = {}
         for j, k in enumerate(group):
-            scan, lid, idx, bearing, sigma, ranges[b, j], range_errors[b, j] = rows[k]
-            if lid in seen and not anonymous:
-                in_scan = f" of scan {scan!r}" if has_scan else ""
-                raise InputError(
-                    f"landmark {lid!r} appears twice{in_scan} (first at {seen[lid]})", source, wheres[k]
-                )
-            seen[lid] = wheres[k]
+            scan, lid, idx, bearing, sigma, ranges[b, j], range_errors[b, j], classes[b, j] = rows[k]
+            # A landmark is seen once a scan, whether named by its id or by a class of one;
+            # several rows may name a class of several landmarks that look alike.
+            if not anonymous and idx >= 0:
+                if idx in seen:
+                    in_scan = f" of scan {scan!r}" if has_scan else ""
+                    raise InputError(
+                        f"landmark {lid!r} appears twice{in_scan} (first at {seen[idx]})", source, wheres[k]
+                    )
+                seen[idx] = wheres[k]
             index[b, j], bearings[b, j], sigmas[b, j], mask[b, j], where[b, j] = (
                 idx,
                 bearing,
@@ -253,15 +298,30 @@ def _group(
             )
         ids.append(tuple(rows[k][1] for k in group))
     scan_ids = tuple(str(s) for s in order) if has_scan else None
+    has_class = any(c is not None for c in classes.ravel())
     return BearingScans(
-        source, scan_ids, tuple(ids), index, bearings, sigmas, mask, where, ranges, range_errors
+        source,
+        scan_ids,
+        tuple(ids),
+        index,
+        bearings,
+        sigmas,
+        mask,
+        where,
+        ranges,
+        range_errors,
+        classes if has_class else None,
     )
 
 
 def parse_bearings_csv(
-    text: str, source: str, landmark_ids: Sequence[str], anonymous: bool = False
+    text: str,
+    source: str,
+    landmark_ids: Sequence[str],
+    anonymous: bool = False,
+    classes: Mapping[str, Sequence[int]] | None = None,
 ) -> BearingScans:
-    """Parse the CSV bearings of SPEC.md against the map's landmark ids.
+    """Parse the CSV bearings of SPEC.md against the map's landmark ids (and ``classes``: name → rows).
 
     Examples
     --------
@@ -290,7 +350,7 @@ def parse_bearings_csv(
         if len(row) != len(header):
             raise InputError(f"{len(row)} fields, header has {len(header)}", source, item)
         raw = {h: c.strip() for h, c in zip(header, row, strict=True)}
-        rows.append(_observation(raw, source, item, known, anonymous))
+        rows.append(_observation(raw, source, item, known, anonymous, classes))
         wheres.append(item)
     if not rows:
         raise InputError("no bearings (only a header)", source)
@@ -298,9 +358,13 @@ def parse_bearings_csv(
 
 
 def parse_bearings_json(
-    text: str, source: str, landmark_ids: Sequence[str], anonymous: bool = False
+    text: str,
+    source: str,
+    landmark_ids: Sequence[str],
+    anonymous: bool = False,
+    classes: Mapping[str, Sequence[int]] | None = None,
 ) -> BearingScans:
-    """Parse ``{"bearings": [...]}`` against the map's landmark ids.
+    """Parse ``{"bearings": [...]}`` against the map's landmark ids (and ``classes``: name → rows).
 
     Examples
     --------
@@ -338,15 +402,19 @@ def parse_bearings_json(
         for key in ("bearing_deg", "bearing_rad", "sigma_deg", "sigma_rad", "range", "range_error"):
             if isinstance(it.get(key), str):
                 raise InputError(f"{key} must be a number, not a string", source, item)
-        rows.append(_observation(it, source, item, known, anonymous))
+        rows.append(_observation(it, source, item, known, anonymous, classes))
         wheres.append(item)
     return _group(rows, wheres, source, has_scan, anonymous)
 
 
 def parse_bearings(
-    text: str, source: str, landmark_ids: Sequence[str], anonymous: bool = False
+    text: str,
+    source: str,
+    landmark_ids: Sequence[str],
+    anonymous: bool = False,
+    classes: Mapping[str, Sequence[int]] | None = None,
 ) -> BearingScans:
-    """Parse bearings: JSON when the text starts with ``{``, CSV otherwise."""
+    """Parse bearings: JSON when the text starts with ``{``, CSV otherwise (``classes``: name → map rows)."""
     if not text.strip():
         raise InputError("file is empty", source)
     if not landmark_ids:
@@ -355,16 +423,20 @@ def parse_bearings(
     if head.startswith("["):
         raise InputError('a JSON bearings file must be an object: {"bearings": [...]}', source)
     if head.startswith("{"):
-        return parse_bearings_json(text, source, landmark_ids, anonymous)
-    return parse_bearings_csv(text, source, landmark_ids, anonymous)
+        return parse_bearings_json(text, source, landmark_ids, anonymous, classes)
+    return parse_bearings_csv(text, source, landmark_ids, anonymous, classes)
 
 
 def load_bearings(
-    path: str, landmark_ids: Sequence[str], stdin_text: str | None = None, anonymous: bool = False
+    path: str,
+    landmark_ids: Sequence[str],
+    stdin_text: str | None = None,
+    anonymous: bool = False,
+    classes: Mapping[str, Sequence[int]] | None = None,
 ) -> BearingScans:
     """Read a bearings file (``-`` for standard input); ``anonymous``: landmarks are labels only."""
     text, source = read_text(path, stdin_text)
-    return parse_bearings(text, source, landmark_ids, anonymous)
+    return parse_bearings(text, source, landmark_ids, anonymous, classes)
 
 
 def bearings_to_csv(landmark_ids: Sequence[str], bearings: np.ndarray, sigma: float) -> str:

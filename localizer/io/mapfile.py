@@ -16,6 +16,7 @@ from shapely.validation import explain_validity
 from localizer.core.limits import MAX_COORD
 from localizer.core.map import MIN_FACET_LENGTH, Map
 from localizer.errors import InputError, short
+from localizer.io.landmarkclasses import check_class_names, landmark_class
 
 _KNOWN_KEYS = {"name", "units", "free_space", "facets", "walls", "landmarks"}
 
@@ -170,17 +171,18 @@ def _walls(value: Any, source: str) -> tuple[list, list[str]]:
     return facets, labels
 
 
-def _landmarks(value: Any, source: str) -> tuple[list[str], list[tuple[float, float]]]:
+def _landmarks(value: Any, source: str) -> tuple[list[str], list[tuple[float, float]], list[str]]:
     if not isinstance(value, list):
         raise InputError("must be a list of {id, x, y}", source, "landmarks")
     ids: list[str] = []
     pts: list[tuple[float, float]] = []
+    classes: list[str] = []
     seen: set[str] = set()
     for k, lm in enumerate(value):
         item = f"landmarks[{k}]"
         if not isinstance(lm, dict) or not {"id", "x", "y"} <= set(lm):
             raise InputError("a landmark needs id, x and y", source, item)
-        extra = set(lm) - {"id", "x", "y"}
+        extra = set(lm) - {"id", "x", "y", "class"}
         if extra:
             raise InputError(f"unknown key {short(sorted(extra, key=str)[0])}", source, item)
         if isinstance(lm["id"], bool) or not isinstance(lm["id"], (str, int, float)):
@@ -193,7 +195,9 @@ def _landmarks(value: Any, source: str) -> tuple[list[str], list[tuple[float, fl
         seen.add(lid)
         ids.append(lid)
         pts.append((_coord(lm["x"], source, item), _coord(lm["y"], source, item)))
-    return ids, pts
+        classes.append(landmark_class(lm["class"], source, item) if "class" in lm else "")
+    check_class_names(ids, classes, source)
+    return ids, pts, classes
 
 
 def map_from_dict(data: Any, source: str = "<map>", default_name: str = "map") -> Map:
@@ -238,7 +242,9 @@ def map_from_dict(data: Any, source: str = "<map>", default_name: str = "map") -
             f, lab = reader(data[key], source)
             facets += f
             labels += lab
-    ids, pts = _landmarks(data["landmarks"], source) if data.get("landmarks") is not None else ([], [])
+    ids, pts, classes = (
+        _landmarks(data["landmarks"], source) if data.get("landmarks") is not None else ([], [], [])
+    )
     if not facets and not ids:
         raise InputError("map has neither facets nor landmarks", source)
     name = data.get("name", default_name)
@@ -250,6 +256,7 @@ def map_from_dict(data: Any, source: str = "<map>", default_name: str = "map") -
         facet_labels=tuple(labels),
         landmark_ids=tuple(ids),
         landmarks=np.array(pts, dtype=float).reshape(-1, 2),
+        landmark_classes=tuple(classes) if any(classes) else (),
     )
 
 
@@ -259,8 +266,9 @@ def map_to_dict(m: Map) -> dict[str, Any]:
     if len(m.facets):
         doc["facets"] = [[round(float(c), 6) for c in f] for f in m.facets]
     if m.landmark_ids:
+        classes = m.landmark_classes or ("",) * len(m.landmark_ids)
         doc["landmarks"] = [
-            {"id": lid, "x": float(p[0]), "y": float(p[1])}
-            for lid, p in zip(m.landmark_ids, m.landmarks, strict=True)
+            {"id": lid, "x": float(p[0]), "y": float(p[1]), **({"class": cls} if cls else {})}
+            for lid, p, cls in zip(m.landmark_ids, m.landmarks, classes, strict=True)
         ]
     return doc

@@ -49,9 +49,10 @@ def sightings_of(
         m.landmarks,
         obs.bearings[i][keep],
         bearing_error,
-        None if anonymous else obs.landmark_index[i][keep],
+        None,
         ranges,
         bounds,
+        None if anonymous else obs.candidate_sets(i),
     )
     return LandmarkSightings(c, obs.landmark_ids[i])
 
