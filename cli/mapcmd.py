@@ -122,6 +122,11 @@ def show_command(
             "ymax": round(ymax, 6),
         },
     }
+    if m.landmark_classes:
+        from localizer.io.landmarkclasses import class_counts
+
+        doc["landmark_classes"] = class_counts(m.landmark_classes)
+        doc["landmarks_without_class"] = sum(1 for c in m.landmark_classes if not c)
     if report is not None:
         doc["import"] = report.to_dict()
     if m.warnings:
