@@ -38,6 +38,7 @@ from localizer.tracking.odometry import OdometryErrorModel, OdometryStep, compos
 from localizer.tracking.sightings import LandmarkSightings
 from localizer.tracking.source import TrackStep
 from tests.support.bearingcheck import explained
+from tests.support.walks import random_walk
 
 ERR = OdometryErrorModel(0.03, 0.1, math.radians(2), 0.1)
 BOUND = math.radians(2.0)
@@ -89,21 +90,10 @@ def _holds(s: LandmarkSightings, pose, n_o: int) -> bool:
 
 
 def _walk(rng: np.random.Generator, start, n: int):
-    poses, incs = [start], []
-    for _ in range(n):
-        for _try in range(100):
-            inc = OdometryStep(
-                float(rng.uniform(0.2, 0.5)), float(rng.uniform(-0.03, 0.03)), float(rng.uniform(-0.5, 0.5))
-            )
-            nxt = compose(poses[-1], inc)
-            if AREA[0] + 0.5 < nxt[0] < AREA[1] - 0.5 and AREA[2] + 0.5 < nxt[1] < AREA[3] - 0.5:
-                break
-        else:
-            inc = OdometryStep(0.0, 0.0, math.pi / 2)
-            nxt = compose(poses[-1], inc)
-        poses.append(nxt)
-        incs.append(inc)
-    return poses, incs
+    def inside(x: float, y: float) -> bool:
+        return AREA[0] + 0.5 < x < AREA[1] - 0.5 and AREA[2] + 0.5 < y < AREA[3] - 0.5
+
+    return random_walk(rng, start, n, inside, forward=(0.2, 0.5), lateral=0.03, turn=0.5, tries=100)
 
 
 def _measured(rng, true: OdometryStep) -> OdometryStep:

@@ -40,6 +40,7 @@ from localizer.tracking.smooth import smooth
 from localizer.tracking.source import TrackStep
 from tests.support.bruteforce import Checker
 from tests.support.randmaps import random_pose, random_room
+from tests.support.walks import random_walk
 
 ERR = OdometryErrorModel(0.03, 0.1, math.radians(2), 0.1, math.radians(1))
 RANGE = RangeErrorModel(0.02, 0.01)
@@ -123,21 +124,7 @@ def test_regrid_bounds_the_count_and_still_covers() -> None:
 def _trajectory(rng: np.random.Generator, free: Polygon, start: tuple, n: int, margin: float = 0.35):
     """True poses and true increments of a random walk that keeps ``margin`` from the walls."""
     inner = free.buffer(-margin)
-    poses, incs = [start], []
-    for _ in range(n):
-        for _try in range(200):
-            inc = OdometryStep(
-                float(rng.uniform(0.1, 0.5)), float(rng.uniform(-0.05, 0.05)), float(rng.uniform(-0.6, 0.6))
-            )
-            nxt = compose(poses[-1], inc)
-            if inner.contains(Point(nxt[0], nxt[1])):
-                break
-        else:
-            inc = OdometryStep(0.0, 0.0, math.pi / 2)
-            nxt = compose(poses[-1], inc)
-        poses.append(nxt)
-        incs.append(inc)
-    return poses, incs
+    return random_walk(rng, start, n, lambda x, y: inner.contains(Point(x, y)))
 
 
 def _measured(rng: np.random.Generator, true: OdometryStep, err: OdometryErrorModel) -> OdometryStep:
