@@ -129,10 +129,13 @@ def test_ctrl_c_stops_with_130_and_leaves_only_whole_lines(files, tmp_path: Path
     out = tmp_path / "o.jsonl"
     slow = ["--range-error", "0.02+1%", "--beam-width", "4deg", "--eps", "0.005", "--eps-theta", "0.25deg"]
     localize = str(Path(sys.executable).parent / "localize")
+    # A test run started in the background inherits SIGINT ignored: give the child the
+    # default disposition, as an interactive shell would.
     proc = subprocess.Popen(
         [localize, "-q", "sivia", room, str(log), "--all-scans", *slow, "--jobs", "2", "-o", str(out)],
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
