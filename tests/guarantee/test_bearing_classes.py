@@ -21,7 +21,7 @@ from localizer.bearings.guaranteed import SetOptions, pave_bearings
 from localizer.bearings.sethypotheses import find_set_hypotheses
 from localizer.io.bearingsfile import parse_bearings
 from localizer.io.mapfile import map_from_dict
-from tests.support.bearingcheck import explained
+from tests.support.bearingcheck import assert_paving_sound, explained
 
 OFFSETS = (0.0, 0.0, 1000.0, -25000.0)
 CLASSES = ["A"] * 6 + ["B"] * 4 + ["", ""]
@@ -110,15 +110,7 @@ def test_truth_covered_and_inside_feasible_with_classes(seed: int, generous: boo
     assert _count(c, allowed, pose, 1e-9) >= need  # the truth is feasible, by the checker too
     assert pav.contains(pose)[0], "the true pose is outside inside ∪ boundary"
     rng = np.random.default_rng(500 + seed)
-    near = pose + rng.normal(0, [0.05, 0.05, 0.01], (60, 3))
-    feasible = [q for q in near if _count(c, allowed, q, -1e-9) >= need]
-    if feasible:
-        assert pav.contains(np.array(feasible)).all()
-    ins = pav.boxes[pav.inside]
-    for b in ins[rng.permutation(len(ins))[:40]]:
-        lo, hi = b[0::2], b[1::2]
-        for q in [*(lo + rng.random((4, 3)) * (hi - lo)), lo, hi]:
-            assert _count(c, allowed, q, 1e-9) >= need, f"infeasible pose {q} in an inside box"
+    assert_paving_sound(pav, pose, lambda q, slack: _count(c, allowed, q, slack), need, rng)
 
 
 def test_the_generous_problems_do_have_inside_boxes_to_check() -> None:

@@ -20,7 +20,7 @@ import pytest
 from localizer.bearings.constraints import BearingConstraints
 from localizer.bearings.guaranteed import SetOptions, pave_bearings
 from localizer.bearings.sethypotheses import find_set_hypotheses
-from tests.support.bearingcheck import explained
+from tests.support.bearingcheck import assert_paving_sound, explained
 
 # Far from the origin too: rounding must not break the guarantee there.
 OFFSETS = (0.0, 0.0, 1000.0, -25000.0)
@@ -96,16 +96,8 @@ def test_truth_covered_and_inside_feasible(
     assert pav.contains(pose)[0], "the true pose is outside inside ∪ boundary"
     rng = np.random.default_rng(1000 + seed)
     # Poses near the truth that the checker proves feasible (with a margin) are covered.
-    near = pose + rng.normal(0, [0.05, 0.05, 0.01], (60, 3))
-    feasible = [q for q in near if _check(c, q, slack=-1e-9) >= need]
-    if feasible:
-        assert pav.contains(np.array(feasible)).all()
-    # Every pose sampled in an inside box is feasible.
-    ins = pav.boxes[pav.inside]
-    for b in ins[rng.permutation(len(ins))[:40]]:
-        lo, hi = b[0::2], b[1::2]
-        for q in [*(lo + rng.random((4, 3)) * (hi - lo)), lo, hi]:
-            assert _check(c, q, slack=1e-9) >= need, f"infeasible pose {q} in an inside box"
+    # ... and every pose sampled in an inside box is feasible (the checker, with margins).
+    assert_paving_sound(pav, pose, lambda q, slack: _check(c, q, slack=slack), need, rng)
 
 
 @pytest.mark.parametrize("seed", range(6))

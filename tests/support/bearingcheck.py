@@ -44,3 +44,24 @@ def explained(
             out[i] = True
             break
     return out
+
+
+def assert_paving_sound(
+    pav, pose: np.ndarray, explained_count, need: int, rng: np.random.Generator, samples: int = 40
+) -> None:
+    """The guarantee on one paving, by an independent count of the bearings a pose explains.
+
+    ``explained_count(q, slack)`` counts the bearings pose ``q`` explains, with a
+    ``slack`` (rad) on the bounds. Poses near ``pose`` that explain ``need`` with a
+    margin must be in inside ∪ boundary; poses sampled in inside boxes (and their
+    corners) must explain ``need`` up to a margin.
+    """
+    near = pose + rng.normal(0, [0.05, 0.05, 0.01], (60, 3))
+    feasible = [q for q in near if explained_count(q, -1e-9) >= need]
+    if feasible:
+        assert pav.contains(np.array(feasible)).all()
+    ins = pav.boxes[pav.inside]
+    for b in ins[rng.permutation(len(ins))[:samples]]:
+        lo, hi = b[0::2], b[1::2]
+        for q in [*(lo + rng.random((4, 3)) * (hi - lo)), lo, hi]:
+            assert explained_count(q, 1e-9) >= need, f"infeasible pose {q} in an inside box"
