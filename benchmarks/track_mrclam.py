@@ -11,7 +11,9 @@ measurement and takes every one within 0.1 s of it); barcodes are mapped to
 subjects with ``Barcodes.dat``; sightings of robots (subjects 1–5) and of
 barcodes not in the table are dropped, and only the first sighting of a
 landmark in a frame is kept. A frame whose sightings were all dropped stays,
-with no bearing (the tracker predicts only). Ranges are not used.
+with no bearing (the tracker predicts only). Ranges are used as range rings
+with ``--range-error A --range-rel R`` (``|e| ≤ A + R·d``); the script prints the
+measured range error's quantiles against the Vicon distances to choose them.
 
 **The odometry is synthetic.** The robots' odometry files are not in the
 shared data, so the increment between two frames is the Vicon pose at the
@@ -41,6 +43,7 @@ import gzip
 import math
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -89,8 +92,22 @@ def load_map(data: Path) -> tuple[Map, dict[int, int]]:
     return m, barcode
 
 
-def frames(data: Path, robot: int, barcode: dict[int, int]) -> list[tuple[float, np.ndarray, np.ndarray]]:
-    """``(t, landmark rows, bearings)`` per camera frame."""
+Frame = tuple[float, np.ndarray, np.ndarray, np.ndarray]
+
+
+@dataclass(frozen=True)
+class RangeBound:
+    """``|e| ≤ absolute + relative · d`` on a measured range ``d`` (``--range-error A --range-rel R``)."""
+
+    absolute: float
+    relative: float
+
+    def of(self, ranges: np.ndarray) -> np.ndarray:
+        return self.absolute + self.relative * ranges
+
+
+def frames(data: Path, robot: int, barcode: dict[int, int]) -> list[Frame]:
+    """``(t, landmark rows, bearings, ranges)`` per camera frame."""
     meas = _table(data / f"Robot{robot}_Measurement.dat")
     meas = meas[np.argsort(meas[:, 0], kind="stable")]
     out, k = [], 0
@@ -99,13 +116,14 @@ def frames(data: Path, robot: int, barcode: dict[int, int]) -> list[tuple[float,
         j = k
         while j < len(meas) and meas[j, 0] - t0 <= FRAME_S:
             j += 1
-        rows, beta = [], []
-        for _, code, _rng, b in meas[k:j]:
+        rows, beta, dist = [], [], []
+        for _, code, d, b in meas[k:j]:
             r = barcode.get(int(code))
             if r is not None and r not in rows:
                 rows.append(r)
                 beta.append(b)
-        out.append((float(np.mean(meas[k:j, 0])), np.array(rows, dtype=int), np.array(beta)))
+                dist.append(d)
+        out.append((float(np.mean(meas[k:j, 0])), np.array(rows, dtype=int), np.array(beta), np.array(dist)))
         k = j
     return out
 
@@ -139,14 +157,50 @@ def noisy(rng: np.random.Generator, true: OdometryStep) -> OdometryStep:
             return meas
 
 
-def bound_holds(m: Map, rows: np.ndarray, beta: np.ndarray, pose: np.ndarray, n_o: int) -> bool:
-    """All but ``n_o`` bearings within ``δβ`` of their landmark seen from ``pose`` (plain atan2)."""
+def bound_holds(
+    m: Map,
+    rows: np.ndarray,
+    beta: np.ndarray,
+    dist: np.ndarray,
+    pose: np.ndarray,
+    n_o: int,
+    ranges: RangeBound | None,
+) -> bool:
+    """All but ``n_o`` sightings within their bounds at ``pose`` (plain atan2 and hypot).
+
+    A sighting holds when its bearing is within ``δβ`` of its landmark's direction
+    and, with ``ranges``, its range within the range bound of the distance.
+    """
     bad = 0
-    for r, b in zip(rows, beta, strict=True):
+    for r, b, d in zip(rows, beta, dist, strict=True):
         lx, ly = m.landmarks[r]
         e = math.remainder(b - (math.atan2(ly - pose[1], lx - pose[0]) - pose[2]), 2 * math.pi)
-        bad += abs(e) > BOUND
+        off = abs(d - math.hypot(lx - pose[0], ly - pose[1]))
+        bad += abs(e) > BOUND or (ranges is not None and off > float(ranges.of(np.array(d))))
     return bad <= n_o
+
+
+def constraints(m: Map, rows: np.ndarray, beta: np.ndarray, dist: np.ndarray, ranges: RangeBound | None):
+    """One frame's constraints: bearings, and range rings with ``ranges``."""
+    if ranges is None:
+        return BearingConstraints.build(m.landmarks, beta, BOUND, rows)
+    return BearingConstraints.build(m.landmarks, beta, BOUND, rows, ranges=dist, range_error=ranges.of(dist))
+
+
+def range_error_table(m: Map, fr: list[Frame], truth: np.ndarray) -> str:
+    """Quantiles of the measured range error against the Vicon distance, absolute and relative."""
+    err, rel = [], []
+    for (_t, rows, _beta, dist), pose in zip(fr, truth, strict=True):
+        for r, d in zip(rows, dist, strict=True):
+            true = math.hypot(m.landmarks[r][0] - pose[0], m.landmarks[r][1] - pose[1])
+            err.append(abs(d - true))
+            rel.append(abs(d - true) / max(true, 1e-9))
+    if not err:
+        return "no sightings"
+    qs = (50, 90, 95, 99)
+    a = " / ".join(f"{np.percentile(err, v):.3f}" for v in qs)
+    b = " / ".join(f"{100 * np.percentile(rel, v):.1f}" for v in qs)
+    return f"range error |d - d_Vicon| p50/p90/p95/p99: {a} m; relative {b} % ({len(err)} sightings)"
 
 
 def main() -> None:
@@ -162,7 +216,10 @@ def main() -> None:
         default=None,
         help="start from the Vicon pose ± R m, ± 10° (default: global)",
     )
+    ap.add_argument("--range-error", type=float, default=None, help="use the ranges: absolute bound (m)")
+    ap.add_argument("--range-rel", type=float, default=0.0, help="with --range-error: plus this share of d")
     args = ap.parse_args()
+    ranges = None if args.range_error is None else RangeBound(args.range_error, args.range_rel)
     if not args.data.exists():
         sys.exit(f"{args.data} not found (the shared data folder ../shared/data is absent)")
     m, barcode = load_map(args.data)
@@ -173,9 +230,12 @@ def main() -> None:
         f"{ODOMETRY.trans_abs} m + {ODOMETRY.trans_rel:.0%}, {math.degrees(ODOMETRY.theta_abs):g}° + "
         f"{ODOMETRY.theta_rel:.0%} + {math.degrees(ODOMETRY.theta_per_m):g}°/m (seed {args.seed}); "
         + ("global start" if args.init_radius is None else f"start: Vicon pose ± {args.init_radius} m, ± 10°")
+        + ("" if ranges is None else f"; ranges within {ranges.absolute} m + {100 * ranges.relative:g} %")
     )
     for robot in args.robot:
-        run_robot(m, barcode, args.data, robot, args.frames, args.seed, args.init_radius, args.outliers)
+        run_robot(
+            m, barcode, args.data, robot, args.frames, args.seed, args.init_radius, args.outliers, ranges
+        )
 
 
 def run_robot(
@@ -187,6 +247,7 @@ def run_robot(
     seed: int,
     init: float | None,
     n_o: int,
+    ranges: RangeBound | None,
 ) -> None:
     fr = frames(data, robot, barcode)[:n_frames]
     times = np.array([f[0] for f in fr])
@@ -203,14 +264,15 @@ def run_robot(
     obs = Observer(m, opts)
     rec_rows = []
     held_since_start = True
-    for k, (t, rows, beta) in enumerate(fr):
+    print(range_error_table(m, fr, truth))
+    for k, (t, rows, beta, dist) in enumerate(fr):
         pose = truth[k]
         odo = () if k == 0 else (noisy(rng, relative_pose(tuple(truth[k - 1]), tuple(pose))),)
-        c = BearingConstraints.build(m.landmarks, beta, BOUND, rows)
+        c = constraints(m, rows, beta, dist, ranges)
         seen = LandmarkSightings(c, tuple(m.landmark_ids[r] for r in rows))
         step = TrackStep(k, t, seen, odo, (float(pose[0]), float(pose[1]), float(pose[2])))
         rec = obs.update(step)
-        holds = bound_holds(m, rows, beta, pose, n_o)
+        holds = bound_holds(m, rows, beta, dist, pose, n_o, ranges)
         held_since_start &= holds
         if rec.status in ("lost", "relocalized"):
             held_since_start = holds
@@ -231,7 +293,7 @@ def run_robot(
         )
     print(f"\nrobot {robot}: {len(fr)} frames over {times[-1] - times[0]:.0f} s of the log")
     report_robot(robot, rec_rows, n_o)
-    compare_snapshots(m, fr, truth, rec_rows, n_o)
+    compare_snapshots(m, fr, truth, rec_rows, n_o, ranges)
 
 
 def _share(flags) -> str:
@@ -274,14 +336,16 @@ def report_robot(robot: int, rows: list[dict], n_o: int) -> None:
     )
 
 
-def compare_snapshots(m: Map, fr, truth: np.ndarray, rows: list[dict], n_o: int) -> None:
+def compare_snapshots(
+    m: Map, fr, truth: np.ndarray, rows: list[dict], n_o: int, ranges: RangeBound | None
+) -> None:
     """Single-snapshot sets on the frames with at least three bearings, beside the tracker's there."""
     opts = SetOptions(eps=EPS, eps_theta=math.radians(EPS_DEG), outliers=n_o, time_limit=STEP_TIME_LIMIT)
     snap, track = [], []
-    for k, (_t, lm_rows, beta) in enumerate(fr):
+    for k, (_t, lm_rows, beta, dist) in enumerate(fr):
         if len(lm_rows) < 3:
             continue
-        c = BearingConstraints.build(m.landmarks, beta, BOUND, lm_rows)
+        c = constraints(m, lm_rows, beta, dist, ranges)
         t0 = time.perf_counter()
         res = localize_bearing_set(c, ARENA, opts)
         dt = time.perf_counter() - t0
