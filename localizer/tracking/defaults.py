@@ -3,9 +3,9 @@
 A tracker carries its set from scan to scan on grid cells of four times the
 precision, so it needs a coarser precision than one global localization, and
 fewer readings: on the Radish logs, 0.2 m and 4° with at most 180 readings a
-scan track about ten times faster than 0.1 m and 2° with every reading, with
-sets about twice as large (``benchmarks/track_radish.py``; README, "localize
-track"). Fewer readings constrain less but never break the guarantee.
+scan track 8–12 times faster than 0.1 m and 2° with every reading, with somewhat
+larger sets (``benchmarks/track_radish.py``; README, "localize track"). Fewer
+readings constrain less but never break the guarantee.
 """
 
 from __future__ import annotations
