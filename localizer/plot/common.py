@@ -32,15 +32,18 @@ def new_figure(ncols: int = 1, width: float = 7.0, height: float = 6.0) -> tuple
     return fig, axes[0]
 
 
-def draw_map(ax: Any, m: Map, color: str = "black") -> None:
-    """Draw the facets of ``m`` (with a tick on the reflecting side) and its landmarks."""
+def draw_map(ax: Any, m: Map, color: str = "black", zorder: float = 2) -> None:
+    """Draw the facets of ``m`` (with a tick on the reflecting side) and its landmarks.
+
+    ``zorder``: of the facets (the landmarks two above); raise it to draw the map over sets.
+    """
     from matplotlib.collections import LineCollection
 
     if len(m.facets):
         segs = m.facets.reshape(-1, 2, 2)
-        ax.add_collection(LineCollection(segs, colors=color, linewidths=1.2, zorder=2))
+        ax.add_collection(LineCollection(segs, colors=color, linewidths=1.2, zorder=zorder))
     if len(m.landmarks):
-        ax.plot(m.landmarks[:, 0], m.landmarks[:, 1], "^", color="tab:green", ms=6, zorder=4)
+        ax.plot(m.landmarks[:, 0], m.landmarks[:, 1], "^", color="tab:green", ms=6, zorder=zorder + 2)
         for lid, p in zip(m.landmark_ids, m.landmarks, strict=True):
             ax.annotate(lid, p, textcoords="offset points", xytext=(3, 3), fontsize=7)
     xmin, xmax, ymin, ymax = m.bounds

@@ -47,6 +47,11 @@ def _rects(ax: Any, boxes: np.ndarray, color: str, alpha: float) -> None:
     ax.add_collection(coll)
 
 
+def _area(boxes: np.ndarray) -> float:
+    """Summed x–y area of boxes (an ordering key: overlaps count twice)."""
+    return float(((boxes[:, 1] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 2])).sum()) if len(boxes) else 0.0
+
+
 def track_figure(m: Map, records: list[TrackRecord], smoothing: Smoothing | None = None) -> Any:
     """The figure: map, truth (when logged), largest hypothesis per step, sets, and the count strip."""
     import matplotlib
@@ -57,17 +62,26 @@ def track_figure(m: Map, records: list[TrackRecord], smoothing: Smoothing | None
     fig, (ax, strip) = plt.subplots(
         2, 1, figsize=(8, 9), gridspec_kw={"height_ratios": [4, 1]}, constrained_layout=True
     )
-    draw_map(ax, m, color="0.35")
+    from matplotlib import patheffects
+
+    draw_map(ax, m, color="0.35", zorder=6)  # over the sets
+    # The path and the estimates go on top of the sets, with a white halo, so that large
+    # sets (a global start, landmark bearings) do not hide them.
+    halo = [patheffects.withStroke(linewidth=2.5, foreground="white")]
     truth = np.array([r.step.truth for r in records if r.step.truth is not None])
     if len(truth):
-        ax.plot(truth[:, 0], truth[:, 1], "-", color="black", lw=0.8, label="logged pose", zorder=3)
+        style = {"color": "black", "lw": 0.9, "zorder": 7, "path_effects": halo}
+        ax.plot(truth[:, 0], truth[:, 1], "-", label="logged pose", **style)
     est = np.array([r.hypotheses[0].pose if r.hypotheses else [np.nan] * 3 for r in records])
     if len(est):
-        ax.plot(est[:, 0], est[:, 1], ".", color="tab:blue", ms=2, label="largest hypothesis", zorder=4)
-    for k in chosen_steps(records):
-        r = records[k]
-        boxes = r.boxes if smoothing is None else r.boxes[smoothing.steps[k].keep]
-        _rects(ax, boxes, STATUS_COLORS.get(r.status, "gray"), 0.6)
+        ax.plot(est[:, 0], est[:, 1], ".", color="tab:blue", ms=2, label="largest hypothesis", zorder=8)
+    chosen = chosen_steps(records)
+    keep = {k: slice(None) if smoothing is None else smoothing.steps[k].keep for k in chosen}
+    sets = {k: records[k].boxes[keep[k]] for k in chosen}
+    # Largest sets first, so that the small ones stay visible on top of them.
+    for k in sorted(chosen, key=lambda k: -_area(sets[k])):
+        r, boxes = records[k], sets[k]
+        _rects(ax, boxes, STATUS_COLORS.get(r.status, "gray"), 0.35)
         if len(boxes):
             ax.annotate(
                 str(r.step.index),
