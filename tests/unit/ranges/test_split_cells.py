@@ -19,24 +19,27 @@ from tests.unit.ranges.test_kernel_batch import _batch, _copy
 pytestmark = pytest.mark.skipif(not engine.available(), reason="localizer.ranges._kernel is not built")
 
 
-@pytest.mark.parametrize("seed", range(12))
-def test_children_are_the_numpy_engines(seed: int) -> None:
-    batch, bt, table, n, n_o = _batch(seed)
-    evaluate(batch, bt, table, n, n_o, SiviaOptions(outliers=n_o, cells=True), None)
-    rng = np.random.default_rng(seed)
-    split = (batch.cells != 0) & (rng.uniform(size=len(batch.boxes)) < 0.8)
-    if not split.any():
-        pytest.skip("no box left to split")
-    scale = np.array([0.01, 0.02, 0.005]) * rng.uniform(0.5, 2.0, 3)
-    ref = split_cells(_copy_cells(batch), split, scale)
-    got = compiled.split_cells(_copy_cells(batch), split, scale)
-    np.testing.assert_array_equal(got.boxes, ref.boxes)
-    for name in ("echo", "block", "echo_listed", "block_listed"):
-        np.testing.assert_array_equal(getattr(got, name), getattr(ref, name), err_msg=name)
-    for name in ("box", "beam", "facet", "kind"):
-        np.testing.assert_array_equal(getattr(got.triples, name), getattr(ref.triples, name), err_msg=name)
-    assert got.depth == ref.depth
-    assert len(ref.boxes) > 0
+def test_children_are_the_numpy_engines() -> None:
+    tested = 0
+    for seed in range(20):
+        batch, bt, table, n, n_o = _batch(seed)
+        evaluate(batch, bt, table, n, n_o, SiviaOptions(outliers=n_o, cells=True), None)
+        rng = np.random.default_rng(seed)
+        split = (batch.cells != 0) & (rng.uniform(size=len(batch.boxes)) < 0.8)
+        if not split.any():
+            continue  # every box refuted: nothing to split in this case
+        tested += 1
+        scale = np.array([0.01, 0.02, 0.005]) * rng.uniform(0.5, 2.0, 3)
+        ref = split_cells(_copy_cells(batch), split, scale)
+        got = compiled.split_cells(_copy_cells(batch), split, scale)
+        np.testing.assert_array_equal(got.boxes, ref.boxes)
+        for name in ("echo", "block", "echo_listed", "block_listed"):
+            np.testing.assert_array_equal(getattr(got, name), getattr(ref, name), err_msg=name)
+        for name in ("box", "beam", "facet", "kind"):
+            a, b = getattr(got.triples, name), getattr(ref.triples, name)
+            np.testing.assert_array_equal(a, b, err_msg=name)
+        assert got.depth == ref.depth and len(ref.boxes) > 0
+    assert tested >= 12
 
 
 def _copy_cells(batch):
