@@ -57,6 +57,14 @@ class BearingSet:
         """Whether some measurement may be explained by more than one landmark."""
         return bool((self.constraints.candidates.sum(axis=1) > 1).any())
 
+    @property
+    def association(self) -> str:
+        """``known`` (one landmark each), ``unknown`` (any landmark each) or ``by class`` (in between)."""
+        per = self.constraints.candidates.sum(axis=1)
+        if not (per > 1).any():
+            return "known"
+        return "unknown" if (per == self.constraints.candidates.shape[1]).all() else "by class"
+
 
 @dataclass(frozen=True)
 class PointEstimate:

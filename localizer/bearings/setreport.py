@@ -110,7 +110,7 @@ def set_summary(
         {
             "command": "bearings",
             "mode": "guaranteed",
-            "association": "unknown" if result.anonymous else "known",
+            "association": result.association,
             "status": "feasible" if len(pav.boxes) else "empty",
             "hypotheses": hyps,
             "estimates": [_estimate(e) for e in estimates],

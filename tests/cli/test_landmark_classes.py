@@ -50,6 +50,7 @@ def test_guaranteed_set_over_class_rows_covers_the_truth_and_matches_each_bearin
     assert res.exit_code == 0, res.stderr
     doc = json.loads(res.stdout)
     assert doc["truth"]["in_outer_approximation"]
+    assert doc["association"] == "by class"  # some rows name a class, two name an id
     reflectors = {f"R{k}" for k in range(1, 7)}
     beacons = {f"C{k}" for k in range(1, 5)}
     best = doc["hypotheses"][0]
@@ -73,6 +74,12 @@ def _batch(tmp_path: Path) -> Path:
     p = tmp_path / "batch.csv"
     p.write_text(out.getvalue())
     return p
+
+
+def test_anonymous_mode_reports_unknown_association() -> None:
+    res = run(["bearings", HALL, HALL_BEARINGS, *SET, "--anonymous"])
+    assert res.exit_code == 0, res.stderr
+    assert json.loads(res.stdout)["association"] == "unknown"
 
 
 def test_guaranteed_sets_of_a_multi_scan_file_with_class_rows(tmp_path: Path) -> None:
