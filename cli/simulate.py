@@ -36,6 +36,9 @@ def simulate_command(
     outliers: int = options.CorruptedReadings,
     outlier_kind: str = options.OutlierKind,
     bearings: bool = typer.Option(False, "--bearings", help="Write landmark bearings instead of ranges."),
+    as_classes: bool = typer.Option(
+        False, "--as-classes", help="With --bearings: name each landmark's class where the map gives one."
+    ),
     sigma: float = options.SimulatedSigma,
     fov: float = options.FieldOfView,
     seed: int = options.Seed,
@@ -60,15 +63,17 @@ def simulate_command(
     for w in m.warnings:
         log.warning(w)
     if not bearings:
-        for name, flag in (("sigma", "--sigma"), ("fov", "--fov")):
+        for name, flag in (("sigma", "--sigma"), ("fov", "--fov"), ("as_classes", "--as-classes")):
             if given(ctx, name):
                 log.warning("%s is not used: it applies with --bearings only", flag)
     rng = np.random.default_rng(seed)
     if bearings:
+        from localizer.simulate.bearings import as_classes as class_labels
         from localizer.simulate.bearings import simulate_bearings
 
         sim = simulate_bearings(m, (x, y, theta), sigma, n_out, rng, fov=fov)
-        text = bearings_to_csv(sim.landmark_ids, sim.bearings, sim.sigma)
+        labels = class_labels(m, sim.landmark_ids) if as_classes else sim.landmark_ids
+        text = bearings_to_csv(labels, sim.bearings, sim.sigma)
         write_text_atomic(output, text)
         return
     if not len(m.facets):

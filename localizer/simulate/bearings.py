@@ -136,3 +136,18 @@ def simulate_bearings(
             noisy[k] = value
     ids = tuple(m.landmark_ids[k] for k in seen)
     return SimulatedBearings(ids, np.asarray(wrap_angle(noisy), dtype=float), float(sigma))
+
+
+def as_classes(m: Map, landmark_ids: tuple[str, ...]) -> tuple[str, ...]:
+    """What a sensor that tells only classes reports: each landmark's class, or its id where it has none.
+
+    Examples
+    --------
+    >>> m = Map("m", np.zeros((0, 4)), (), ("R1", "R2", "B1"), np.zeros((3, 2)), (), ("pole", "pole", ""))
+    >>> as_classes(m, ("R2", "B1", "R1"))
+    ('pole', 'B1', 'pole')
+    """
+    if not m.landmark_classes:
+        return landmark_ids
+    cls = dict(zip(m.landmark_ids, m.landmark_classes, strict=True))
+    return tuple(cls.get(lid) or lid for lid in landmark_ids)

@@ -143,3 +143,48 @@ def test_track_over_a_bearings_log_with_class_rows(tmp_path: Path) -> None:
     lines = [json.loads(ln) for ln in res.stdout.splitlines()]
     assert len(lines) == 12
     assert all(ln["truth"]["covered"] for ln in lines)
+
+
+def test_simulate_names_classes_and_the_set_covers_the_pose(tmp_path: Path) -> None:
+    out = tmp_path / "seen.csv"
+    pose = "9,6,-40deg"
+    res = run(
+        [
+            "simulate",
+            HALL,
+            "--pose",
+            pose,
+            "--bearings",
+            "--as-classes",
+            "--sigma",
+            "0.3deg",
+            "--seed",
+            "3",
+            "-o",
+            str(out),
+        ]
+    )
+    assert res.exit_code == 0, res.stderr
+    rows = list(csv.DictReader(io.StringIO(out.read_text())))
+    names = {r["landmark"] for r in rows}
+    assert names & {"reflector", "beacon"} and not names & {f"R{k}" for k in range(1, 7)}
+    assert names <= {"reflector", "beacon", "B1", "B2"}  # the barcodes keep their ids
+    res = run(["bearings", HALL, str(out), "--guaranteed", "--bearing-error", "2deg", "--truth", pose])
+    assert res.exit_code == 0, res.stderr
+    doc = json.loads(res.stdout)
+    assert doc["association"] == "by class" and doc["truth"]["in_outer_approximation"]
+
+
+def test_simulate_as_classes_without_bearings_is_said_unused(tmp_path: Path) -> None:
+    res = run(
+        [
+            "simulate",
+            HALL.replace("reflectors", "hall"),
+            "--pose",
+            "1,1,0",
+            "--as-classes",
+            "-o",
+            str(tmp_path / "s.csv"),
+        ]
+    )
+    assert res.exit_code == 0 and any("--as-classes is not used" in ln for ln in stderr_lines(res))
