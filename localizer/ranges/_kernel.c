@@ -530,16 +530,19 @@ static void apply_loop(loop_t f, void *data, double (*fallback)(double), const d
 
 #define CHUNK 256
 
-static void apply_loop2(loop_t f, void *data, const double *y, const double *x, double *out, npy_intp n) {
+/* out[q] = f(y[q], x[q]) by numpy's loop, or `fallback`. */
+static void apply_binary(loop_t f, void *data, double (*fallback)(double, double), const double *y,
+                         const double *x, double *out, npy_intp n) {
     if (n == 0) return;
     if (f) {
         char *argv[3] = {(char *)y, (char *)x, (char *)out};
         npy_intp steps[3] = {sizeof(double), sizeof(double), sizeof(double)};
         f(argv, &n, steps, data);
     } else {
-        for (npy_intp q = 0; q < n; q++) out[q] = atan2(y[q], x[q]);
+        for (npy_intp q = 0; q < n; q++) out[q] = fallback(y[q], x[q]);
     }
 }
+
 
 /* One witness of one triple between the bearing's arctan2 and the offset's arctan. */
 typedef struct {
@@ -575,7 +578,7 @@ static void prove_rounds(const job_t *J, npy_intp c0, npy_intp c1, pending_t *P,
             x[na] = px - mid(tx);
             na++;
         }
-        apply_loop2(L_ATAN2, D_ATAN2, y, x, phi, na);
+        apply_binary(L_ATAN2, D_ATAN2, atan2, y, x, phi, na);
         npy_intp nb = 0;
         for (npy_intp a = 0; a < na; a++) {
             witness_t *w = &Wt[a];
@@ -642,6 +645,11 @@ static void eval_range(const job_t *J, npy_intp t0, npy_intp t1) {
     }
 }
 
+/* Index along dimension d (x, y, θ) of cell c of a box's G x G x G grid (cellgrid.CELL_INDEX). */
+static inline int cell_index(int c, int d) {
+    return d == 0 ? c % GRID : d == 1 ? (c / GRID) % GRID : c / (GRID * GRID);
+}
+
 /* cellgrid.triple_cells for one triple. */
 static inline uint64_t triple_cells(const double *box, const double *enc) {
     uint64_t mask = ~(uint64_t)0;
@@ -666,6 +674,11 @@ static inline double seg_dist(double px, double py, const double *f) {
     double ll = dx * dx + dy * dy;
     double t = clip(((px - ax) * dx + (py - ay) * dy) / (ll > 0 ? ll : 1.0), 0.0, 1.0);
     return hypot(px - (ax + t * dx), py - (ay + t * dy));
+}
+
+/* Whether facet f may meet the disc (px, py, r): distfield's float test with its slack. */
+static inline int in_disc(double px, double py, double r, const double *f) {
+    return seg_dist(px, py, f) <= r * (1 + 1e-12) + 1e-9;
 }
 
 static int cmp_i64(const void *a, const void *b) {
@@ -885,7 +898,7 @@ static PyObject *py_disc_keep(PyObject *self, PyObject *args, PyObject *kw) {
 #pragma omp parallel for schedule(static, 1024) if (n > 16384)
     for (npy_intp t = 0; t < n; t++) {
         int64_t q = pp[t];
-        pk[t] = q >= 0 && seg_dist(px[q], py[q], pf + 4 * pj[t]) <= pr[q] * (1 + 1e-12) + 1e-9;
+        pk[t] = q >= 0 && in_disc(px[q], py[q], pr[q], pf + 4 * pj[t]);
     }
     Py_END_ALLOW_THREADS;
     result = (PyObject *)keep;
@@ -899,6 +912,46 @@ done:
     Py_XDECREF(j);
     Py_XDECREF(keep);
     return result;
+}
+
+typedef struct {
+    double x0, y0, cell;
+    int64_t nx, ny;
+    const int64_t *start, *items;
+    const double *facets;
+} facet_grid_t;
+
+/* FacetGrid.near for one query: its facets within radius r, sorted, once each, appended to *out. */
+static int near_one(const facet_grid_t *G, double px, double py, double r, int64_t **cand, npy_intp *ccap,
+                    npy_intp *nc_out) {
+    npy_intp nc = 0;
+    double fx = floor((px - G->x0) / G->cell), fy = floor((py - G->y0) / G->cell);
+    if (isfinite(fx) && isfinite(fy)) {
+        int64_t ix = (int64_t)fx, iy = (int64_t)fy;
+        for (int dx = -1; dx <= 1; dx++)
+            for (int dy = -1; dy <= 1; dy++) {
+                int64_t jx = ix + dx, jy = iy + dy;
+                if (jx < 0 || jx >= G->nx || jy < 0 || jy >= G->ny) continue;
+                int64_t cid = jy * G->nx + jx;
+                for (int64_t e = G->start[cid]; e < G->start[cid + 1]; e++) {
+                    int64_t fid = G->items[e];
+                    if (!in_disc(px, py, r, G->facets + 4 * fid)) continue;
+                    if (nc == *ccap) {
+                        int64_t *grown = (int64_t *)realloc(*cand, 2 * (size_t)*ccap * sizeof(int64_t));
+                        if (!grown) return 0;
+                        *cand = grown;
+                        *ccap *= 2;
+                    }
+                    (*cand)[nc++] = fid;
+                }
+            }
+    }
+    qsort(*cand, (size_t)nc, sizeof(int64_t), cmp_i64);
+    npy_intp u = 0;
+    for (npy_intp c = 0; c < nc; c++)
+        if (!c || (*cand)[c] != (*cand)[c - 1]) (*cand)[u++] = (*cand)[c];
+    *nc_out = u;
+    return 1;
 }
 
 /* distfield.FacetGrid.near: (query, facet) pairs within radius, sorted by query then facet. */
@@ -936,34 +989,14 @@ static PyObject *py_grid_near(PyObject *self, PyObject *args) {
         PyErr_NoMemory();
         goto done;
     }
+    facet_grid_t G = {x0, y0, cell, nx, ny, ps, pi, pf};
     for (npy_intp q = 0; q < k; q++) {
-        double fx = floor((px[q] - x0) / cell), fy = floor((py[q] - y0) / cell);
-        if (!isfinite(fx) || !isfinite(fy)) continue;
-        int64_t ix = (int64_t)fx, iy = (int64_t)fy;
         npy_intp nc = 0;
-        for (int dx = -1; dx <= 1; dx++)
-            for (int dy = -1; dy <= 1; dy++) {
-                int64_t jx = ix + dx, jy = iy + dy;
-                if (jx < 0 || jx >= nx || jy < 0 || jy >= ny) continue;
-                int64_t cid = jy * nx + jx;
-                for (int64_t e = ps[cid]; e < ps[cid + 1]; e++) {
-                    int64_t fid = pi[e];
-                    if (!(seg_dist(px[q], py[q], pf + 4 * fid) <= pr[q] * (1 + 1e-12) + 1e-9)) continue;
-                    if (nc == ccap) {
-                        int64_t *grown = (int64_t *)realloc(cand, 2 * ccap * sizeof(int64_t));
-                        if (!grown) {
-                            PyErr_NoMemory();
-                            goto done;
-                        }
-                        cand = grown;
-                        ccap *= 2;
-                    }
-                    cand[nc++] = fid;
-                }
-            }
-        qsort(cand, (size_t)nc, sizeof(int64_t), cmp_i64);
+        if (!near_one(&G, px[q], py[q], pr[q], &cand, &ccap, &nc)) {
+            PyErr_NoMemory();
+            goto done;
+        }
         for (npy_intp c = 0; c < nc; c++) {
-            if (c && cand[c] == cand[c - 1]) continue;
             if (used == cap) {
                 int64_t *grown = (int64_t *)realloc(buf, 4 * cap * sizeof(int64_t));
                 if (!grown) {
@@ -1308,59 +1341,6 @@ static int as_inout(PyObject *o, int type, npy_intp rows, npy_intp cols, const c
 
 /* ---- disc pruning (evaluate.disc_prune, sector.pair_discs, distfield.lower_bound) ---- */
 
-/* out[q] = f(y[q], x[q]) by numpy's loop, or `fallback`. */
-static void apply_binary(loop_t f, void *data, double (*fallback)(double, double), const double *y,
-                         const double *x, double *out, npy_intp n) {
-    if (n == 0) return;
-    if (f) {
-        char *argv[3] = {(char *)y, (char *)x, (char *)out};
-        npy_intp steps[3] = {sizeof(double), sizeof(double), sizeof(double)};
-        f(argv, &n, steps, data);
-    } else {
-        for (npy_intp q = 0; q < n; q++) out[q] = fallback(y[q], x[q]);
-    }
-}
-
-typedef struct {
-    double x0, y0, cell;
-    int64_t nx, ny;
-    const int64_t *start, *items;
-    const double *facets;
-} facet_grid_t;
-
-/* FacetGrid.near for one query: its facets within radius r, sorted, once each, appended to *out. */
-static int near_one(const facet_grid_t *G, double px, double py, double r, int64_t **cand, npy_intp *ccap,
-                    npy_intp *nc_out) {
-    npy_intp nc = 0;
-    double fx = floor((px - G->x0) / G->cell), fy = floor((py - G->y0) / G->cell);
-    if (isfinite(fx) && isfinite(fy)) {
-        int64_t ix = (int64_t)fx, iy = (int64_t)fy;
-        for (int dx = -1; dx <= 1; dx++)
-            for (int dy = -1; dy <= 1; dy++) {
-                int64_t jx = ix + dx, jy = iy + dy;
-                if (jx < 0 || jx >= G->nx || jy < 0 || jy >= G->ny) continue;
-                int64_t cid = jy * G->nx + jx;
-                for (int64_t e = G->start[cid]; e < G->start[cid + 1]; e++) {
-                    int64_t fid = G->items[e];
-                    if (!(seg_dist(px, py, G->facets + 4 * fid) <= r * (1 + 1e-12) + 1e-9)) continue;
-                    if (nc == *ccap) {
-                        int64_t *grown = (int64_t *)realloc(*cand, 2 * (size_t)*ccap * sizeof(int64_t));
-                        if (!grown) return 0;
-                        *cand = grown;
-                        *ccap *= 2;
-                    }
-                    (*cand)[nc++] = fid;
-                }
-            }
-    }
-    qsort(*cand, (size_t)nc, sizeof(int64_t), cmp_i64);
-    npy_intp u = 0;
-    for (npy_intp c = 0; c < nc; c++)
-        if (!c || (*cand)[c] != (*cand)[c - 1]) (*cand)[u++] = (*cand)[c];
-    *nc_out = u;
-    return 1;
-}
-
 /* A growable list of triples. */
 typedef struct {
     int64_t *b, *i, *j;
@@ -1589,7 +1569,7 @@ static PyObject *py_disc_prune(PyObject *self, PyObject *args, PyObject *kw) {
         const int8_t *dec = (const int8_t *)PyArray_DATA(kind ? block : echo);
         if (dec[p] != D_OPEN) continue;
         double *kx = cx + kind * pairs, *ky = cy + kind * pairs, *kr = R + kind * pairs;
-        if (!(seg_dist(kx[q], ky[q], G.facets + 4 * ij[t]) <= kr[q] * (1 + 1e-12) + 1e-9)) continue;
+        if (!in_disc(kx[q], ky[q], kr[q], G.facets + 4 * ij[t])) continue;
         if (!tlist_push(&out, ib[t], ii[t], ij[t], ik[t])) failed = 1;
     }
     for (npy_intp t = 0; t < fresh.n && !failed; t++)
@@ -1662,7 +1642,7 @@ static void hull_of_cells(const double *frame, uint64_t cells, double *out) {
         int k0 = GRID, k1 = -1;
         for (int c = 0; c < GRID * GRID * GRID; c++) {
             if (!((cells >> c) & 1)) continue;
-            int idx = d == 0 ? c % GRID : d == 1 ? (c / GRID) % GRID : c / (GRID * GRID);
+            int idx = cell_index(c, d);
             if (idx < k0) k0 = idx;
             if (idx > k1) k1 = idx;
         }
@@ -2187,7 +2167,7 @@ PyMODINIT_FUNC PyInit__kernel(void) {
             for (int b = 0; b < GRID; b++) {
                 uint64_t m = 0;
                 for (int c = 0; c < GRID * GRID * GRID; c++) {
-                    int idx = d == 0 ? c % GRID : d == 1 ? (c / GRID) % GRID : c / (GRID * GRID);
+                    int idx = cell_index(c, d);
                     if (b >= a && idx >= a && idx <= b) m |= (uint64_t)1 << c;
                 }
                 RANGE_MASKS[d][a][b] = m;
