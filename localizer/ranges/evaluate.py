@@ -9,7 +9,6 @@ can hold, and the cell grid drops the cells short of ``n − n_o`` beams.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
@@ -51,13 +50,6 @@ def _make_field(f: np.ndarray, enum_radius: float) -> tuple[DistanceField, Facet
     return DistanceField.build(grid, step), grid
 
 
-def near_facets(
-    grid: FacetGrid, cx: np.ndarray, cy: np.ndarray, r: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """``(disc, facet)`` pairs of the facets of ``grid`` that may lie in the discs (``FacetGrid.near``)."""
-    return grid.near(cx, cy, r)
-
-
 def facets_within(
     cx: np.ndarray, cy: np.ndarray, r: np.ndarray, facets: np.ndarray, disc: np.ndarray, facet: np.ndarray
 ) -> np.ndarray:
@@ -73,8 +65,6 @@ def disc_prune(
     batch: Batch,
     bt: Beams,
     field: tuple[DistanceField, FacetGrid],
-    near: Callable[..., tuple[np.ndarray, np.ndarray]] = near_facets,
-    within: Callable[..., np.ndarray] = facets_within,
 ) -> None:
     """Decide pairs, list candidates and drop triples by the disc holding each beam's sector over its box.
 
@@ -82,7 +72,6 @@ def disc_prune(
     disc: the beam is free. A facet farther from the disc's centre than its
     radius is no candidate; an unlisted pair whose disc is small enough gets
     the facets in its disc as candidates. Float tests with a generous slack.
-    ``near`` and ``within`` are those two look-ups (the compiled engine passes its own).
     """
     dist_field, grid = field
     facets = grid.facets
@@ -105,7 +94,7 @@ def disc_prune(
         if listed is not None:
             todo = np.flatnonzero(~clear & ~listed[pb, pi] & (r <= grid.cell))
             if len(todo):
-                q, f = near(grid, cx[todo], cy[todo], r[todo])
+                q, f = grid.near(cx[todo], cy[todo], r[todo])
                 listed[pb[todo], pi[todo]] = True
                 new_b.append(pb[todo][q])
                 new_i.append(pi[todo][q])
@@ -115,7 +104,7 @@ def disc_prune(
     keep = np.zeros(len(b), dtype=bool)
     for kind, (where, cx, cy, r) in discs.items():
         sel = np.flatnonzero(k == kind)
-        keep[sel] = within(cx, cy, r, facets, where[b[sel], i[sel]], j[sel])
+        keep[sel] = facets_within(cx, cy, r, facets, where[b[sel], i[sel]], j[sel])
     decided = np.where(k == ECHO, echo[b, i] != OPEN, block[b, i] != OPEN)
     keep &= ~decided
     batch.triples = Triples(
