@@ -32,7 +32,6 @@ Run:  python benchmarks/particle_filter.py [--steps 100] [--seeds 5] [--particle
 from __future__ import annotations
 
 import argparse
-import csv
 import math
 import statistics
 import sys
@@ -44,6 +43,7 @@ import numpy as np
 import yaml
 from carmen_odometry import read_odometry_steps
 from pf_filter import AMCL_ALPHAS, FilterSettings, LikelihoodField, ParticleFilter, summarise
+from radish_global import start_record
 
 from localizer.core.angles import wrap_angle
 from localizer.io.carmen import read_carmen_log
@@ -120,15 +120,6 @@ def load_environment(env: str) -> Environment:
     )
 
 
-def start_record(env: Environment, spec: str) -> int:
-    """Record index of ``K`` or of test scan ``sK``."""
-    if spec.startswith("s"):
-        with open(DATA / f"{env.name}_50scans_index.csv", newline="") as fh:
-            line = {int(r["scan_id"]): int(r["log_line"]) for r in csv.DictReader(fh)}[int(spec[1:])]
-        return env.lines.index(line)
-    return int(spec)
-
-
 @dataclass(frozen=True)
 class RunResult:
     env: str
@@ -156,7 +147,7 @@ def run(
     max_steps: int | None,
     cloud_share: float | None,
 ) -> RunResult:
-    s0 = start_record(env, spec)
+    s0 = start_record(env.name, env.lines, spec)
     last = len(env.poses) - 1 if max_steps is None else min(len(env.poses) - 1, s0 + max_steps)
     rng = np.random.default_rng(seed)
     pf = ParticleFilter.uniform(env.free_xy, env.cell, settings, rng)

@@ -65,6 +65,19 @@ def load_scans(env: str) -> list[tuple[int, np.ndarray, np.ndarray, np.ndarray]]
     return out
 
 
+
+def start_record(env: str, lines: list[int], spec: str) -> int:
+    """Laser record index of ``K``, or of test scan ``sK`` of ``<env>_50scans_index.csv``.
+
+    ``lines``: the log line of each laser record (the index file names scans by line).
+    """
+    if not spec.startswith("s"):
+        return int(spec)
+    with open(DATA / f"{env}_50scans_index.csv", newline="") as fh:
+        line = {int(r["scan_id"]): int(r["log_line"]) for r in csv.DictReader(fh)}[int(spec[1:])]
+    return lines.index(line)
+
+
 def laser_scan(
     ang: np.ndarray, rng: np.ndarray, half_width: float, err_abs: float, err_rel: float, env: str
 ) -> Scan:

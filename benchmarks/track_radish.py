@@ -32,7 +32,6 @@ Run:  python benchmarks/track_radish.py --env aces --scans 0:60 [--init-from-log
 from __future__ import annotations
 
 import argparse
-import csv
 import itertools
 import math
 import sys
@@ -42,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 from localize_cli.values import parse_heading_error, parse_range_error, parse_scan_selection
+from radish_global import start_record
 
 from localizer.core.bounds import OutlierAllowance, RangeErrorModel
 from localizer.core.scan import BeamDefaults
@@ -78,15 +78,6 @@ def odometry_table(steps: list[TrackStep], err: OdometryErrorModel) -> np.ndarra
     return np.array(rows, dtype=float)
 
 
-def start_record(env: str, text: str, spec: str) -> int:
-    """Laser record index of ``K`` or of test scan ``sK`` (as ``particle_filter.start_record``)."""
-    if not spec.startswith("s"):
-        return int(spec)
-    with open(DATA / f"{env}_50scans_index.csv", newline="") as fh:
-        line = {int(r["scan_id"]): int(r["log_line"]) for r in csv.DictReader(fh)}[int(spec[1:])]
-    return [r.line for r in read_carmen_log(text, env).records].index(line)
-
-
 def _q(a: np.ndarray, q: float) -> float:
     return float(np.quantile(a, q)) if len(a) else float("nan")
 
@@ -107,7 +98,7 @@ def run(env: str, a: argparse.Namespace, err: OdometryErrorModel) -> None:
     )
     start, stop, step = a.scans
     if a.start is not None:
-        start = start_record(env, text, a.start)
+        start = start_record(env, [r.line for r in read_carmen_log(text, env).records], a.start)
         stop = None if a.steps is None else start + a.steps
         print(f"start: {a.start} = laser record {start}")
     sel = ScanSelection(start, stop, step)
