@@ -43,7 +43,6 @@ import gzip
 import math
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -54,7 +53,7 @@ from bearing_sets import ARENA, BOUND, EPS, EPS_DEG, heading_width, q, xy_area
 from localizer.bearings.constraints import BearingConstraints
 from localizer.bearings.guaranteed import SetOptions
 from localizer.bearings.setpipeline import localize_bearing_set
-from localizer.core.bounds import Domain, OutlierAllowance
+from localizer.core.bounds import Domain, OutlierAllowance, RangeErrorModel
 from localizer.core.map import Map
 from localizer.ranges.options import SiviaOptions
 from localizer.tracking.observer import TRACKING, InitialRegion, Observer, TrackOptions, as_paving
@@ -93,17 +92,6 @@ def load_map(data: Path) -> tuple[Map, dict[int, int]]:
 
 
 Frame = tuple[float, np.ndarray, np.ndarray, np.ndarray]
-
-
-@dataclass(frozen=True)
-class RangeBound:
-    """``|e| ≤ absolute + relative · d`` on a measured range ``d`` (``--range-error A --range-rel R``)."""
-
-    absolute: float
-    relative: float
-
-    def of(self, ranges: np.ndarray) -> np.ndarray:
-        return self.absolute + self.relative * ranges
 
 
 def frames(data: Path, robot: int, barcode: dict[int, int]) -> list[Frame]:
@@ -164,7 +152,7 @@ def bound_holds(
     dist: np.ndarray,
     pose: np.ndarray,
     n_o: int,
-    ranges: RangeBound | None,
+    ranges: RangeErrorModel | None,
 ) -> bool:
     """All but ``n_o`` sightings within their bounds at ``pose`` (plain atan2 and hypot).
 
@@ -176,15 +164,16 @@ def bound_holds(
         lx, ly = m.landmarks[r]
         e = math.remainder(b - (math.atan2(ly - pose[1], lx - pose[0]) - pose[2]), 2 * math.pi)
         off = abs(d - math.hypot(lx - pose[0], ly - pose[1]))
-        bad += abs(e) > BOUND or (ranges is not None and off > float(ranges.of(np.array(d))))
+        bad += abs(e) > BOUND or (ranges is not None and off > ranges.bound(float(d)))
     return bad <= n_o
 
 
-def constraints(m: Map, rows: np.ndarray, beta: np.ndarray, dist: np.ndarray, ranges: RangeBound | None):
+def constraints(m: Map, rows: np.ndarray, beta: np.ndarray, dist: np.ndarray, ranges: RangeErrorModel | None):
     """One frame's constraints: bearings, and range rings with ``ranges``."""
     if ranges is None:
         return BearingConstraints.build(m.landmarks, beta, BOUND, rows)
-    return BearingConstraints.build(m.landmarks, beta, BOUND, rows, ranges=dist, range_error=ranges.of(dist))
+    err = ranges.bound(dist)
+    return BearingConstraints.build(m.landmarks, beta, BOUND, rows, ranges=dist, range_error=err)
 
 
 def range_error_table(m: Map, fr: list[Frame], truth: np.ndarray) -> str:
@@ -219,7 +208,7 @@ def main() -> None:
     ap.add_argument("--range-error", type=float, default=None, help="use the ranges: absolute bound (m)")
     ap.add_argument("--range-rel", type=float, default=0.0, help="with --range-error: plus this share of d")
     args = ap.parse_args()
-    ranges = None if args.range_error is None else RangeBound(args.range_error, args.range_rel)
+    ranges = None if args.range_error is None else RangeErrorModel(args.range_error, args.range_rel)
     if not args.data.exists():
         sys.exit(f"{args.data} not found (the shared data folder ../shared/data is absent)")
     m, barcode = load_map(args.data)
@@ -247,7 +236,7 @@ def run_robot(
     seed: int,
     init: float | None,
     n_o: int,
-    ranges: RangeBound | None,
+    ranges: RangeErrorModel | None,
 ) -> None:
     fr = frames(data, robot, barcode)[:n_frames]
     times = np.array([f[0] for f in fr])
@@ -337,7 +326,7 @@ def report_robot(robot: int, rows: list[dict], n_o: int) -> None:
 
 
 def compare_snapshots(
-    m: Map, fr, truth: np.ndarray, rows: list[dict], n_o: int, ranges: RangeBound | None
+    m: Map, fr, truth: np.ndarray, rows: list[dict], n_o: int, ranges: RangeErrorModel | None
 ) -> None:
     """Single-snapshot sets on the frames with at least three bearings, beside the tracker's there."""
     opts = SetOptions(eps=EPS, eps_theta=math.radians(EPS_DEG), outliers=n_o, time_limit=STEP_TIME_LIMIT)
