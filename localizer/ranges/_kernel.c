@@ -1685,14 +1685,14 @@ done:
 /* batch.split_cells without the reset: per box to split (rows), the halves along its widest
  * dimension (relative to scale; the first on ties) that keep cells, each the hull of its cells;
  * each triple goes to the children of its box whose cells it reaches, octant by octant.
- * Returns (children (C, 6), src (C,) parent rows, child cells (C,), triple index (T',), child (T',)). */
+ * Returns (children (C, 6), src (C,) parent rows, triple index (T',), child (T',)). */
 static PyObject *py_split_cells(PyObject *self, PyObject *args) {
     PyObject *o_boxes, *o_cells, *o_rows, *o_tb, *o_tm;
     double s0, s1, s2;
     if (!PyArg_ParseTuple(args, "OOO(ddd)OO", &o_boxes, &o_cells, &o_rows, &s0, &s1, &s2, &o_tb, &o_tm))
         return NULL;
     PyArrayObject *boxes = NULL, *cells = NULL, *rows = NULL, *tb = NULL, *tm = NULL;
-    PyArrayObject *rch = NULL, *rsrc = NULL, *rcells = NULL, *rt = NULL, *rc = NULL;
+    PyArrayObject *rch = NULL, *rsrc = NULL, *rt = NULL, *rc = NULL;
     PyObject *result = NULL;
     int64_t *child_of = NULL, *pos = NULL;
     if (!(boxes = as_array(o_boxes, NPY_DOUBLE, 2, 6, "boxes")) ||
@@ -1749,8 +1749,7 @@ static PyObject *py_split_cells(PyObject *self, PyObject *args) {
     dims[0] = C;
     dims[1] = 6;
     if (!(rch = (PyArrayObject *)PyArray_SimpleNew(2, dims, NPY_DOUBLE)) ||
-        !(rsrc = (PyArrayObject *)PyArray_SimpleNew(1, &C, NPY_INT64)) ||
-        !(rcells = (PyArrayObject *)PyArray_SimpleNew(1, &C, NPY_UINT64))) {
+        !(rsrc = (PyArrayObject *)PyArray_SimpleNew(1, &C, NPY_INT64))) {
         free(cm);
         free(dim_of);
         goto done;
@@ -1758,7 +1757,6 @@ static PyObject *py_split_cells(PyObject *self, PyObject *args) {
     double *pch = (double *)PyArray_DATA(rch);
     for (npy_intp c = 0; c < C; c++) hull_of_cells(pb + 6 * pos[c], cm[c], pch + 6 * c);
     memcpy(PyArray_DATA(rsrc), pos, sizeof(int64_t) * (size_t)C);
-    memcpy(PyArray_DATA(rcells), cm, sizeof(uint64_t) * (size_t)C);
     /* Triples: all lower halves (octant 0) in triple order, then every upper half, by octant 1, 2, 4. */
     npy_intp K = 0;
     int64_t *ot = (int64_t *)malloc(sizeof(int64_t) * (size_t)(2 * T + 1));
@@ -1800,7 +1798,7 @@ static PyObject *py_split_cells(PyObject *self, PyObject *args) {
     memcpy(PyArray_DATA(rc), oc, sizeof(int64_t) * (size_t)K);
     free(ot);
     free(oc);
-    result = Py_BuildValue("OOOOO", rch, rsrc, rcells, rt, rc);
+    result = Py_BuildValue("OOOO", rch, rsrc, rt, rc);
 done:
     free(child_of);
     free(pos);
@@ -1811,7 +1809,6 @@ done:
     Py_XDECREF(tm);
     Py_XDECREF(rch);
     Py_XDECREF(rsrc);
-    Py_XDECREF(rcells);
     Py_XDECREF(rt);
     Py_XDECREF(rc);
     return result;
@@ -2111,7 +2108,7 @@ static PyMethodDef methods[] = {
      "q_relaxed(boxes, full, b, i, enc, q) -> emptied (N,): boxes shrunk in place to where q beams reach."},
     {"cells_hull", py_cells_hull, METH_VARARGS, "cells_hull(frames, cells) -> (K, 6) hulls."},
     {"split_cells", py_split_cells, METH_VARARGS,
-     "split_cells(boxes, cells, rows, scale, b, tm) -> (children, src, cells, triple, child)."},
+     "split_cells(boxes, cells, rows, scale, b, tm) -> (children, src, triple, child)."},
     {"disc_prune", (PyCFunction)(void (*)(void))py_disc_prune, METH_VARARGS | METH_KEYWORDS,
      "disc_prune(boxes, echo, block, echo_listed, block_listed, b, i, j, k, beams, field..., grid...) -> (b, i, j, k)."},
     {"evaluate_batch", (PyCFunction)(void (*)(void))py_evaluate_batch, METH_VARARGS | METH_KEYWORDS,

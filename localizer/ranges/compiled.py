@@ -197,7 +197,7 @@ def split_cells(
 ) -> Batch:
     """:func:`~localizer.ranges.batch.split_cells` in one kernel call: the same children and triples."""
     t = batch.triples
-    children, src, _, ti, tc = KERNEL.split_cells(
+    children, src, ti, tc = KERNEL.split_cells(
         batch.boxes,
         np.asarray(batch.cells, dtype=np.uint64),
         np.flatnonzero(split),
