@@ -1083,6 +1083,7 @@ done:
 static void surviving_core(npy_intp nbox, npy_intp nn, const int64_t *ib, const int64_t *ii, const uint64_t *pm,
                            npy_intp n, const uint8_t *pfull, long long q, uint64_t *pair, uint64_t *po) {
     for (npy_intp t = 0; t < n; t++) pair[ib[t] * nn + ii[t]] |= pm[t];
+#pragma omp parallel for schedule(dynamic, 4) if (nbox * nn > 4096)
     for (npy_intp x = 0; x < nbox; x++) {
         int counts[64] = {0};
         for (npy_intp y = 0; y < nn; y++) {
@@ -1168,11 +1169,30 @@ static double select_kth(double *a, npy_intp n, npy_intp k) {
     return a[k];
 }
 
+/* One box of evaluate.q_relaxed_contract: shrunk in place to where q beams' hulls reach; -> 1 if emptied.
+ * hx: the box's (nn, 6) hulls; work: (nn) scratch. */
+static int q_relaxed_box(double *box, npy_intp nn, const uint8_t *fx, const double *hx, long long q, double *work) {
+    for (int d = 0; d < 3; d++) {
+        for (npy_intp y = 0; y < nn; y++) work[y] = fx[y] ? box[2 * d] : hx[6 * y + 2 * d];
+        double q_lo = select_kth(work, nn, (npy_intp)q - 1);
+        /* the q-th largest of the upper bounds: the (n - q)-th smallest */
+        for (npy_intp y = 0; y < nn; y++) work[y] = fx[y] ? box[2 * d + 1] : hx[6 * y + 2 * d + 1];
+        double q_hi = select_kth(work, nn, nn - (npy_intp)q);
+        double new_lo = npmax(box[2 * d], q_lo), new_hi = npmin(box[2 * d + 1], q_hi);
+        if (new_lo > new_hi) return 1;
+        box[2 * d] = new_lo;
+        box[2 * d + 1] = new_hi;
+    }
+    return 0;
+}
+
 /* evaluate.q_relaxed_contract on raw arrays: boxes shrunk in place, po[x] = 1 where emptied;
- * hull: (6 nb nn) and work: (nn) scratch. */
-static void q_relaxed_core(double *pbox, npy_intp nb, npy_intp nn, const uint8_t *pfull, const int64_t *ib,
-                           const int64_t *ii, const double *pe, npy_intp n, long long q, uint8_t *po, double *hull,
-                           double *work) {
+ * hull: (6 nb nn) scratch. Boxes are independent, so they run over threads. -> 0 when out of memory. */
+static int q_relaxed_core(double *pbox, npy_intp nb, npy_intp nn, const uint8_t *pfull, const int64_t *ib,
+                          const int64_t *ii, const double *pe, npy_intp n, long long q, uint8_t *po, double *hull) {
+    int failed = 0;
+    int wide = nb * nn > 4096;
+#pragma omp parallel for schedule(static, 4096) if (wide)
     for (npy_intp t = 0; t < nb * nn; t++)
         for (int d = 0; d < 3; d++) {
             hull[6 * t + 2 * d] = INFINITY;
@@ -1185,27 +1205,19 @@ static void q_relaxed_core(double *pbox, npy_intp nb, npy_intp nn, const uint8_t
             h[2 * d + 1] = npmax(h[2 * d + 1], pe[6 * t + 2 * d + 1]);
         }
     }
-    for (npy_intp x = 0; x < nb; x++) {
-        double *box = pbox + 6 * x;
-        const uint8_t *fx = pfull + x * nn;
-        const double *hx = hull + 6 * x * nn;
-        int emptied = 0;
-        for (int d = 0; d < 3 && !emptied; d++) {
-            for (npy_intp y = 0; y < nn; y++) work[y] = fx[y] ? box[2 * d] : hx[6 * y + 2 * d];
-            double q_lo = select_kth(work, nn, (npy_intp)q - 1);
-            /* the q-th largest of the upper bounds: the (n - q)-th smallest */
-            for (npy_intp y = 0; y < nn; y++) work[y] = fx[y] ? box[2 * d + 1] : hx[6 * y + 2 * d + 1];
-            double q_hi = select_kth(work, nn, nn - (npy_intp)q);
-            double new_lo = npmax(box[2 * d], q_lo), new_hi = npmin(box[2 * d + 1], q_hi);
-            if (new_lo > new_hi) {
-                emptied = 1;
-                break;
-            }
-            box[2 * d] = new_lo;
-            box[2 * d + 1] = new_hi;
+#pragma omp parallel if (wide)
+    {
+        double *work = (double *)malloc(sizeof(double) * (size_t)(nn + 1));
+        if (!work) {
+#pragma omp atomic write
+            failed = 1;
         }
-        po[x] = (uint8_t)emptied;
+#pragma omp for schedule(dynamic, 4)
+        for (npy_intp x = 0; x < nb; x++)
+            if (work) po[x] = (uint8_t)q_relaxed_box(pbox + 6 * x, nn, pfull + x * nn, hull + 6 * x * nn, q, work);
+        free(work);
     }
+    return !failed;
 }
 
 /* evaluate.q_relaxed_contract: shrink each box (in place) to where q beams' hulls reach; -> emptied (N,). */
@@ -1215,7 +1227,8 @@ static PyObject *py_q_relaxed(PyObject *self, PyObject *args) {
     if (!PyArg_ParseTuple(args, "OOOOOL", &o_boxes, &o_full, &o_b, &o_i, &o_enc, &q)) return NULL;
     PyArrayObject *boxes = NULL, *full = NULL, *b = NULL, *i = NULL, *enc = NULL, *out = NULL;
     PyObject *result = NULL;
-    double *hull = NULL, *work = NULL;
+    double *hull = NULL;
+    int ok = 1;
     boxes = (PyArrayObject *)PyArray_FROMANY(o_boxes, NPY_DOUBLE, 2, 2, NPY_ARRAY_INOUT_ARRAY2);
     if (!boxes) goto done;
     if (PyArray_DIM(boxes, 1) != 6) {
@@ -1239,8 +1252,7 @@ static PyObject *py_q_relaxed(PyObject *self, PyObject *args) {
     }
     if (!(out = (PyArrayObject *)PyArray_ZEROS(1, &nb, NPY_BOOL, 0))) goto done;
     hull = (double *)malloc(sizeof(double) * (size_t)(6 * nb * nn + 1));
-    work = (double *)malloc(sizeof(double) * (size_t)(nn + 1));
-    if (!hull || !work) {
+    if (!hull) {
         PyErr_NoMemory();
         goto done;
     }
@@ -1250,13 +1262,16 @@ static PyObject *py_q_relaxed(PyObject *self, PyObject *args) {
     const double *pe = (const double *)PyArray_DATA(enc);
     uint8_t *po = (uint8_t *)PyArray_DATA(out);
     Py_BEGIN_ALLOW_THREADS;
-    q_relaxed_core(pbox, nb, nn, pfull, ib, ii, pe, n, q, po, hull, work);
+    ok = q_relaxed_core(pbox, nb, nn, pfull, ib, ii, pe, n, q, po, hull);
     Py_END_ALLOW_THREADS;
+    if (!ok) {
+        PyErr_NoMemory();
+        goto done;
+    }
     result = (PyObject *)out;
     Py_INCREF(result);
 done:
     free(hull);
-    free(work);
     if (boxes) PyArray_ResolveWritebackIfCopy(boxes);
     Py_XDECREF(boxes);
     Py_XDECREF(full);
@@ -1370,17 +1385,15 @@ static int tlist_push(tlist_t *L, int64_t b, int64_t i, int64_t j, int8_t k) {
     return 1;
 }
 
-/* One kind's discs: sector.pair_discs then DistanceField.lower_bound, over the open pairs pb, pi;
- * whole arrays through numpy's cos, sin and hypot loops, as the numpy engine computes them. */
-static int kind_discs(const double *boxes, const double *beams, const int64_t *pb, const int64_t *pi, npy_intp P,
+/* One kind's discs: sector.pair_discs then DistanceField.lower_bound, over the open pairs pb, pi
+ * [0, P) of one block; through numpy's cos, sin and hypot loops, as the numpy engine computes them. */
+static int kind_discs_block(int any_mount, const double *boxes, const double *beams, const int64_t *pb, const int64_t *pi, npy_intp P,
                       int block_kind, double fx0, double fy0, double fstep, npy_intp fnx, npy_intp fny,
                       const double *dist, double *cx, double *cy, double *R, uint8_t *clear) {
     double *buf = (double *)malloc(sizeof(double) * (size_t)(10 * P + 1));
     if (!buf) return 0;
     double *phim = buf, *sarg = buf + P, *cs = buf + 2 * P, *sn = buf + 3 * P, *sh = buf + 4 * P;
     double *wx = buf + 5 * P, *wy = buf + 6 * P, *hyp = buf + 7 * P, *mx = buf + 8 * P, *my = buf + 9 * P;
-    int any_mount = 0;
-    for (npy_intp p = 0; p < P; p++) any_mount |= beams[B_COLS * pi[p] + B_MOUNT_R] != 0.0;
     for (npy_intp p = 0; p < P; p++) {
         const double *bx = boxes + 6 * pb[p], *beam = beams + B_COLS * pi[p];
         iv_t theta = mk(bx[4], bx[5]), tx = mk(bx[0], bx[1]), ty = mk(bx[2], bx[3]);
@@ -1436,20 +1449,67 @@ static int kind_discs(const double *boxes, const double *beams, const int64_t *p
     return 1;
 }
 
+#define DISC_BLOCK 512
+
+/* kind_discs_block over every open pair, in blocks over threads: each pair's disc is its own. */
+static int kind_discs(const double *boxes, const double *beams, const int64_t *pb, const int64_t *pi, npy_intp P,
+                      int block_kind, double fx0, double fy0, double fstep, npy_intp fnx, npy_intp fny,
+                      const double *dist, double *cx, double *cy, double *R, uint8_t *clear) {
+    int any_mount = 0, ok = 1;
+    for (npy_intp p = 0; p < P; p++) any_mount |= beams[B_COLS * pi[p] + B_MOUNT_R] != 0.0;
+    npy_intp blocks = (P + DISC_BLOCK - 1) / DISC_BLOCK;
+#pragma omp parallel for schedule(dynamic, 1) if (blocks > 1)
+    for (npy_intp c = 0; c < blocks; c++) {
+        npy_intp p0 = c * DISC_BLOCK, n = P - p0 < DISC_BLOCK ? P - p0 : DISC_BLOCK;
+        if (!kind_discs_block(any_mount, boxes, beams, pb + p0, pi + p0, n, block_kind, fx0, fy0, fstep, fnx, fny,
+                              dist, cx + p0, cy + p0, R + p0, clear + p0)) {
+#pragma omp atomic write
+            ok = 0;
+        }
+    }
+    return ok;
+}
+
+/* What keep_in_disc reads: the triples, their pairs' discs, the open decisions and the facets. */
+typedef struct {
+    const int64_t *b, *i, *j;
+    const int8_t *k;
+    npy_intp nn, pairs;
+    const int64_t *where; /* per kind and pair: its row in the discs, or -1 */
+    const int8_t *const *dec;
+    const double *cx, *cy, *R, *facets;
+} disc_t;
+
+/* keep[t] for triples [t0, t1): in the disc of their pair, and the pair still open. */
+static void keep_in_disc(const disc_t *D, npy_intp t0, npy_intp t1, uint8_t *keep) {
+    for (npy_intp t = t0; t < t1; t++) {
+        int kind = D->k[t] == 1;
+        npy_intp p = D->b[t] * D->nn + D->i[t];
+        int64_t q = D->where[kind * D->pairs + p];
+        if (q < 0 || D->dec[kind][p] != D_OPEN) {
+            keep[t] = 0;
+            continue;
+        }
+        q += kind * D->pairs;
+        keep[t] = (uint8_t)in_disc(D->cx[q], D->cy[q], D->R[q], D->facets + 4 * D->j[t]);
+    }
+}
+
 /* evaluate.disc_prune in one call: decisions and listed flags updated in place; the triples kept,
  * then the new candidates (echo pairs, then block pairs), returned. */
 static PyObject *py_disc_prune(PyObject *self, PyObject *args, PyObject *kw) {
     static char *names[] = {"boxes", "echo",  "block", "echo_listed", "block_listed", "b",     "i",
                             "j",     "k",     "beams", "field_x0",    "field_y0",     "field_step",
                             "dist",  "grid_x0", "grid_y0", "grid_cell", "grid_nx",    "grid_ny",
-                            "grid_start", "grid_items", "grid_facets", NULL};
+                            "grid_start", "grid_items", "grid_facets", "jobs", NULL};
     PyObject *o_boxes, *o_echo, *o_block, *o_el, *o_bl, *o_b, *o_i, *o_j, *o_k, *o_beams, *o_dist, *o_start,
         *o_items, *o_gf;
     double fx0, fy0, fstep, gx0, gy0, gcell;
     long long gnx, gny;
-    if (!PyArg_ParseTupleAndKeywords(args, kw, "OOOOOOOOOOdddOdddLLOOO", names, &o_boxes, &o_echo, &o_block,
+    int jobs = 0;
+    if (!PyArg_ParseTupleAndKeywords(args, kw, "OOOOOOOOOOdddOdddLLOOO|i", names, &o_boxes, &o_echo, &o_block,
                                      &o_el, &o_bl, &o_b, &o_i, &o_j, &o_k, &o_beams, &fx0, &fy0, &fstep, &o_dist,
-                                     &gx0, &gy0, &gcell, &gnx, &gny, &o_start, &o_items, &o_gf))
+                                     &gx0, &gy0, &gcell, &gnx, &gny, &o_start, &o_items, &o_gf, &jobs))
         return NULL;
     PyArrayObject *boxes = NULL, *echo = NULL, *block = NULL, *el = NULL, *bl = NULL, *b = NULL, *i = NULL,
                   *j = NULL, *k = NULL, *beams = NULL, *dist = NULL, *st = NULL, *it = NULL, *gf = NULL;
@@ -1457,7 +1517,7 @@ static PyObject *py_disc_prune(PyObject *self, PyObject *args, PyObject *kw) {
     PyObject *result = NULL;
     int64_t *pb = NULL, *pi = NULL, *where = NULL, *cand = NULL;
     double *cx = NULL, *cy = NULL, *R = NULL;
-    uint8_t *clear = NULL;
+    uint8_t *clear = NULL, *keep = NULL;
     tlist_t out = {0}, fresh = {0};
     npy_intp ccap = 256;
     if (!(boxes = as_array(o_boxes, NPY_DOUBLE, 2, 6, "boxes"))) goto done;
@@ -1522,6 +1582,7 @@ static PyObject *py_disc_prune(PyObject *self, PyObject *args, PyObject *kw) {
                       (const int64_t *)PyArray_DATA(it), (const double *)PyArray_DATA(gf)};
     int failed = 0;
     Py_BEGIN_ALLOW_THREADS;
+    set_threads(jobs);
     for (int kind = 0; kind < 2 && !failed; kind++) {
         int8_t *dec = (int8_t *)PyArray_DATA(kind ? block : echo);
         uint8_t *listed = (kind ? bl : el) ? (uint8_t *)PyArray_DATA(kind ? bl : el) : NULL;
@@ -1561,17 +1622,17 @@ static PyObject *py_disc_prune(PyObject *self, PyObject *args, PyObject *kw) {
         }
     }
     /* The triples kept: in the disc of their (open) pair, and the pair still open. */
-    for (npy_intp t = 0; t < T && !failed; t++) {
-        int kind = ik[t] == 1;
-        npy_intp p = ib[t] * nn + ii[t];
-        int64_t q = where[kind * pairs + p];
-        if (q < 0) continue;
-        const int8_t *dec = (const int8_t *)PyArray_DATA(kind ? block : echo);
-        if (dec[p] != D_OPEN) continue;
-        double *kx = cx + kind * pairs, *ky = cy + kind * pairs, *kr = R + kind * pairs;
-        if (!in_disc(kx[q], ky[q], kr[q], G.facets + 4 * ij[t])) continue;
-        if (!tlist_push(&out, ib[t], ii[t], ij[t], ik[t])) failed = 1;
+    if (!failed && !(keep = (uint8_t *)malloc((size_t)T + 1))) failed = 1;
+    if (!failed) {
+        const int8_t *dec[2] = {(const int8_t *)PyArray_DATA(echo), (const int8_t *)PyArray_DATA(block)};
+        disc_t D = {ib, ii, ij, ik, nn, pairs, where, dec, cx, cy, R, G.facets};
+        npy_intp blocks = (T + DISC_BLOCK - 1) / DISC_BLOCK;
+#pragma omp parallel for schedule(dynamic, 1) if (blocks > 2)
+        for (npy_intp c = 0; c < blocks; c++)
+            keep_in_disc(&D, c * DISC_BLOCK, (c + 1) * DISC_BLOCK < T ? (c + 1) * DISC_BLOCK : T, keep);
     }
+    for (npy_intp t = 0; t < T && !failed; t++)
+        if (keep[t] && !tlist_push(&out, ib[t], ii[t], ij[t], ik[t])) failed = 1;
     for (npy_intp t = 0; t < fresh.n && !failed; t++)
         if (!tlist_push(&out, fresh.b[t], fresh.i[t], fresh.j[t], fresh.k[t])) failed = 1;
     Py_END_ALLOW_THREADS;
@@ -1600,6 +1661,7 @@ done:
     free(cy);
     free(R);
     free(clear);
+    free(keep);
     free(cand);
     free(out.b);
     free(out.i);
@@ -1834,7 +1896,7 @@ static PyObject *py_evaluate_batch(PyObject *self, PyObject *args, PyObject *kw)
     cols_t C = {0};
     uint8_t *outside = NULL, *has = NULL, *full = NULL, *keep = NULL, *emptied = NULL;
     int64_t *sb = NULL, *si = NULL;
-    double *se = NULL, *hull = NULL, *work = NULL;
+    double *se = NULL, *hull = NULL;
     uint64_t *masks = NULL, *pair = NULL, *cells = NULL;
     if (!as_inout(o_boxes, NPY_DOUBLE, -1, 6, "boxes", &boxes)) goto done;
     npy_intp N = PyArray_DIM(boxes, 0);
@@ -1963,9 +2025,8 @@ static PyObject *py_evaluate_batch(PyObject *self, PyObject *args, PyObject *kw)
             si = (int64_t *)malloc(sizeof(int64_t) * (size_t)(ns + 1));
             se = (double *)malloc(sizeof(double) * (size_t)(6 * ns + 1));
             hull = (double *)malloc(sizeof(double) * (size_t)(6 * pairs + 1));
-            work = (double *)malloc(sizeof(double) * (size_t)(nn + 1));
             emptied = (uint8_t *)malloc((size_t)N + 1);
-            if (failed || !sb || !si || !se || !hull || !work || !emptied) failed = 1;
+            if (failed || !sb || !si || !se || !hull || !emptied) failed = 1;
             if (!failed) {
                 npy_intp s = 0;
                 for (npy_intp t = 0; t < K; t++) {
@@ -1976,8 +2037,8 @@ static PyObject *py_evaluate_batch(PyObject *self, PyObject *args, PyObject *kw)
                     s++;
                 }
                 holds_anywhere(pecho, pblock, pel, pairs, full);
-                q_relaxed_core(pbox, N, nn, full, sb, si, se, ns, q, emptied, hull, work);
-                for (npy_intp x = 0; x < N; x++) outside[x] |= emptied[x];
+                if (!q_relaxed_core(pbox, N, nn, full, sb, si, se, ns, q, emptied, hull)) failed = 1;
+                for (npy_intp x = 0; !failed && x < N; x++) outside[x] |= emptied[x];
             }
             if (!failed && want_cells) {
                 masks = (uint64_t *)malloc(sizeof(uint64_t) * (size_t)(ns + 1));
@@ -1987,7 +2048,7 @@ static PyObject *py_evaluate_batch(PyObject *self, PyObject *args, PyObject *kw)
                 if (!masks || !pair || !cells || !C.tm) failed = 1;
             }
             if (!failed && want_cells) {
-#pragma omp parallel for schedule(static, 1024) if (ns > 8192)
+#pragma omp parallel for schedule(static, 256) if (ns > 1024)
                 for (npy_intp s = 0; s < ns; s++) masks[s] = triple_cells(pbox + 6 * sb[s], se + 6 * s);
                 /* the decisions are unchanged since the q-relaxed contraction: `full` holds */
                 surviving_core(N, nn, sb, si, masks, ns, full, q, pair, cells);
@@ -2053,7 +2114,6 @@ done:
     free(si);
     free(se);
     free(hull);
-    free(work);
     free(masks);
     free(pair);
     free(cells);
@@ -2110,7 +2170,8 @@ static PyMethodDef methods[] = {
     {"split_cells", py_split_cells, METH_VARARGS,
      "split_cells(boxes, cells, rows, scale, b, tm) -> (children, src, triple, child)."},
     {"disc_prune", (PyCFunction)(void (*)(void))py_disc_prune, METH_VARARGS | METH_KEYWORDS,
-     "disc_prune(boxes, echo, block, echo_listed, block_listed, b, i, j, k, beams, field..., grid...) -> (b, i, j, k)."},
+     "disc_prune(boxes, echo, block, echo_listed, block_listed, b, i, j, k, beams, field..., grid..., jobs=0)\n"
+     "-> (b, i, j, k)."},
     {"evaluate_batch", (PyCFunction)(void (*)(void))py_evaluate_batch, METH_VARARGS | METH_KEYWORDS,
      "evaluate_batch(boxes, echo, block, echo_listed, block_listed, b, i, j, k, beams, facets, n_o,\n"
      "               inside_test=True, contract=True, cells=True, jobs=0)\n"

@@ -113,7 +113,7 @@ def evaluate_compiled(
     """
     batch.cells = batch.tm = None
     if field is not None:
-        disc_prune(batch, bt, field, tables)
+        disc_prune(batch, bt, field, tables, jobs)
     if n != batch.echo.shape[1]:
         raise ValueError(f"{n} beams, but the batch's decisions have {batch.echo.shape[1]}")
     b, i, j, k, tm, cells, inside, undecided, tested = KERNEL.evaluate_batch(
@@ -154,8 +154,11 @@ def q_relaxed_contract(
     return KERNEL.q_relaxed(boxes, full, b, i, np.ascontiguousarray(enc), q)
 
 
-def disc_prune(batch: Batch, bt: Beams, field: Field, tables: Tables | None = None) -> None:
-    """:func:`~localizer.ranges.evaluate.disc_prune` in one kernel call: the same decisions and triples."""
+def disc_prune(batch: Batch, bt: Beams, field: Field, tables: Tables | None = None, jobs: int = 0) -> None:
+    """:func:`~localizer.ranges.evaluate.disc_prune` in one kernel call: the same decisions and triples.
+
+    ``jobs``: threads (0: as the last call left them).
+    """
     dist_field, grid = field
     if tables is None:
         tables = Tables.pack(bt.table, bt.free_hi, FacetTable.from_facets(grid.facets))
@@ -183,6 +186,7 @@ def disc_prune(batch: Batch, bt: Beams, field: Field, tables: Tables | None = No
         np.asarray(grid.start, dtype=np.int64),
         np.asarray(grid.items, dtype=np.int64),
         np.ascontiguousarray(grid.facets, dtype=float),
+        jobs=jobs,
     )
     batch.triples = Triples(b, i, j, k)
 

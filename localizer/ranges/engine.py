@@ -24,11 +24,11 @@ _log = logging.getLogger("localizer")
 
 def _load_kernel() -> ModuleType | None:
     # The extension is optional (no compiler at install time): a missing one is
-    # not an error, so it is looked up by name rather than imported.
-    # OpenMP threads that spin between the kernel's calls take the cores from the
-    # numpy and Python work in between (2 threads ran slower than 1 on 2 cores):
-    # let them sleep, unless the user chose otherwise.
-    os.environ.setdefault("OMP_WAIT_POLICY", "passive")
+    # not an error, so it is looked up by name rather than imported. OpenMP's
+    # wait policy is left to libgomp (idle threads spin briefly, then sleep):
+    # threads put to sleep at once (OMP_WAIT_POLICY=passive) each took a wake-up
+    # per parallel loop, and the small batches of a global search ran 13-20 %
+    # slower on two threads.
     try:
         return importlib.import_module("localizer.ranges._kernel")
     except ImportError:

@@ -21,15 +21,18 @@ from tests.unit.ranges.test_kernel_batch import _batch, _copy
 pytestmark = pytest.mark.skipif(not engine.available(), reason="localizer.ranges._kernel is not built")
 
 
-@pytest.mark.parametrize("seed", range(16))
+# 600 boxes: the pairs' discs and the triples' tests run in blocks over threads.
+@pytest.mark.parametrize(
+    "seed, n_boxes", [(seed, 24) for seed in range(16)] + [(seed, 600) for seed in range(3)]
+)
 @pytest.mark.parametrize("radius", [0.3, 2.0])
-def test_one_call_prunes_as_the_numpy_engine(seed: int, radius: float) -> None:
-    batch, bt, table, _, _ = _batch(seed)
+def test_one_call_prunes_as_the_numpy_engine(seed: int, n_boxes: int, radius: float) -> None:
+    batch, bt, table, _, _ = _batch(seed, n_boxes)
     facets = np.column_stack([table.a, table.b])
     field = build_field(facets, SiviaOptions(enum_radius=radius).enum_radius)
     ref, got = _copy(batch), _copy(batch)
     disc_prune(ref, bt, field)
-    compiled.disc_prune(got, bt, field)
+    compiled.disc_prune(got, bt, field, jobs=2)
     for name in ("echo", "block", "echo_listed", "block_listed"):
         np.testing.assert_array_equal(getattr(got, name), getattr(ref, name), err_msg=name)
     for name in ("box", "beam", "facet", "kind"):

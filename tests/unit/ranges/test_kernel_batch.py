@@ -21,10 +21,9 @@ from tests.unit.ranges.test_kernel import _all_triples, _boxes, _random_case
 pytestmark = pytest.mark.skipif(not engine.available(), reason="localizer.ranges._kernel is not built")
 
 
-def _batch(seed: int) -> tuple[Batch, object, object, int, int]:
+def _batch(seed: int, n_boxes: int = 24) -> tuple[Batch, object, object, int, int]:
     rng, facets, pose, bt, table = _random_case(seed, model="cone" if seed % 3 else "sector")
     n, m = len(bt.used), len(facets)
-    n_boxes = 24
     boxes = _boxes(rng, pose, n_boxes)
     boxes[::5, :4] += rng.uniform(-3, 3, (len(boxes[::5]), 1))  # some boxes away from the pose
     b, i, j, k = _all_triples(n_boxes, bt, m)
@@ -71,10 +70,14 @@ OPTIONS = [
 ]
 
 
-@pytest.mark.parametrize("seed", range(10))
+# Batches of 24 boxes stay below the sizes at which the kernel's loops go parallel; batches of
+# 600 run every loop on threads (over 4096 pairs, over 1024 triples).
+@pytest.mark.parametrize(
+    "seed, n_boxes", [(seed, 24) for seed in range(10)] + [(seed, 600) for seed in range(3)]
+)
 @pytest.mark.parametrize("kw", OPTIONS)
-def test_one_call_gives_the_numpy_engines_batch(seed: int, kw: dict) -> None:
-    batch, bt, table, n, n_o = _batch(seed)
+def test_one_call_gives_the_numpy_engines_batch(seed: int, n_boxes: int, kw: dict) -> None:
+    batch, bt, table, n, n_o = _batch(seed, n_boxes)
     opt = SiviaOptions(outliers=n_o, **kw)
     ref, got = _copy(batch), _copy(batch)
     in_r, und_r, tested_r = evaluate(ref, bt, table, n, n_o, opt, None)
