@@ -137,6 +137,16 @@ class FacetGrid:
         start = np.searchsorted(cell_id[order], np.arange(nx * ny + 1))
         return FacetGrid(x0, y0, float(cell), nx, ny, start, fid[order], f)
 
+    def most_near(self) -> int:
+        """The most facet entries any 3 × 3 block of cells holds: a bound on :meth:`near`'s pairs per
+        point."""
+        counts = np.diff(self.start).reshape(self.ny, self.nx)
+        padded = np.pad(counts, 1)
+        ny, nx = self.ny, self.nx
+        shifts = [(dy, dx) for dy in (0, 1, 2) for dx in (0, 1, 2)]
+        block = sum(padded[dy : dy + ny, dx : dx + nx] for dy, dx in shifts)
+        return int(block.max()) if block.size else 0
+
     def neighbourhood(self, cx: np.ndarray, cy: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
         """For each of the 9 cells around each point: ``(query, facet)`` pairs, query sorted."""
         k = len(cx)

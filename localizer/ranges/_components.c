@@ -79,6 +79,17 @@ static int reg_cmp(const void *pa, const void *pb) {
     return (a->box > b->box) - (a->box < b->box);
 }
 
+typedef struct {
+    double x_lo;
+    npy_int64 box;
+} Box;
+
+static int box_cmp(const void *pa, const void *pb) {
+    const Box *a = (const Box *)pa, *b = (const Box *)pb;
+    if (a->x_lo != b->x_lo) return a->x_lo < b->x_lo ? -1 : 1;
+    return (a->box > b->box) - (a->box < b->box);
+}
+
 /* label(boxes (k, 6) float64, small (s,) int64 boxes to register, iy0, iy1, it0, it1 (k,) int64
  *       cell ranges, nt (0: not periodic), parent (k,) int64, periodic, tol)
  * Registers each small box in its cells, sorts by (cell, x_lo, box), sweeps each cell on x and merges. */
@@ -121,7 +132,7 @@ static PyObject *label(PyObject *self, PyObject *args) {
             return NULL;
         }
     }
-    npy_int64 R = 0, cy_min = 0, cy_max = 0, ct_min = 0;
+    npy_int64 R = 0, cy_min = 0, cy_max = 0, ct_min = 0, ct_max = 0;
     int first = 1;
     for (npy_intp i = 0; i < s; i++) {
         const npy_int64 b = small[i];
@@ -142,21 +153,41 @@ static PyObject *label(PyObject *self, PyObject *args) {
             npy_int64 c = ct;
             if (nt > 0) { c %= nt; if (c < 0) c += nt; }
             if (first || c < ct_min) ct_min = c;
+            if (first || c > ct_max) ct_max = c;
             first = 0;
         }
     }
+    /* With few enough cells the registrations are put in cell order by a counting sort of the
+     * boxes taken in x_lo order, else by qsort. */
+    const npy_int64 ty_span = cy_max - cy_min + 1;
+    const npy_int64 limit = 8 * (npy_int64)R + 65536, ct_span = ct_max - ct_min + 1;
+    const int counting = ty_span <= limit && ct_span <= limit / ty_span;
+    const npy_int64 n_keys = counting ? ct_span * ty_span : 0;
     Reg *regs = (Reg *)malloc(sizeof(Reg) * (R > 0 ? R : 1));
+    Reg *sorted = counting ? (Reg *)malloc(sizeof(Reg) * (R > 0 ? R : 1)) : NULL;
     npy_int64 *active = (npy_int64 *)malloc(sizeof(npy_int64) * (R > 0 ? R : 1));
-    if (!regs || !active) {
+    npy_int64 *count = counting ? (npy_int64 *)calloc((size_t)n_keys + 1, sizeof(npy_int64)) : NULL;
+    Box *order = (Box *)malloc(sizeof(Box) * (s > 0 ? s : 1));
+    if (!regs || !active || !order || (counting && (!sorted || !count))) {
         free(regs);
+        free(sorted);
         free(active);
+        free(count);
+        free(order);
         return PyErr_NoMemory();
     }
-    const npy_int64 ty_span = cy_max - cy_min + 1;
     Py_BEGIN_ALLOW_THREADS
+    /* The boxes in x_lo order (ties by index): as given when already sorted (a paving's boxes are). */
+    int in_order = 1;
+    for (npy_intp i = 0; i < s; i++) {
+        order[i].x_lo = B[6 * small[i]];
+        order[i].box = small[i];
+        if (i && box_cmp(&order[i - 1], &order[i]) > 0) in_order = 0;
+    }
+    if (!in_order) qsort(order, (size_t)s, sizeof(Box), box_cmp);
     npy_intp r = 0;
     for (npy_intp i = 0; i < s; i++) {
-        const npy_int64 b = small[i];
+        const npy_int64 b = order[i].box;
         for (npy_int64 cy = iy0[b]; cy <= iy1[b]; cy++) {
             for (npy_int64 ct = it0[b]; ct <= it1[b]; ct++) {
                 npy_int64 c = ct;
@@ -168,7 +199,17 @@ static PyObject *label(PyObject *self, PyObject *args) {
             }
         }
     }
-    qsort(regs, (size_t)R, sizeof(Reg), reg_cmp);
+    if (counting) {
+        /* Stable: within a cell the registrations keep the boxes' x_lo order. */
+        for (npy_intp q = 0; q < R; q++) count[regs[q].key + 1]++;
+        for (npy_int64 c = 0; c < n_keys; c++) count[c + 1] += count[c];
+        for (npy_intp q = 0; q < R; q++) sorted[count[regs[q].key]++] = regs[q];
+        Reg *t = regs;
+        regs = sorted;
+        sorted = t;
+    } else {
+        qsort(regs, (size_t)R, sizeof(Reg), reg_cmp);
+    }
     npy_intp start = 0;
     while (start < R) {
         npy_intp stop = start + 1;
@@ -192,7 +233,10 @@ static PyObject *label(PyObject *self, PyObject *args) {
     }
     Py_END_ALLOW_THREADS
     free(regs);
+    free(sorted);
     free(active);
+    free(count);
+    free(order);
     return PyLong_FromLongLong((long long)R);
 }
 

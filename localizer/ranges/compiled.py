@@ -191,6 +191,25 @@ def disc_prune(batch: Batch, bt: Beams, field: Field, tables: Tables | None = No
     batch.triples = Triples(b, i, j, k)
 
 
+def grid_near(
+    grid: FacetGrid, cx: np.ndarray, cy: np.ndarray, radius: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """:meth:`~localizer.geometry.distfield.FacetGrid.near` in the kernel: the same pairs, same order."""
+    return KERNEL.grid_near(
+        np.ascontiguousarray(cx, dtype=float),
+        np.ascontiguousarray(cy, dtype=float),
+        np.ascontiguousarray(radius, dtype=float),
+        grid.x0,
+        grid.y0,
+        grid.cell,
+        grid.nx,
+        grid.ny,
+        np.asarray(grid.start, dtype=np.int64),
+        np.asarray(grid.items, dtype=np.int64),
+        np.ascontiguousarray(grid.facets, dtype=float),
+    )
+
+
 def cells_hull(frames: np.ndarray, cells: np.ndarray) -> np.ndarray:
     """:func:`~localizer.ranges.cellgrid.cells_hull` in the kernel (the same bounds)."""
     return KERNEL.cells_hull(np.ascontiguousarray(frames, dtype=float), np.asarray(cells, dtype=np.uint64))

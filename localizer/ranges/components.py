@@ -71,10 +71,17 @@ class _Cells:
     big: np.ndarray
 
 
+def _middle(a: np.ndarray) -> float:
+    """The middle value of ``a`` (the upper median): the grid's scale needs no more, and
+    ``np.median`` costs an import of ``numpy.ma`` (30 ms) on its first call."""
+    k = len(a) // 2
+    return float(np.partition(a, k)[k])
+
+
 def _cells(boxes: np.ndarray, periodic: bool, tol: float, max_cells: int) -> _Cells:
     widths = boxes[:, 1::2] - boxes[:, 0::2]
-    gy = max(4 * float(np.median(widths[:, 1])), 1e-9)
-    gt = max(4 * float(np.median(widths[:, 2])), 1e-9)
+    gy = max(4 * _middle(widths[:, 1]), 1e-9)
+    gt = max(4 * _middle(widths[:, 2]), 1e-9)
     y0, t0 = float(boxes[:, 2].min()), float(boxes[:, 4].min())
     nt = 0
     if periodic:
@@ -272,8 +279,10 @@ def _union(parent: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
 
 
 def _labels(parent: np.ndarray) -> np.ndarray:
-    _, labels = np.unique(parent, return_inverse=True)
-    return labels.reshape(len(parent))
+    """Labels ``0, 1, ...`` from a forest where every node points at its root, the smallest node of
+    its set: roots numbered in increasing order (as ``np.unique`` would, without its sort)."""
+    is_root = parent == np.arange(len(parent))
+    return (np.cumsum(is_root) - 1)[parent]
 
 
 def label_components(k: int, p: np.ndarray, q: np.ndarray) -> np.ndarray:

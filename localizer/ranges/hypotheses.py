@@ -15,6 +15,7 @@ from localizer.ranges.components import label_touching
 from localizer.ranges.options import POINTCHECK_GRID_FROM_FACETS
 from localizer.ranges.paving import Paving
 from localizer.ranges.pointbatch import explain_poses, poses_per_call
+from localizer.ranges.pointcheck import pairs_per_pose
 
 # Cell size (m) of the facet grid of the point checks on large maps.
 _GRID_CELL = 2.0
@@ -167,7 +168,7 @@ def _representatives(
     poses = means.copy()
     feasible = ok.sum(axis=1) >= need
     todo = np.flatnonzero(~feasible)
-    per_round = max(1, min(_TRIES, poses_per_call(len(scan), len(facets))))
+    per_round = max(1, min(_TRIES, poses_per_call(pairs_per_pose(facets, scan, grid))))
     first = 0
     while len(todo) and first < _TRIES:
         trial = [candidates[k][first : first + per_round] for k in todo]
@@ -237,7 +238,7 @@ def find_hypotheses(
     need = int(used.sum()) - outliers
     # On large maps each reading looks only at the facets near its sector.
     grid = FacetGrid.build(facets, _GRID_CELL) if len(facets) >= POINTCHECK_GRID_FROM_FACETS else None
-    chunk = max(1, min(_CHUNK, poses_per_call(len(used_scan), len(facets)) // (_TRIES + 1)))
+    chunk = max(1, min(_CHUNK, poses_per_call(pairs_per_pose(facets, used_scan, grid)) // (_TRIES + 1)))
     hyps: list[Hypothesis] = []
     for c0 in range(0, n_comp, chunk):
         if deadline is not None and time.perf_counter() > deadline:

@@ -1,9 +1,9 @@
 """Point checks of many poses in one call (the hypothesis stage tries thousands).
 
-One call per pose costs mostly numpy's per-call overhead on small maps; here
-the scan is repeated once per pose and every (pose, reading) pair is checked
-together, in chunks that keep the ``(pairs, facets)`` tables of
-:func:`localizer.ranges.pointcheck.sector_hits` small.
+One call per pose costs mostly numpy's per-call overhead; here the scan is
+repeated once per pose and every (pose, reading) pair is checked together, in
+chunks that keep the (reading, facet) pairs of
+:func:`localizer.ranges.pointcheck.sector_pairs` few.
 """
 
 from __future__ import annotations
@@ -14,21 +14,23 @@ import numpy as np
 
 from localizer.core.scan import Scan
 from localizer.geometry.distfield import FacetGrid
-from localizer.ranges.pointcheck import explain
+from localizer.ranges.pointcheck import explain, pairs_per_pose
 
-#: Largest ``(pose × reading) × facet`` table one call builds (elements).
+#: Most (reading, facet) pairs one call checks together.
 TABLE_ELEMENTS = 2_000_000
 
 
-def poses_per_call(readings: int, facets: int) -> int:
+def poses_per_call(pairs_per_pose: int) -> int:
     """How many poses one call checks together within :data:`TABLE_ELEMENTS` (at least one).
+
+    ``pairs_per_pose``: :func:`~localizer.ranges.pointcheck.pairs_per_pose`.
 
     Examples
     --------
-    >>> poses_per_call(24, 5), poses_per_call(360, 10_000)
+    >>> poses_per_call(24 * 5), poses_per_call(360 * 10_000)
     (16666, 1)
     """
-    return max(1, TABLE_ELEMENTS // max(readings * facets, 1))
+    return max(1, TABLE_ELEMENTS // max(pairs_per_pose, 1))
 
 
 def explain_poses(
@@ -54,7 +56,7 @@ def explain_poses(
     consistent = np.zeros((p, n), dtype=bool)
     if n == 0 or p == 0:
         return facet, consistent
-    step = poses_per_call(n, len(facets))
+    step = poses_per_call(pairs_per_pose(facets, scan, grid))
     for start in range(0, p, step):
         chunk = poses[start : start + step]
         k = len(chunk)

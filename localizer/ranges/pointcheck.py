@@ -6,10 +6,13 @@ facet answers it, and which readings are outliers there.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from localizer.core.scan import Scan
 from localizer.geometry.distfield import FacetGrid
+from localizer.ranges import compiled, engine
 
 
 def sector_hits(
@@ -48,6 +51,33 @@ def sector_hits(
     >>> hit.tolist()  # only the facet whose left side faces the sensor
     [[True, False]]
     """
+    pairs = sector_pairs(facets, scan, pose, grid)
+    hit = np.zeros((len(scan), len(facets)), dtype=bool)
+    gap = np.full(hit.shape, np.inf)
+    hit[pairs.reading, pairs.facet] = pairs.hit
+    gap[pairs.reading, pairs.facet] = pairs.gap
+    return hit, gap
+
+
+@dataclass(frozen=True)
+class SectorPairs:
+    """The (reading, facet) pairs a point check tested, each at most once, and what it found.
+
+    ``hit``: the facet meets the reading's crown sector from its reflecting side;
+    ``gap``: as in :func:`sector_hits` (``inf`` where no hit). Pairs not listed
+    are misses.
+    """
+
+    reading: np.ndarray
+    facet: np.ndarray
+    hit: np.ndarray
+    gap: np.ndarray
+
+
+def sector_pairs(
+    facets: np.ndarray, scan: Scan, pose: np.ndarray, grid: FacetGrid | None = None
+) -> SectorPairs:
+    """:func:`sector_hits` as the pairs tested: memory follows the pairs, not readings × facets."""
     pose = np.asarray(pose, dtype=float)
     if pose.ndim == 1:
         x, y, th = (float(v) for v in pose)
@@ -63,8 +93,6 @@ def sector_hits(
         rows, cols = _reaching_pairs(facets, T, lo_r, hi_r)
     else:
         rows, cols = _pairs_near(grid, T[:, 0, :], th + scan.angles, scan.half_widths, lo_r[:, 0], hi_r[:, 0])
-    hit = np.zeros((len(scan), len(facets)), dtype=bool)
-    gap = np.full(hit.shape, np.inf)
     finite = np.isfinite(d[rows, 0])
     rows, cols = rows[finite], cols[finite]
     A = facets[cols, :2] - T[rows, 0, :]
@@ -72,7 +100,7 @@ def sector_hits(
     side = A[:, 0] * D[:, 1] - A[:, 1] * D[:, 0] >= 0
     rows, cols, A, D = rows[side], cols[side], A[side], D[side]
     if len(rows) == 0:
-        return hit, gap
+        return SectorPairs(rows, cols, np.zeros(0, dtype=bool), np.zeros(0))
     qa = (D**2).sum(-1)
     qb = 2 * (A * D).sum(-1)
     qc = (A**2).sum(-1)
@@ -102,9 +130,7 @@ def sector_hits(
     hi_all = np.where(no_inner, s_hi, np.where(piece2[0] <= piece2[1], piece2[1], piece1[1]))
     s_star = np.clip(s_mid, lo_all, hi_all)
     P = A + s_star[:, None] * D
-    hit[rows, cols] = ok
-    gap[rows, cols] = np.where(ok, np.abs(np.sqrt((P**2).sum(-1)) - d), np.inf)
-    return hit, gap
+    return SectorPairs(rows, cols, ok, np.where(ok, np.abs(np.sqrt((P**2).sum(-1)) - d), np.inf))
 
 
 def _linear_ge(
@@ -136,6 +162,31 @@ def _reaching_pairs(
     return np.nonzero(reach)
 
 
+def _disc_radius(lo_r: np.ndarray, hi_r: np.ndarray, gam: np.ndarray) -> np.ndarray:
+    """Radius of a disc about the sector's mid-range point that holds the sector (any pose).
+
+    The sector lies within half its radial width plus its chord of that point (as sector.pair_discs).
+    """
+    mid = 0.5 * (lo_r + hi_r)
+    return (0.5 * (hi_r - lo_r) + 2 * mid * np.sin(0.5 * np.minimum(gam, np.pi))) * (1 + 1e-9) + 1e-9
+
+
+def pairs_per_pose(facets: np.ndarray, scan: Scan, grid: FacetGrid | None = None) -> int:
+    """An upper bound on the pairs :func:`sector_pairs` builds per pose (it depends on no pose).
+
+    Without ``grid`` every reading meets every facet; with it, a reading whose
+    disc fits a grid cell meets at most the facets of 3 × 3 cells.
+    """
+    if grid is None:
+        return len(scan) * len(facets)
+    d = scan.ranges
+    delta = np.nan_to_num(scan.range_errors, nan=0.0)
+    finite = np.isfinite(d)
+    lo_r, hi_r = np.maximum(d[finite] - delta[finite], 0.0), d[finite] + delta[finite]
+    wide = int((_disc_radius(lo_r, hi_r, scan.half_widths[finite]) > grid.cell).sum())
+    return wide * len(facets) + (int(finite.sum()) - wide) * grid.most_near()
+
+
 def _pairs_near(
     grid: FacetGrid, T: np.ndarray, phi: np.ndarray, gam: np.ndarray, lo_r: np.ndarray, hi_r: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -144,12 +195,12 @@ def _pairs_near(
     lo_r, hi_r = np.where(finite, lo_r, 0.0), np.where(finite, hi_r, 0.0)
     mid = 0.5 * (lo_r + hi_r)
     cx, cy = T[:, 0] + mid * np.cos(phi), T[:, 1] + mid * np.sin(phi)
-    # The sector lies within half its radial width plus its chord of the centre (as sector.pair_discs).
-    radius = 0.5 * (hi_r - lo_r) + 2 * mid * np.sin(0.5 * np.minimum(gam, np.pi))
-    radius = np.where(finite, radius * (1 + 1e-9) + 1e-9, np.inf)
+    radius = np.where(finite, _disc_radius(lo_r, hi_r, gam), np.inf)
     small = np.flatnonzero(radius <= grid.cell)
     wide = np.flatnonzero(finite & (radius > grid.cell))
-    q, f = grid.near(cx[small], cy[small], radius[small])
+    # The kernel's search gives the same pairs in the same order (tests/unit/ranges/test_kernel.py).
+    near = compiled.grid_near if engine.resolve_engine("auto") == "compiled" else FacetGrid.near
+    q, f = near(grid, cx[small], cy[small], radius[small])
     m = len(grid.facets)
     rows = np.concatenate([small[q], np.repeat(wide, m)])
     cols = np.concatenate([f, np.tile(np.arange(m), len(wide))])
@@ -179,7 +230,12 @@ def explain(
     facet, consistent
         ``(n,)`` facet index per reading and ``(n,)`` bool.
     """
-    hit, gap = sector_hits(facets, scan, pose, grid)
-    best = np.argmin(gap, axis=1) if gap.shape[1] else np.zeros(len(scan), dtype=int)
-    consistent = hit.any(axis=1)
-    return np.where(consistent, best, -1), consistent
+    pairs = sector_pairs(facets, scan, pose, grid)
+    r, f, g = pairs.reading[pairs.hit], pairs.facet[pairs.hit], pairs.gap[pairs.hit]
+    # Per reading the hit of least gap, the lowest facet index among equals (as an argmin would).
+    order = np.lexsort((f, g, r))
+    r, f = r[order], f[order]
+    first = np.concatenate([[True], r[1:] != r[:-1]]) if len(r) else np.zeros(0, dtype=bool)
+    facet = np.full(len(scan), -1, dtype=np.int64)
+    facet[r[first]] = f[first]
+    return facet, facet >= 0

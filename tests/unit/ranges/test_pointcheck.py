@@ -17,7 +17,7 @@ import pytest
 
 from localizer.core.scan import Scan
 from localizer.geometry.distfield import FacetGrid
-from localizer.ranges.pointcheck import explain, sector_hits
+from localizer.ranges.pointcheck import explain, pairs_per_pose, sector_hits, sector_pairs
 from tests.support.bruteforce import Checker
 from tests.support.randmaps import random_pose, random_room
 
@@ -91,6 +91,43 @@ def test_the_facet_grid_gives_the_same_answers(seed: int) -> None:
         assert np.array_equal(
             explain(facets, scan, np.array(pose))[0], explain(facets, scan, np.array(pose), grid)[0]
         )
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_explain_takes_the_best_hit_and_the_pair_count_is_bounded(seed: int) -> None:
+    """Per reading the hit of least gap, the first facet among equals (the dense table's argmin);
+    the pairs one pose builds never exceed ``pairs_per_pose``, with the grid or without."""
+    rng = np.random.default_rng(200 + seed)
+    room, free = random_room(rng)
+    cuts = rng.uniform(size=(len(room.facets), 1))
+    a, b = room.facets[:, :2], room.facets[:, 2:]
+    mid = a + cuts * (b - a)
+    # Each wall in two pieces, and the walls repeated: ties between equal facets happen.
+    facets = np.concatenate([np.hstack([a, mid]), np.hstack([mid, b])])
+    facets = np.concatenate([facets, facets])
+    explained = 0
+    for grid in (None, FacetGrid.build(facets, float(rng.choice([0.5, 2.0])))):
+        for _ in range(4):
+            pose = np.array(random_pose(rng, free) or (0.0, 0.0, 0.0))
+            scan = _random_scan(rng, 30, with_mounts=seed % 2 == 0)
+            hit, gap = sector_hits(facets, scan, pose, grid)
+            want = np.where(hit.any(axis=1), np.argmin(gap, axis=1), -1)
+            facet, ok = explain(facets, scan, pose, grid)
+            np.testing.assert_array_equal(facet, want)
+            np.testing.assert_array_equal(ok, hit.any(axis=1))
+            explained += int(ok.sum())
+            assert len(sector_pairs(facets, scan, pose, grid).reading) <= pairs_per_pose(facets, scan, grid)
+    assert explained > 0
+
+
+def test_most_near_bounds_the_pairs_of_a_point() -> None:
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        f = rng.uniform(-10, 10, (int(rng.integers(1, 200)), 4))
+        grid = FacetGrid.build(f, float(rng.uniform(0.5, 3)))
+        px, py = rng.uniform(-12, 12, 500), rng.uniform(-12, 12, 500)
+        q, _ = grid.near(px, py, np.full(500, grid.cell))
+        assert np.bincount(q, minlength=500).max() <= grid.most_near()
 
 
 def test_no_facet_in_reach_matches_nothing() -> None:
