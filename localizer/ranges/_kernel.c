@@ -163,6 +163,13 @@ static inline double mod4(double k) {
     return m == 0 ? 0.0 : m;
 }
 
+/* mod4 as an int, by integer arithmetic where k fits one (the same value: k is integer-valued,
+ * and two's complement & 3 is the residue modulo 4 of negative numbers too). */
+static inline int mod4_int(double k) {
+    if (fabs(k) < 9.0e18) return (int)((long long)k & 3);
+    return (int)mod4(k);
+}
+
 static inline int contains_shifted(iv_t a, double phase) {
     double q_lo = (a.lo - phase) / TWO_PI;
     double q_hi = (a.hi - phase) / TWO_PI;
@@ -203,23 +210,49 @@ static inline void trig_point(double a, iv_t *c, iv_t *s) {
     *s = mk(clip(lo, -1.0, 1.0), clip(hi, -1.0, 1.0));
 }
 
-/* interval.cos_sin: both enclosures from the multiples of pi/2 inside the interval. */
-static inline void cos_sin(iv_t a, iv_t *c, iv_t *s) {
+/* The sines and cosines of an interval's ends, kept where cos_sin computed them. */
+typedef struct {
+    double lo, hi;     /* the ends they are of */
+    double s1, c1, s2, c2;
+    int have;
+} ends_t;
+
+/* interval.cos_sin: both enclosures from the multiples of pi/2 inside the interval. `keep` (optional)
+ * receives the ends' sines and cosines; `known` (optional) gives those of an end already computed
+ * (sincos of the same number is the same number: the results do not change). */
+static inline void cos_sin_ends(iv_t a, iv_t *c, iv_t *s, ends_t *keep, const ends_t *known) {
     int full = is_full(a);
     double quarter = 0.5 * PI;
     double q_lo = a.lo / quarter, q_hi = a.hi / quarter;
     double k_lo = ceil(q_lo - (EXTREMUM_SLACK + TURN_REL * fabs(q_lo)));
     double k_hi = floor(q_hi + (EXTREMUM_SLACK + TURN_REL * fabs(q_hi)));
     double count = full ? 4.0 : clip(k_hi - k_lo + 1, 0.0, 4.0);
-    double first = full ? 0.0 : mod4(k_lo);
-#define HAS(phase) (mod4((phase) - first) < count)
-    int c_top = HAS(0.0), s_top = HAS(1.0), c_bot = HAS(2.0), s_bot = HAS(3.0);
+    /* Whether the multiple of pi/2 of phase p (mod 4) is among the count from k_lo on: mod4(p - first)
+     * of small integers, in integers. */
+    int first = full ? 0 : mod4_int(k_lo);
+#define HAS(phase) (((phase) - first) & 3) < count
+    int c_top = HAS(0), s_top = HAS(1), c_bot = HAS(2), s_bot = HAS(3);
 #undef HAS
     /* The end values only matter where an extremum does not decide the bound. */
     double c1 = 0, c2 = 0, s1 = 0, s2 = 0;
-    if (!(c_top && c_bot) || !(s_top && s_bot)) {
-        sincos(a.lo, &s1, &c1);
-        sincos(a.hi, &s2, &c2);
+    int ends = !(c_top && c_bot) || !(s_top && s_bot);
+    if (ends) {
+        if (known && known->have && known->lo == a.lo) {
+            s1 = known->s1;
+            c1 = known->c1;
+        } else {
+            sincos(a.lo, &s1, &c1);
+        }
+        if (known && known->have && known->hi == a.hi) {
+            s2 = known->s2;
+            c2 = known->c2;
+        } else {
+            sincos(a.hi, &s2, &c2);
+        }
+    }
+    if (keep) {
+        ends_t e = {a.lo, a.hi, s1, c1, s2, c2, ends};
+        *keep = e;
     }
     double lo, hi;
     lo = c_bot ? -1.0 : npmin(c1, c2) - TRIG_SLACK;
@@ -229,6 +262,8 @@ static inline void cos_sin(iv_t a, iv_t *c, iv_t *s) {
     hi = s_top ? 1.0 : npmax(s1, s2) + TRIG_SLACK;
     *s = mk(clip(lo, -1.0, 1.0), clip(hi, -1.0, 1.0));
 }
+
+static inline void cos_sin(iv_t a, iv_t *c, iv_t *s) { cos_sin_ends(a, c, s, NULL, NULL); }
 
 static inline iv_t reduce_angle(iv_t a) {
     double k = nearbyint((mid(a) - 0.0) / TWO_PI);
@@ -270,12 +305,13 @@ static inline void triple_frame(const double *box, const double *beam, const dou
     fr->f[T_TY] = ty;
 }
 
-/* The beam directions of the frame: apart from the rest, since a facet seen from behind needs none. */
-static inline void frame_directions(const double *beam, const double *fac, frame_t *fr) {
+/* The beam directions of the frame: apart from the rest, since a facet seen from behind needs none.
+ * ends: the sines and cosines of psi's ends, for the contraction's narrower directions. */
+static inline void frame_directions(const double *beam, const double *fac, frame_t *fr, ends_t *ends) {
     double g = beam[B_GAMMA];
     iv_t psi = add(sub(add(fr->f[T_THETA], pt(beam[B_ALPHA])), pt(fac[F_ANGLE])), mk(-g, g));
     fr->f[T_PSI] = psi;
-    cos_sin(psi, &fr->f[T_COS], &fr->f[T_SIN]);
+    cos_sin_ends(psi, &fr->f[T_COS], &fr->f[T_SIN], ends, NULL);
 }
 
 /* sector.never_radius for one triple: 1 when no pose's sector meets the facet; radii in *rho_c. */
@@ -435,6 +471,7 @@ typedef struct {
     int prove;    /* the always test is still to decide */
     iv_t prho;    /* its radii */
     wit_t W;      /* its witnesses' common part */
+    ends_t ends;  /* sin and cos of the directions' ends */
 } pending_t;
 
 /* First pass: frame, never, always; the arguments of the ray directions' arccos and arcsin. */
@@ -459,7 +496,7 @@ static void eval_first(const job_t *J, npy_intp t, pending_t *P, double *args) {
         J->proven[t] = 0;
         return;
     }
-    frame_directions(beam, fac, fr);
+    frame_directions(beam, fac, fr, &P->ends);
     iv_t rho = two ? mk(0.0, beam[B_FREE_HI]) : mk(beam[B_RHO_LO], beam[B_RHO_HI]);
     iv_t rho_c;
     int out = never_radius(fr, rho, fac[F_LEN], two, &rho_c);
@@ -491,8 +528,12 @@ static void eval_second(const job_t *J, npy_intp t, pending_t *P, const double *
         rays = ray_finish(fr, P->rho_c, args[0], args[1], acs[0], acs[1], as[0]);
         iv_t ct = contract_theta(fr, beam, fac, rays);
         frame_t sub_fr = *fr;
-        if (rays.lo <= rays.hi) sub_fr.f[T_PSI] = rays;
-        cos_sin(sub_fr.f[T_PSI], &sub_fr.f[T_COS], &sub_fr.f[T_SIN]);
+        /* The rays narrow the directions, often at one end or none: an unchanged end keeps its
+         * sine and cosine, unchanged directions their enclosures (the same numbers either way). */
+        if (rays.lo <= rays.hi && !(rays.lo == fr->f[T_PSI].lo && rays.hi == fr->f[T_PSI].hi)) {
+            sub_fr.f[T_PSI] = rays;
+            cos_sin_ends(rays, &sub_fr.f[T_COS], &sub_fr.f[T_SIN], NULL, &P->ends);
+        }
         iv_t cx, cy;
         contract_xy(&sub_fr, beam, fac, P->rho_c, &cx, &cy);
         enc[0] = cx.lo;
@@ -669,16 +710,32 @@ static inline uint64_t triple_cells(const double *box, const double *enc) {
 }
 
 /* distfield.point_segment_distance for one point and facet (ax, ay, bx, by). */
-static inline double seg_dist(double px, double py, const double *f) {
+static inline void seg_offset(double px, double py, const double *f, double *ex, double *ey) {
     double ax = f[0], ay = f[1], dx = f[2] - ax, dy = f[3] - ay;
     double ll = dx * dx + dy * dy;
     double t = clip(((px - ax) * dx + (py - ay) * dy) / (ll > 0 ? ll : 1.0), 0.0, 1.0);
-    return hypot(px - (ax + t * dx), py - (ay + t * dy));
+    *ex = px - (ax + t * dx);
+    *ey = py - (ay + t * dy);
+}
+
+/* hypot(x, y) <= limit, as libm's hypot decides it (numpy's np.hypot calls it), mostly without it:
+ * sqrt(x x + y y) rounded is within 3 u of the exact value and libm's hypot within 1 u (u = 2^-53),
+ * so outside a relative margin of 1e-15 about the limit the cheap value decides the same way. */
+static inline int hypot_le(double x, double y, double limit) {
+    double h2 = x * x + y * y;
+    if (h2 > 1e-280 && h2 < 1e280 && limit > 0 && limit < 1e140) {
+        double h = sqrt(h2);
+        if (h <= limit * (1 - 1e-15)) return 1;
+        if (h >= limit * (1 + 1e-15)) return 0;
+    }
+    return hypot(x, y) <= limit;
 }
 
 /* Whether facet f may meet the disc (px, py, r): distfield's float test with its slack. */
 static inline int in_disc(double px, double py, double r, const double *f) {
-    return seg_dist(px, py, f) <= r * (1 + 1e-12) + 1e-9;
+    double ex, ey;
+    seg_offset(px, py, f, &ex, &ey);
+    return hypot_le(ex, ey, r * (1 + 1e-12) + 1e-9);
 }
 
 static int cmp_i64(const void *a, const void *b) {
