@@ -11,9 +11,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+
+#: Per point, the distance to the nearest facet near it: ``nearest(grid, px, py)``.
+Nearest = Callable[["FacetGrid", np.ndarray, np.ndarray], np.ndarray]
 
 # Relative and absolute slack on float distances (a few ulps, generously).
 _REL = 1e-12
@@ -33,6 +37,27 @@ def point_segment_distance(px: np.ndarray, py: np.ndarray, facets: np.ndarray) -
     ll = dx * dx + dy * dy
     t = np.clip(((px - ax) * dx + (py - ay) * dy) / np.where(ll > 0, ll, 1.0), 0.0, 1.0)
     return np.hypot(px - (ax + t * dx), py - (ay + t * dy))
+
+
+def nearest_facet_distance(grid: FacetGrid, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+    """Per point, the least distance to the facets of the 3 × 3 cells of ``grid`` around it, at most
+    one cell.
+
+    Examples
+    --------
+    >>> g = FacetGrid.build(np.array([[0.0, 0, 1, 0]]), 1.0)
+    >>> nearest_facet_distance(g, np.array([0.5, 0.5]), np.array([0.25, 5.0])).tolist()
+    [0.25, 1.0]
+    """
+    best = np.full(len(px), grid.cell)
+    for q, j in grid.neighbourhood(px, py):
+        if len(q) == 0:
+            continue
+        d = point_segment_distance(px[q], py[q], grid.facets[j])
+        # q is sorted: reduce each point's run of candidates to its minimum.
+        starts = np.flatnonzero(np.concatenate([[True], q[1:] != q[:-1]]))
+        best[q[starts]] = np.minimum(best[q[starts]], np.minimum.reduceat(d, starts))
+    return best
 
 
 @dataclass(frozen=True)
@@ -55,26 +80,20 @@ class DistanceField:
     dist: np.ndarray
 
     @staticmethod
-    def build(grid: FacetGrid, step: float) -> DistanceField:
+    def build(grid: FacetGrid, step: float, nearest: Nearest | None = None) -> DistanceField:
         """Grid over the facets' extent at spacing ``step``.
 
         Each grid point looks only at the facets of the facet grid's 3 × 3
         cells around it: the distance is exact where it is below one cell, and
-        capped at one cell (still a valid lower bound) elsewhere.
+        capped at one cell (still a valid lower bound) elsewhere. ``nearest``
+        computes those distances (default :func:`nearest_facet_distance`; a
+        compiled one must give the same numbers).
         """
         f = grid.facets
         xs = np.arange(f[:, 0::2].min() - step, f[:, 0::2].max() + 2 * step, step)
         ys = np.arange(f[:, 1::2].min() - step, f[:, 1::2].max() + 2 * step, step)
         gx, gy = np.meshgrid(xs, ys)
-        px, py = gx.ravel(), gy.ravel()
-        best = np.full(len(px), grid.cell)
-        for q, j in grid.neighbourhood(px, py):
-            if len(q) == 0:
-                continue
-            d = point_segment_distance(px[q], py[q], f[j])
-            # q is sorted: reduce each point's run of candidates to its minimum.
-            starts = np.flatnonzero(np.concatenate([[True], q[1:] != q[:-1]]))
-            best[q[starts]] = np.minimum(best[q[starts]], np.minimum.reduceat(d, starts))
+        best = (nearest or nearest_facet_distance)(grid, gx.ravel(), gy.ravel())
         dist = best.reshape(gx.shape) * (1 - _REL) - _ABS
         return DistanceField(float(xs[0]), float(ys[0]), float(step), dist)
 

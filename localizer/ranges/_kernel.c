@@ -1011,6 +1011,85 @@ static int near_one(const facet_grid_t *G, double px, double py, double r, int64
     return 1;
 }
 
+/* The least distance from (px, py) to the facets of the 3 x 3 cells around it, at most `cap`
+ * (distfield.nearest_facet_distance for one point). A facet whose sqrt(x x + y y) exceeds the best so
+ * far by more than the 1e-15 margin of hypot_le cannot lower it and is passed over; every other one
+ * takes libm's hypot, as the numpy path does, so the minimum is the same number. */
+static double nearest_one(const facet_grid_t *G, double px, double py, double cap) {
+    double best = cap;
+    double fx = floor((px - G->x0) / G->cell), fy = floor((py - G->y0) / G->cell);
+    if (!(isfinite(fx) && isfinite(fy))) return best;
+    int64_t ix = (int64_t)fx, iy = (int64_t)fy;
+    for (int dx = -1; dx <= 1; dx++)
+        for (int dy = -1; dy <= 1; dy++) {
+            int64_t jx = ix + dx, jy = iy + dy;
+            if (jx < 0 || jx >= G->nx || jy < 0 || jy >= G->ny) continue;
+            int64_t cid = jy * G->nx + jx;
+            for (int64_t e = G->start[cid]; e < G->start[cid + 1]; e++) {
+                double ex, ey;
+                seg_offset(px, py, G->facets + 4 * G->items[e], &ex, &ey);
+                double h2 = ex * ex + ey * ey;
+                if (h2 > 1e-280 && h2 < 1e280 && best < 1e140 && sqrt(h2) * (1 - 1e-15) > best) continue;
+                best = npmin(best, hypot(ex, ey));
+            }
+        }
+    return best;
+}
+
+/* distfield.nearest_facet_distance: per point, nearest_one over threads. */
+static PyObject *py_nearest_facet(PyObject *self, PyObject *args) {
+    PyObject *o_cx, *o_cy, *o_start, *o_items, *o_f;
+    double x0, y0, cell, cap;
+    long long nx, ny;
+    int jobs = 0;
+    if (!PyArg_ParseTuple(args, "OOdddLLOOOd|i", &o_cx, &o_cy, &x0, &y0, &cell, &nx, &ny, &o_start, &o_items, &o_f,
+                          &cap, &jobs))
+        return NULL;
+    PyArrayObject *cx = NULL, *cy = NULL, *st = NULL, *it = NULL, *f = NULL, *out = NULL;
+    PyObject *result = NULL;
+    if (!(cx = as_array(o_cx, NPY_DOUBLE, 1, 0, "cx")) || !(cy = as_array(o_cy, NPY_DOUBLE, 1, 0, "cy")) ||
+        !(st = as_array(o_start, NPY_INT64, 1, 0, "start")) || !(it = as_array(o_items, NPY_INT64, 1, 0, "items")) ||
+        !(f = as_array(o_f, NPY_DOUBLE, 2, 4, "facets")))
+        goto done;
+    npy_intp k = PyArray_DIM(cx, 0), m = PyArray_DIM(f, 0), n_items = PyArray_DIM(it, 0);
+    if (PyArray_DIM(cy, 0) != k || nx < 1 || ny < 1 || PyArray_DIM(st, 0) != nx * ny + 1) {
+        PyErr_SetString(PyExc_ValueError, "inconsistent grid arrays");
+        goto done;
+    }
+    const int64_t *ps = (const int64_t *)PyArray_DATA(st), *pi = (const int64_t *)PyArray_DATA(it);
+    for (npy_intp c = 0; c <= nx * ny; c++)
+        if (ps[c] < 0 || ps[c] > n_items || (c && ps[c] < ps[c - 1])) {
+            PyErr_SetString(PyExc_IndexError, "grid start out of range");
+            goto done;
+        }
+    for (npy_intp t = 0; t < n_items; t++)
+        if (pi[t] < 0 || pi[t] >= m) {
+            PyErr_SetString(PyExc_IndexError, "grid item out of range");
+            goto done;
+        }
+    if (!(out = (PyArrayObject *)PyArray_SimpleNew(1, &k, NPY_DOUBLE))) goto done;
+    {
+        const double *px = (const double *)PyArray_DATA(cx), *py = (const double *)PyArray_DATA(cy);
+        double *po = (double *)PyArray_DATA(out);
+        facet_grid_t G = {x0, y0, cell, nx, ny, ps, pi, (const double *)PyArray_DATA(f)};
+        Py_BEGIN_ALLOW_THREADS;
+        set_threads(jobs);
+#pragma omp parallel for schedule(dynamic, 1024) if (k > 8192)
+        for (npy_intp q = 0; q < k; q++) po[q] = nearest_one(&G, px[q], py[q], cap);
+        Py_END_ALLOW_THREADS;
+    }
+    result = (PyObject *)out;
+    Py_INCREF(result);
+done:
+    Py_XDECREF(cx);
+    Py_XDECREF(cy);
+    Py_XDECREF(st);
+    Py_XDECREF(it);
+    Py_XDECREF(f);
+    Py_XDECREF(out);
+    return result;
+}
+
 /* distfield.FacetGrid.near: (query, facet) pairs within radius, sorted by query then facet. */
 static PyObject *py_grid_near(PyObject *self, PyObject *args) {
     PyObject *o_cx, *o_cy, *o_r, *o_start, *o_items, *o_f;
@@ -2226,6 +2305,9 @@ static PyMethodDef methods[] = {
     {"cells_hull", py_cells_hull, METH_VARARGS, "cells_hull(frames, cells) -> (K, 6) hulls."},
     {"split_cells", py_split_cells, METH_VARARGS,
      "split_cells(boxes, cells, rows, scale, b, tm) -> (children, src, triple, child)."},
+    {"nearest_facet", py_nearest_facet, METH_VARARGS,
+     "nearest_facet(cx, cy, x0, y0, cell, nx, ny, start, items, facets, cap, jobs=0) -> (k,)\n"
+     "Per point, the least distance to the facets of the 3 x 3 grid cells around it, at most cap."},
     {"disc_prune", (PyCFunction)(void (*)(void))py_disc_prune, METH_VARARGS | METH_KEYWORDS,
      "disc_prune(boxes, echo, block, echo_listed, block_listed, b, i, j, k, beams, field..., grid..., jobs=0)\n"
      "-> (b, i, j, k)."},

@@ -210,6 +210,24 @@ def grid_near(
     )
 
 
+def nearest_facet(grid: FacetGrid, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+    """:func:`~localizer.geometry.distfield.nearest_facet_distance` in the kernel, on every core:
+    the same distances."""
+    return KERNEL.nearest_facet(
+        np.ascontiguousarray(px, dtype=float),
+        np.ascontiguousarray(py, dtype=float),
+        grid.x0,
+        grid.y0,
+        grid.cell,
+        grid.nx,
+        grid.ny,
+        np.asarray(grid.start, dtype=np.int64),
+        np.asarray(grid.items, dtype=np.int64),
+        np.ascontiguousarray(grid.facets, dtype=float),
+        grid.cell,
+    )
+
+
 def cells_hull(frames: np.ndarray, cells: np.ndarray) -> np.ndarray:
     """:func:`~localizer.ranges.cellgrid.cells_hull` in the kernel (the same bounds)."""
     return KERNEL.cells_hull(np.ascontiguousarray(frames, dtype=float), np.asarray(cells, dtype=np.uint64))

@@ -14,7 +14,7 @@ from dataclasses import replace
 import numpy as np
 
 from localizer.geometry import interval as iv
-from localizer.geometry.distfield import DistanceField, FacetGrid, point_segment_distance
+from localizer.geometry.distfield import DistanceField, FacetGrid, Nearest, point_segment_distance
 from localizer.geometry.interval import Interval
 from localizer.ranges import cellgrid
 from localizer.ranges.batch import BLOCK, ECHO, NO, OPEN, YES, Batch, Beams, Triples
@@ -35,19 +35,27 @@ from localizer.ranges.sector import (
 _FIELD_CACHE: dict[tuple[bytes, float], tuple[DistanceField, FacetGrid]] = {}
 
 
-def build_field(facets: np.ndarray, enum_radius: float) -> tuple[DistanceField, FacetGrid]:
+def build_field(
+    facets: np.ndarray, enum_radius: float, nearest: Nearest | None = None
+) -> tuple[DistanceField, FacetGrid]:
+    """The distance field and facet grid of ``facets`` (the last one built is kept).
+
+    ``nearest``: see :meth:`DistanceField.build`; every choice gives the same field.
+    """
     f = np.ascontiguousarray(facets, dtype=float)
     key = (f.tobytes(), float(enum_radius))
     if key not in _FIELD_CACHE:
         _FIELD_CACHE.clear()
-        _FIELD_CACHE[key] = _make_field(f, enum_radius)
+        _FIELD_CACHE[key] = _make_field(f, enum_radius, nearest)
     return _FIELD_CACHE[key]
 
 
-def _make_field(f: np.ndarray, enum_radius: float) -> tuple[DistanceField, FacetGrid]:
+def _make_field(
+    f: np.ndarray, enum_radius: float, nearest: Nearest | None
+) -> tuple[DistanceField, FacetGrid]:
     step = field_step(f)
     grid = FacetGrid.build(f, max(enum_radius, 10 * step))
-    return DistanceField.build(grid, step), grid
+    return DistanceField.build(grid, step, nearest), grid
 
 
 def facets_within(

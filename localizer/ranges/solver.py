@@ -173,10 +173,12 @@ def _prepare(facets: np.ndarray, scan: Scan, opt: SiviaOptions) -> _Problem:
     if m == 0:
         raise InputError("map has no facets")
     opt = replace(opt, cells=uses_cells(opt, m))
-    field = build_field(facets, opt.enum_radius) if uses_field(opt, m) else None
+    use_kernel = engine.resolve_engine(opt.engine) == "compiled"
+    nearest = compiled.nearest_facet if use_kernel else None
+    field = build_field(facets, opt.enum_radius, nearest) if uses_field(opt, m) else None
     scale = np.array([opt.eps, opt.eps, opt.eps_theta])
     lazy = uses_lazy(opt, m)
-    if engine.resolve_engine(opt.engine) == "compiled":
+    if use_kernel:
         run = compiled.evaluator(bt, table, engine.resolve_jobs(opt.jobs))
         hull, split = compiled.cells_hull, compiled.split_cells
         return _Problem(bt, table, n, m, scale, lazy, field, opt, run, hull, split)

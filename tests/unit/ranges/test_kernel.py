@@ -24,7 +24,7 @@ import pytest
 from localizer.core.bounds import RangeErrorModel
 from localizer.errors import InputError
 from localizer.geometry import interval as iv
-from localizer.geometry.distfield import FacetGrid, point_segment_distance
+from localizer.geometry.distfield import DistanceField, FacetGrid, point_segment_distance
 from localizer.geometry.interval import Interval
 from localizer.ranges import cellgrid, compiled, engine
 from localizer.ranges.batch import Triples, beam_table
@@ -262,6 +262,28 @@ def test_cells_distances_hulls_and_counts_match_numpy() -> None:
     q_n, f_n = grid.near(cx, cy, r)
     np.testing.assert_array_equal(q_c, q_n)
     np.testing.assert_array_equal(f_c, f_n)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_distance_field_is_the_numpy_one(seed: int) -> None:
+    """The kernel's nearest-facet distances build the numpy field bit for bit: short and long
+    facets, degenerate ones, near the origin and far from it, fine and coarse grids."""
+    rng = np.random.default_rng(seed)
+    short = rng.uniform(-5, 5, (80, 2))
+    facets = np.concatenate(
+        [
+            np.hstack([short, short + rng.normal(scale=0.3, size=(80, 2))]),
+            rng.uniform(-6, 6, (5, 4)),  # long ones, over many cells
+            [[1.0, 1.0, 1.0, 1.0]],
+        ]
+    ) + (1e5 if seed % 2 else 0.0)
+    step = float(rng.choice([0.05, 0.1, 0.3]))
+    grid = FacetGrid.build(facets, float(rng.choice([0.5, 1.0, 3.0])))
+    ref = DistanceField.build(grid, step)
+    got = DistanceField.build(grid, step, compiled.nearest_facet)
+    assert (ref.x0, ref.y0, ref.step) == (got.x0, got.y0, got.step)
+    np.testing.assert_array_equal(got.dist, ref.dist)
+    assert (ref.dist < grid.cell * 0.5).any() and (ref.dist >= grid.cell * (1 - 1e-9) - 1e-8).any()
 
 
 def test_kernel_rejects_indices_out_of_range() -> None:
