@@ -19,6 +19,9 @@ LAZY_FROM_FACETS = 65
 CELLS_FROM_FACETS = 65
 #: Facets from which a point check looks only at the facets near each sector.
 POINTCHECK_GRID_FROM_FACETS = 65
+#: Batches the solver takes off its stack and evaluates together (on two threads when it has
+#: them). Fixed, so that the order of the work, hence the paving, does not depend on the threads.
+BATCHES_AT_ONCE = 16
 
 
 def field_step(facets: np.ndarray) -> float:

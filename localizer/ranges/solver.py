@@ -9,6 +9,7 @@ batches themselves :mod:`localizer.ranges.batch`.
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -22,9 +23,17 @@ from localizer.geometry.distfield import DistanceField, FacetGrid
 from localizer.ranges import cellgrid, compiled, engine
 from localizer.ranges.batch import Batch, Beams, beam_table, bisect, root_batch, split_batch, split_cells
 from localizer.ranges.evaluate import build_field, evaluate
-from localizer.ranges.options import Progress, SiviaOptions, uses_cells, uses_field, uses_lazy
+from localizer.ranges.options import (
+    BATCHES_AT_ONCE,
+    Progress,
+    SiviaOptions,
+    uses_cells,
+    uses_field,
+    uses_lazy,
+)
 from localizer.ranges.paving import Paving, SolveStats
 from localizer.ranges.sector import FacetTable
+from localizer.ranges.threads import Helper
 
 #: Upper end of a full turn of headings, one ulp past 2π so that 2π itself is inside.
 FULL_TURN_HI = float(np.nextafter(2 * np.pi, np.inf))
@@ -90,46 +99,48 @@ def sivia(
     processed = pair_tests = max_depth = 0
     stop = "complete"
     opt = prob.options
-    while stack:
-        batch = stack.pop()
-        if len(batch.boxes) > opt.batch_boxes or (
-            len(batch.triples) > opt.batch_triples and len(batch.boxes) > 1
-        ):
-            stack.extend(split_batch(batch))
-            continue
-        processed += len(batch.boxes)
-        max_depth = max(max_depth, batch.depth)
-        inside, undecided, tested = prob.run(
-            batch, prob.beams, prob.table, prob.n, opt.outliers, opt, prob.field
-        )
-        pair_tests += tested
-        small = np.all((batch.boxes[:, 1::2] - batch.boxes[:, 0::2]) <= prob.scale, axis=1)
-        final = undecided & small
-        split = undecided & ~small
-        if batch.cells is not None:
-            # Undecided boxes shrink to the hull of their cells that may hold solutions.
-            batch.boxes[final] = prob.hull(batch.boxes[final], batch.cells[final])
-        kept.add(batch.boxes[inside], inside=True)
-        kept.add(batch.boxes[final], inside=False)
-        elapsed = time.perf_counter() - t0
-        children = _children(batch, split, prob) if split.any() else None
-        over_budget = children is not None and processed + len(children.boxes) > opt.max_boxes
-        over_time = opt.time_limit is not None and elapsed > opt.time_limit
-        if children is not None and (over_budget or over_time):
-            # Anytime stop: what is left to refine is kept as boundary, a valid outer approximation.
-            stop = "max_boxes" if over_budget else "time_limit"
-            parents = batch.boxes[split]
-            if batch.cells is not None:
-                parents = prob.hull(parents, batch.cells[split])
-            kept.add(parents, inside=False)
-            for rest in stack:
-                kept.add(rest.boxes, inside=False)
-            break
-        if children is not None:
-            stack.append(children)
-        if progress is not None:
-            frontier = sum(len(b.boxes) for b in stack)
-            progress(Progress(processed, frontier, kept.n_inside, kept.n_boundary, elapsed))
+    helper = Helper() if prob.run_shared is not None else None
+    try:
+        while stack:
+            group = _take(stack, opt)
+            steps = _evaluate(group, prob, helper)
+            pushed: list[Batch] = []
+            for g, (batch, step) in enumerate(zip(group, steps, strict=True)):
+                processed += len(batch.boxes)
+                max_depth = max(max_depth, batch.depth)
+                pair_tests += step.tested
+                kept.add(step.inside, inside=True)
+                kept.add(step.final, inside=False)
+                elapsed = time.perf_counter() - t0
+                children = step.children
+                over_budget = children is not None and processed + len(children.boxes) > opt.max_boxes
+                over_time = opt.time_limit is not None and elapsed > opt.time_limit
+                if children is not None and (over_budget or over_time):
+                    # Anytime stop: what is left to refine is kept as boundary, a valid outer approximation.
+                    stop = "max_boxes" if over_budget else "time_limit"
+                    kept.add(_parents(batch, step, prob), inside=False)
+                    for later, rest in zip(group[g + 1 :], steps[g + 1 :], strict=True):
+                        # Evaluated with this group: their results stand, their children are not made.
+                        processed += len(later.boxes)
+                        pair_tests += rest.tested
+                        kept.add(rest.inside, inside=True)
+                        kept.add(rest.final, inside=False)
+                        if rest.children is not None:
+                            kept.add(_parents(later, rest, prob), inside=False)
+                    for rest_batch in [*stack, *pushed]:
+                        kept.add(rest_batch.boxes, inside=False)
+                    stack = []
+                    break
+                if children is not None:
+                    pushed.append(children)
+                if progress is not None:
+                    frontier = sum(len(b.boxes) for b in (*stack, *pushed))
+                    progress(Progress(processed, frontier, kept.n_inside, kept.n_boundary, elapsed))
+            # The first batch's children on top: the next group continues where it went deepest.
+            stack.extend(reversed(pushed) if stop == "complete" else ())
+    finally:
+        if helper is not None:
+            helper.close()
     stats = SolveStats(
         boxes_processed=processed,
         max_depth=max_depth,
@@ -139,6 +150,73 @@ def sivia(
     )
     boxes, inside_mask = kept.arrays()
     return Paving(boxes=boxes, inside=inside_mask, domain=domain, periodic=is_full_turn(domain), stats=stats)
+
+
+@dataclass(frozen=True)
+class _Step:
+    """One batch evaluated: its inside boxes, its final boundary boxes, the tests run, its children."""
+
+    inside: np.ndarray
+    final: np.ndarray
+    tested: int
+    children: Batch | None
+    split: np.ndarray
+
+
+def _take(stack: list[Batch], opt: SiviaOptions) -> list[Batch]:
+    """Up to :data:`BATCHES_AT_ONCE` batches off the stack, halving those over the batch limits."""
+    group: list[Batch] = []
+    while stack and len(group) < BATCHES_AT_ONCE:
+        batch = stack.pop()
+        many_tests = len(batch.triples) > opt.batch_triples and len(batch.boxes) > 1
+        if len(batch.boxes) > opt.batch_boxes or many_tests:
+            stack.extend(split_batch(batch))
+            continue
+        group.append(batch)
+    return group
+
+
+def _evaluate(group: list[Batch], prob: _Problem, helper: Helper | None) -> list[_Step]:
+    """Each batch of the group evaluated and split; with a helper thread, the calling thread and the
+    helper take the batches one at a time, each the next one left.
+
+    A batch alone takes every thread of the compiled core; batches together share them.
+    """
+    if len(group) == 1 or helper is None or prob.run_shared is None:
+        return [_step(batch, prob, prob.run) for batch in group]
+    steps: list[_Step | None] = [None] * len(group)
+    order = itertools.count()  # next() of a count is atomic under the GIL
+
+    def work() -> None:
+        while (k := next(order)) < len(group):
+            steps[k] = _step(group[k], prob, prob.run_shared)
+
+    helper.submit(work)
+    work()
+    helper.result()
+    return [step for step in steps if step is not None]
+
+
+def _step(batch: Batch, prob: _Problem, run: Callable[..., tuple[np.ndarray, np.ndarray, int]]) -> _Step:
+    """Evaluate one batch, shrink its final boxes to their cells, and make the children of the rest."""
+    opt = prob.options
+    inside, undecided, tested = run(batch, prob.beams, prob.table, prob.n, opt.outliers, opt, prob.field)
+    small = np.all((batch.boxes[:, 1::2] - batch.boxes[:, 0::2]) <= prob.scale, axis=1)
+    final = undecided & small
+    split = undecided & ~small
+    if batch.cells is not None:
+        # Undecided boxes shrink to the hull of their cells that may hold solutions.
+        batch.boxes[final] = prob.hull(batch.boxes[final], batch.cells[final])
+    children = _children(batch, split, prob) if split.any() else None
+    return _Step(batch.boxes[inside], batch.boxes[final], tested, children, split)
+
+
+def _parents(batch: Batch, step: _Step, prob: _Problem) -> np.ndarray:
+    """The boxes a stop leaves unsplit: the hulls of their cells where cells are counted."""
+    parents = batch.boxes[step.split]
+    if batch.cells is not None:
+        parents = prob.hull(parents, batch.cells[step.split])
+    return parents
 
 
 @dataclass(frozen=True)
@@ -156,6 +234,9 @@ class _Problem:
     run: Callable[..., tuple[np.ndarray, np.ndarray, int]]
     hull: Callable[[np.ndarray, np.ndarray], np.ndarray] = cellgrid.cells_hull
     split: Callable[..., Batch] = split_cells
+    # The compiled core's evaluation for batches evaluated together (their share of the
+    # threads); None: one thread, or the numpy engine, evaluates batches one after another.
+    run_shared: Callable[..., tuple[np.ndarray, np.ndarray, int]] | None = None
 
 
 def _prepare(facets: np.ndarray, scan: Scan, opt: SiviaOptions) -> _Problem:
@@ -179,9 +260,11 @@ def _prepare(facets: np.ndarray, scan: Scan, opt: SiviaOptions) -> _Problem:
     scale = np.array([opt.eps, opt.eps, opt.eps_theta])
     lazy = uses_lazy(opt, m)
     if use_kernel:
-        run = compiled.evaluator(bt, table, engine.resolve_jobs(opt.jobs))
+        jobs = engine.resolve_jobs(opt.jobs)
+        run = compiled.evaluator(bt, table, jobs)
+        shared = compiled.evaluator(bt, table, max(1, jobs // BATCHES_AT_ONCE)) if jobs > 1 else None
         hull, split = compiled.cells_hull, compiled.split_cells
-        return _Problem(bt, table, n, m, scale, lazy, field, opt, run, hull, split)
+        return _Problem(bt, table, n, m, scale, lazy, field, opt, run, hull, split, shared)
     return _Problem(bt, table, n, m, scale, lazy, field, opt, evaluate)
 
 
