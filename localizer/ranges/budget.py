@@ -22,7 +22,7 @@ import numpy as np
 from localizer.core.scan import Scan
 from localizer.errors import InputError, OptionError
 from localizer.ranges.engine import resolve_engine
-from localizer.ranges.options import BATCHES_AT_ONCE, SiviaOptions, field_step, uses_field, uses_lazy
+from localizer.ranges.options import SiviaOptions, batches_at_once, field_step, uses_field, uses_lazy
 
 #: Peak memory a run may use (bytes), all included.
 MEMORY_BUDGET = 3 * 2**30
@@ -160,10 +160,11 @@ def plan(facets: np.ndarray, scan: Scan, domain: np.ndarray, options: SiviaOptio
             f"for one box: more than the memory budget allows ({int(batch_bytes / per_test)}); "
             "use fewer readings (subsample the scan)",
         )
-    # The frontier keeps up to BATCHES_AT_ONCE batches per bisection level (the solver takes that
+    # The frontier keeps up to batches_at_once batches per bisection level (the solver takes that
     # many off its stack at a time), each box with its open tests.
     depth = _depth(domain, options)
     per_frontier_box = n * (_BYTES_PER_OPEN_TEST * (per_box // n) + _BYTES_PER_DECISION)
+    width = batches_at_once(resolve_engine(options.engine))
     opts = replace(
         options,
         batch_boxes=int(
@@ -172,7 +173,7 @@ def plan(facets: np.ndarray, scan: Scan, domain: np.ndarray, options: SiviaOptio
                 min(
                     options.batch_boxes,
                     batch_bytes / (_BYTES_PER_PAIR * n),
-                    _STACK_SHARE * MEMORY_BUDGET / (depth * BATCHES_AT_ONCE * per_frontier_box),
+                    _STACK_SHARE * MEMORY_BUDGET / (depth * width * per_frontier_box),
                 ),
             )
         ),

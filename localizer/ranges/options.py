@@ -19,9 +19,18 @@ LAZY_FROM_FACETS = 65
 CELLS_FROM_FACETS = 65
 #: Facets from which a point check looks only at the facets near each sector.
 POINTCHECK_GRID_FROM_FACETS = 65
-#: Batches the solver takes off its stack and evaluates together (on two threads when it has
-#: them). Fixed, so that the order of the work, hence the paving, does not depend on the threads.
+#: Batches the solver takes off its stack at a time on the compiled core, which evaluates them on
+#: two threads when it has more than one (the numpy engine takes one at a time). Fixed whatever the
+#: threads, so that the order of the work, hence the paving, does not depend on them.
 BATCHES_AT_ONCE = 16
+
+
+def batches_at_once(engine: str) -> int:
+    """Batches the solver takes off its stack at a time on ``engine`` (``"compiled"`` or ``"numpy"``).
+
+    Either way the paving holds the same boxes; only their order differs.
+    """
+    return BATCHES_AT_ONCE if engine == "compiled" else 1
 
 
 def field_step(facets: np.ndarray) -> float:

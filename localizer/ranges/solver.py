@@ -24,9 +24,9 @@ from localizer.ranges import cellgrid, compiled, engine
 from localizer.ranges.batch import Batch, Beams, beam_table, bisect, root_batch, split_batch, split_cells
 from localizer.ranges.evaluate import build_field, evaluate
 from localizer.ranges.options import (
-    BATCHES_AT_ONCE,
     Progress,
     SiviaOptions,
+    batches_at_once,
     uses_cells,
     uses_field,
     uses_lazy,
@@ -102,7 +102,7 @@ def sivia(
     helper = Helper() if prob.run_shared is not None else None
     try:
         while stack:
-            group = _take(stack, opt)
+            group = _take(stack, opt, prob.width)
             steps = _evaluate(group, prob, helper)
             pushed: list[Batch] = []
             for g, (batch, step) in enumerate(zip(group, steps, strict=True)):
@@ -163,10 +163,10 @@ class _Step:
     split: np.ndarray
 
 
-def _take(stack: list[Batch], opt: SiviaOptions) -> list[Batch]:
-    """Up to :data:`BATCHES_AT_ONCE` batches off the stack, halving those over the batch limits."""
+def _take(stack: list[Batch], opt: SiviaOptions, width: int) -> list[Batch]:
+    """Up to ``width`` batches off the stack, halving those over the batch limits."""
     group: list[Batch] = []
-    while stack and len(group) < BATCHES_AT_ONCE:
+    while stack and len(group) < width:
         batch = stack.pop()
         many_tests = len(batch.triples) > opt.batch_triples and len(batch.boxes) > 1
         if len(batch.boxes) > opt.batch_boxes or many_tests:
@@ -237,6 +237,7 @@ class _Problem:
     # The compiled core's evaluation for batches evaluated together (their share of the
     # threads); None: one thread, or the numpy engine, evaluates batches one after another.
     run_shared: Callable[..., tuple[np.ndarray, np.ndarray, int]] | None = None
+    width: int = batches_at_once("numpy")
 
 
 def _prepare(facets: np.ndarray, scan: Scan, opt: SiviaOptions) -> _Problem:
@@ -262,9 +263,11 @@ def _prepare(facets: np.ndarray, scan: Scan, opt: SiviaOptions) -> _Problem:
     if use_kernel:
         jobs = engine.resolve_jobs(opt.jobs)
         run = compiled.evaluator(bt, table, jobs)
-        shared = compiled.evaluator(bt, table, max(1, jobs // BATCHES_AT_ONCE)) if jobs > 1 else None
+        # Batches evaluated together share the threads between the calling thread and the helper.
+        shared = compiled.evaluator(bt, table, max(1, jobs // 2)) if jobs > 1 else None
         hull, split = compiled.cells_hull, compiled.split_cells
-        return _Problem(bt, table, n, m, scale, lazy, field, opt, run, hull, split, shared)
+        width = batches_at_once("compiled")
+        return _Problem(bt, table, n, m, scale, lazy, field, opt, run, hull, split, shared, width)
     return _Problem(bt, table, n, m, scale, lazy, field, opt, evaluate)
 
 

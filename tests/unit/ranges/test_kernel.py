@@ -315,10 +315,12 @@ def test_whole_runs_give_the_numpy_paving_whatever_the_threads(seed: int, bounds
     pose, ref = _run(seed, engine="numpy", **bounds)
     assert ref.contains(np.array([pose]))[0]
     _, one = _run(seed, engine="compiled", jobs=1, **bounds)
-    # The numpy engine's paving, bit for bit.
+    # The numpy engine's paving, bit for bit (in another order: the compiled core's solver takes
+    # several batches at a time).
     assert one.stats.boxes_processed == ref.stats.boxes_processed
-    np.testing.assert_array_equal(one.inside, ref.inside)
-    np.testing.assert_array_equal(one.boxes, ref.boxes)
+    k_one, k_ref = np.lexsort(one.boxes.T[::-1]), np.lexsort(ref.boxes.T[::-1])
+    np.testing.assert_array_equal(one.inside[k_one], ref.inside[k_ref])
+    np.testing.assert_array_equal(one.boxes[k_one], ref.boxes[k_ref])
     # Byte for byte the same whatever the number of threads.
     for jobs in (2, 3):
         _, got = _run(seed, engine="compiled", jobs=jobs, **bounds)

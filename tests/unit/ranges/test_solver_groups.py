@@ -3,7 +3,8 @@
 The solver takes up to ``BATCHES_AT_ONCE`` batches off its stack at a time and,
 with two threads or more, evaluates them on two threads. Small batch limits make
 every group full here. Checked: the same paving, box for box and in the same
-order, on one thread, on two and on three, and on the numpy engine; stopped runs
+order, on one thread, on two and on three; the same boxes on the numpy engine
+(which takes one batch at a time, so in another order); stopped runs
 (``max_boxes`` falling inside a group) the same whatever the threads, and still
 outer approximations of the complete run (every box of the complete paving, by
 sample points, lies in the stopped one) holding the true pose.
@@ -45,9 +46,10 @@ def _run(seed: int, **kw):
     return pose, sivia(facets, scan, domain, opts)
 
 
-def _same(a, b) -> None:
-    np.testing.assert_array_equal(a.boxes, b.boxes)
-    np.testing.assert_array_equal(a.inside, b.inside)
+def _same(a, b, any_order: bool = False) -> None:
+    ka, kb = (np.lexsort(p.boxes.T[::-1]) if any_order else slice(None) for p in (a, b))
+    np.testing.assert_array_equal(a.boxes[ka], b.boxes[kb])
+    np.testing.assert_array_equal(a.inside[ka], b.inside[kb])
     assert a.stats.boxes_processed == b.stats.boxes_processed
     assert a.stats.stop_reason == b.stats.stop_reason
 
@@ -64,7 +66,7 @@ def test_groups_give_one_paving_whatever_the_threads(seed: int) -> None:
     assert one.stats.boxes_processed > 4 * BATCHES_AT_ONCE
     for jobs in (2, 3):
         _same(_run(seed, engine="compiled", jobs=jobs)[1], one)
-    _same(_run(seed, engine="numpy")[1], one)
+    _same(_run(seed, engine="numpy")[1], one, any_order=True)
 
 
 @pytest.mark.parametrize("seed", range(3))
