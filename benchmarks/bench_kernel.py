@@ -81,16 +81,17 @@ def _problems(n_fast: int, n_tolerant: int, time_limit: float, scan_path: Path) 
                 eps_theta=math.radians(2.0),
                 time_limit=time_limit,
             )
-            solve = plan(aces.facets, s, box, opts)
-            out.append((f"ACES {label} scan {sid}", aces.facets[solve.facet_index], s, box, solve.options))
+            out.append((f"ACES {label} scan {sid}", aces.facets, s, box, opts))
     return out
 
 
 def _time(facets, scan, domain, opts, repeat: int):
+    """The fastest of ``repeat`` solves, each engine with the memory planner's batches for it."""
+    solve = plan(facets, scan, domain, opts)
     best, paving = math.inf, None
     for _ in range(repeat):
         t0 = time.perf_counter()
-        paving = sivia(facets, scan, domain, opts)
+        paving = sivia(facets[solve.facet_index], scan, domain, solve.options)
         best = min(best, time.perf_counter() - t0)
     return best, paving
 

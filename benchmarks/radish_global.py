@@ -244,6 +244,7 @@ def main() -> None:
     print()
     print(
         f"{'env':>13} {'kind':>6} {'scans':>5} {'covered':>8} {'median s':>9} {'p90 s':>7} {'max s':>7} "
+        f"{'median total s':>14} {'p90 total s':>11} "
         f"{'incomplete':>10} {'median hyp':>10} {'ambiguous':>9} {'median near m':>13}"
     )
     for env in envs:
@@ -252,9 +253,12 @@ def main() -> None:
             if not sel:
                 continue
             t = np.array([r["solver_s"] for r in sel])
+            whole = np.array([r["total_s"] for r in sel])
             print(
                 f"{env:>13} {kind:>6} {len(sel):>5} {sum(r['covered'] for r in sel):>8} {np.median(t):9.2f} "
-                f"{np.quantile(t, 0.9):7.2f} {t.max():7.2f} {sum(not r['complete'] for r in sel):>10} "
+                f"{np.quantile(t, 0.9):7.2f} {t.max():7.2f} "
+                f"{np.median(whole):14.2f} {np.quantile(whole, 0.9):11.2f} "
+                f"{sum(not r['complete'] for r in sel):>10} "
                 f"{np.median([r['hyp'] for r in sel]):10.0f} {sum(r['hyp'] > 1 for r in sel):>9} "
                 f"{np.nanmedian([r['nearest_m'] for r in sel]):13.3f}"
             )
