@@ -978,36 +978,59 @@ typedef struct {
     const double *facets;
 } facet_grid_t;
 
+/* The grid's cells among the 3 x 3 around (px, py) (FacetGrid.neighbourhood's order): -> how many. */
+static int cells_around(const facet_grid_t *G, double px, double py, int64_t cells[9]) {
+    double fx = floor((px - G->x0) / G->cell), fy = floor((py - G->y0) / G->cell);
+    if (!(isfinite(fx) && isfinite(fy))) return 0;
+    int64_t ix = (int64_t)fx, iy = (int64_t)fy;
+    int n = 0;
+    for (int dx = -1; dx <= 1; dx++)
+        for (int dy = -1; dy <= 1; dy++) {
+            int64_t jx = ix + dx, jy = iy + dy;
+            if (jx >= 0 && jx < G->nx && jy >= 0 && jy < G->ny) cells[n++] = jy * G->nx + jx;
+        }
+    return n;
+}
+
 /* FacetGrid.near for one query: its facets within radius r, sorted, once each, appended to *out. */
 static int near_one(const facet_grid_t *G, double px, double py, double r, int64_t **cand, npy_intp *ccap,
                     npy_intp *nc_out) {
     npy_intp nc = 0;
-    double fx = floor((px - G->x0) / G->cell), fy = floor((py - G->y0) / G->cell);
-    if (isfinite(fx) && isfinite(fy)) {
-        int64_t ix = (int64_t)fx, iy = (int64_t)fy;
-        for (int dx = -1; dx <= 1; dx++)
-            for (int dy = -1; dy <= 1; dy++) {
-                int64_t jx = ix + dx, jy = iy + dy;
-                if (jx < 0 || jx >= G->nx || jy < 0 || jy >= G->ny) continue;
-                int64_t cid = jy * G->nx + jx;
-                for (int64_t e = G->start[cid]; e < G->start[cid + 1]; e++) {
-                    int64_t fid = G->items[e];
-                    if (!in_disc(px, py, r, G->facets + 4 * fid)) continue;
-                    if (nc == *ccap) {
-                        int64_t *grown = (int64_t *)realloc(*cand, 2 * (size_t)*ccap * sizeof(int64_t));
-                        if (!grown) return 0;
-                        *cand = grown;
-                        *ccap *= 2;
-                    }
-                    (*cand)[nc++] = fid;
-                }
+    int64_t cells[9];
+    int n_cells = cells_around(G, px, py, cells);
+    for (int c = 0; c < n_cells; c++)
+        for (int64_t e = G->start[cells[c]]; e < G->start[cells[c] + 1]; e++) {
+            int64_t fid = G->items[e];
+            if (!in_disc(px, py, r, G->facets + 4 * fid)) continue;
+            if (nc == *ccap) {
+                int64_t *grown = (int64_t *)realloc(*cand, 2 * (size_t)*ccap * sizeof(int64_t));
+                if (!grown) return 0;
+                *cand = grown;
+                *ccap *= 2;
             }
-    }
+            (*cand)[nc++] = fid;
+        }
     qsort(*cand, (size_t)nc, sizeof(int64_t), cmp_i64);
     npy_intp u = 0;
     for (npy_intp c = 0; c < nc; c++)
         if (!c || (*cand)[c] != (*cand)[c - 1]) (*cand)[u++] = (*cand)[c];
     *nc_out = u;
+    return 1;
+}
+
+/* A facet grid's CSR arrays: start (cells + 1) nondecreasing within the items, items within the m
+ * facets. -> 0 with an IndexError set otherwise. */
+static int check_grid(const int64_t *start, npy_intp cells, const int64_t *items, npy_intp n_items, npy_intp m) {
+    for (npy_intp c = 0; c <= cells; c++)
+        if (start[c] < 0 || start[c] > n_items || (c && start[c] < start[c - 1])) {
+            PyErr_SetString(PyExc_IndexError, "grid start out of range");
+            return 0;
+        }
+    for (npy_intp e = 0; e < n_items; e++)
+        if (items[e] < 0 || items[e] >= m) {
+            PyErr_SetString(PyExc_IndexError, "grid item out of range");
+            return 0;
+        }
     return 1;
 }
 
@@ -1017,21 +1040,15 @@ static int near_one(const facet_grid_t *G, double px, double py, double r, int64
  * takes libm's hypot, as the numpy path does, so the minimum is the same number. */
 static double nearest_one(const facet_grid_t *G, double px, double py, double cap) {
     double best = cap;
-    double fx = floor((px - G->x0) / G->cell), fy = floor((py - G->y0) / G->cell);
-    if (!(isfinite(fx) && isfinite(fy))) return best;
-    int64_t ix = (int64_t)fx, iy = (int64_t)fy;
-    for (int dx = -1; dx <= 1; dx++)
-        for (int dy = -1; dy <= 1; dy++) {
-            int64_t jx = ix + dx, jy = iy + dy;
-            if (jx < 0 || jx >= G->nx || jy < 0 || jy >= G->ny) continue;
-            int64_t cid = jy * G->nx + jx;
-            for (int64_t e = G->start[cid]; e < G->start[cid + 1]; e++) {
-                double ex, ey;
-                seg_offset(px, py, G->facets + 4 * G->items[e], &ex, &ey);
-                double h2 = ex * ex + ey * ey;
-                if (h2 > 1e-280 && h2 < 1e280 && best < 1e140 && sqrt(h2) * (1 - 1e-15) > best) continue;
-                best = npmin(best, hypot(ex, ey));
-            }
+    int64_t cells[9];
+    int n_cells = cells_around(G, px, py, cells);
+    for (int c = 0; c < n_cells; c++)
+        for (int64_t e = G->start[cells[c]]; e < G->start[cells[c] + 1]; e++) {
+            double ex, ey;
+            seg_offset(px, py, G->facets + 4 * G->items[e], &ex, &ey);
+            double h2 = ex * ex + ey * ey;
+            if (h2 > 1e-280 && h2 < 1e280 && best < 1e140 && sqrt(h2) * (1 - 1e-15) > best) continue;
+            best = npmin(best, hypot(ex, ey));
         }
     return best;
 }
@@ -1057,16 +1074,7 @@ static PyObject *py_nearest_facet(PyObject *self, PyObject *args) {
         goto done;
     }
     const int64_t *ps = (const int64_t *)PyArray_DATA(st), *pi = (const int64_t *)PyArray_DATA(it);
-    for (npy_intp c = 0; c <= nx * ny; c++)
-        if (ps[c] < 0 || ps[c] > n_items || (c && ps[c] < ps[c - 1])) {
-            PyErr_SetString(PyExc_IndexError, "grid start out of range");
-            goto done;
-        }
-    for (npy_intp t = 0; t < n_items; t++)
-        if (pi[t] < 0 || pi[t] >= m) {
-            PyErr_SetString(PyExc_IndexError, "grid item out of range");
-            goto done;
-        }
+    if (!check_grid(ps, nx * ny, pi, n_items, m)) goto done;
     if (!(out = (PyArrayObject *)PyArray_SimpleNew(1, &k, NPY_DOUBLE))) goto done;
     {
         const double *px = (const double *)PyArray_DATA(cx), *py = (const double *)PyArray_DATA(cy);
@@ -1113,11 +1121,7 @@ static PyObject *py_grid_near(PyObject *self, PyObject *args) {
     const double *px = (const double *)PyArray_DATA(cx), *py = (const double *)PyArray_DATA(cy);
     const double *pr = (const double *)PyArray_DATA(r), *pf = (const double *)PyArray_DATA(f);
     const int64_t *ps = (const int64_t *)PyArray_DATA(st), *pi = (const int64_t *)PyArray_DATA(it);
-    for (npy_intp t = 0; t < n_items; t++)
-        if (pi[t] < 0 || pi[t] >= m) {
-            PyErr_SetString(PyExc_IndexError, "grid item out of range");
-            goto done;
-        }
+    if (!check_grid(ps, nx * ny, pi, n_items, m)) goto done;
     npy_intp cap = 1024, used = 0, ccap = 256;
     buf = (int64_t *)malloc(2 * cap * sizeof(int64_t));
     cand = (int64_t *)malloc(ccap * sizeof(int64_t));
@@ -1683,20 +1687,9 @@ static PyObject *py_disc_prune(PyObject *self, PyObject *args, PyObject *kw) {
         PyErr_SetString(PyExc_ValueError, "inconsistent triples, beams, field or grid");
         goto done;
     }
-    {
-        const int64_t *ps = (const int64_t *)PyArray_DATA(st), *pit = (const int64_t *)PyArray_DATA(it);
-        npy_intp n_items = PyArray_DIM(it, 0);
-        for (npy_intp c = 0; c <= gnx * gny; c++)
-            if (ps[c] < 0 || ps[c] > n_items || (c && ps[c] < ps[c - 1])) {
-                PyErr_SetString(PyExc_IndexError, "grid start out of range");
-                goto done;
-            }
-        for (npy_intp e = 0; e < n_items; e++)
-            if (pit[e] < 0 || pit[e] >= m) {
-                PyErr_SetString(PyExc_IndexError, "grid item out of range");
-                goto done;
-            }
-    }
+    if (!check_grid((const int64_t *)PyArray_DATA(st), gnx * gny, (const int64_t *)PyArray_DATA(it),
+                    PyArray_DIM(it, 0), m))
+        goto done;
     npy_intp pairs = N * nn;
     pb = (int64_t *)malloc(sizeof(int64_t) * (size_t)(pairs + 1));
     pi = (int64_t *)malloc(sizeof(int64_t) * (size_t)(pairs + 1));

@@ -178,14 +178,7 @@ def disc_prune(batch: Batch, bt: Beams, field: Field, tables: Tables | None = No
         dist_field.y0,
         dist_field.step,
         np.ascontiguousarray(dist_field.dist, dtype=float),
-        grid.x0,
-        grid.y0,
-        grid.cell,
-        grid.nx,
-        grid.ny,
-        np.asarray(grid.start, dtype=np.int64),
-        np.asarray(grid.items, dtype=np.int64),
-        np.ascontiguousarray(grid.facets, dtype=float),
+        *_grid_args(grid),
         jobs=jobs,
     )
     batch.triples = Triples(b, i, j, k)
@@ -199,23 +192,20 @@ def grid_near(
         np.ascontiguousarray(cx, dtype=float),
         np.ascontiguousarray(cy, dtype=float),
         np.ascontiguousarray(radius, dtype=float),
-        grid.x0,
-        grid.y0,
-        grid.cell,
-        grid.nx,
-        grid.ny,
-        np.asarray(grid.start, dtype=np.int64),
-        np.asarray(grid.items, dtype=np.int64),
-        np.ascontiguousarray(grid.facets, dtype=float),
+        *_grid_args(grid),
     )
 
 
 def nearest_facet(grid: FacetGrid, px: np.ndarray, py: np.ndarray) -> np.ndarray:
     """:func:`~localizer.geometry.distfield.nearest_facet_distance` in the kernel, on every core:
     the same distances."""
-    return KERNEL.nearest_facet(
-        np.ascontiguousarray(px, dtype=float),
-        np.ascontiguousarray(py, dtype=float),
+    px, py = np.ascontiguousarray(px, dtype=float), np.ascontiguousarray(py, dtype=float)
+    return KERNEL.nearest_facet(px, py, *_grid_args(grid), grid.cell)
+
+
+def _grid_args(grid: FacetGrid) -> tuple:
+    """A facet grid as the kernel reads it: origin, cell, size, CSR start and items, facets."""
+    return (
         grid.x0,
         grid.y0,
         grid.cell,
@@ -224,7 +214,6 @@ def nearest_facet(grid: FacetGrid, px: np.ndarray, py: np.ndarray) -> np.ndarray
         np.asarray(grid.start, dtype=np.int64),
         np.asarray(grid.items, dtype=np.int64),
         np.ascontiguousarray(grid.facets, dtype=float),
-        grid.cell,
     )
 
 
