@@ -103,9 +103,17 @@ def sivia(
     try:
         while stack:
             group = _take(stack, opt, prob.width)
-            steps = _evaluate(group, prob, helper)
+            deadline = None if opt.time_limit is None else t0 + opt.time_limit
+            steps = _evaluate(group, prob, helper, deadline)
             pushed: list[Batch] = []
             for g, (batch, step) in enumerate(zip(group, steps, strict=True)):
+                if step is None:
+                    # Not started: the time ran out during the group. Kept as boundary, as the stack is.
+                    stop = "time_limit"
+                    for rest_batch in [*group[g:], *stack, *pushed]:
+                        kept.add(rest_batch.boxes, inside=False)
+                    stack = []
+                    break
                 processed += len(batch.boxes)
                 max_depth = max(max_depth, batch.depth)
                 pair_tests += step.tested
@@ -120,6 +128,9 @@ def sivia(
                     stop = "max_boxes" if over_budget else "time_limit"
                     kept.add(_parents(batch, step, prob), inside=False)
                     for later, rest in zip(group[g + 1 :], steps[g + 1 :], strict=True):
+                        if rest is None:  # not started
+                            kept.add(later.boxes, inside=False)
+                            continue
                         # Evaluated with this group: their results stand, their children are not made.
                         processed += len(later.boxes)
                         pair_tests += rest.tested
@@ -176,25 +187,37 @@ def _take(stack: list[Batch], opt: SiviaOptions, width: int) -> list[Batch]:
     return group
 
 
-def _evaluate(group: list[Batch], prob: _Problem, helper: Helper | None) -> list[_Step]:
+def _evaluate(
+    group: list[Batch], prob: _Problem, helper: Helper | None, deadline: float | None
+) -> list[_Step | None]:
     """Each batch of the group evaluated and split; with a helper thread, the calling thread and the
     helper take the batches one at a time, each the next one left.
 
-    A batch alone takes every thread of the compiled core; batches together share them.
+    A batch alone takes every thread of the compiled core; batches together share them. Past
+    ``deadline`` no batch is started but the first: the ones evaluated are a first part of the
+    group (a thread that takes a batch evaluates it), the rest are ``None``.
     """
-    if len(group) == 1 or helper is None or prob.run_shared is None:
-        return [_step(batch, prob, prob.run) for batch in group]
     steps: list[_Step | None] = [None] * len(group)
     order = itertools.count()  # next() of a count is atomic under the GIL
+    started = [False]
+    shared = len(group) > 1 and helper is not None and prob.run_shared is not None
+    run = prob.run_shared if shared else prob.run
 
     def work() -> None:
-        while (k := next(order)) < len(group):
-            steps[k] = _step(group[k], prob, prob.run_shared)
+        while not (started[0] and deadline is not None and time.perf_counter() > deadline):
+            k = next(order)
+            started[0] = True
+            if k >= len(group):
+                return
+            steps[k] = _step(group[k], prob, run)
 
-    helper.submit(work)
-    work()
-    helper.result()
-    return [step for step in steps if step is not None]
+    if shared:
+        helper.submit(work)
+        work()
+        helper.result()
+    else:
+        work()
+    return steps
 
 
 def _step(batch: Batch, prob: _Problem, run: Callable[..., tuple[np.ndarray, np.ndarray, int]]) -> _Step:

@@ -82,3 +82,18 @@ def test_a_stop_inside_a_group_leaves_an_outer_approximation(seed: int) -> None:
         # A proven-inside box is proven whatever the stop: it lies inside the complete run's set.
         if stopped.inside.any():
             assert complete.contains(_centres(stopped)[stopped.inside]).all()
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_a_time_limit_inside_a_group_leaves_an_outer_approximation(jobs: int) -> None:
+    """Past the limit no further batch of a group starts; what is left is boundary."""
+    pose, complete = _run(1, engine="compiled", jobs=1)
+    stops = set()
+    for limit in (1e-4, 0.01, 0.03):
+        _, stopped = _run(1, engine="compiled", jobs=jobs, time_limit=limit)
+        stops.add(stopped.stats.stop_reason)
+        assert stopped.contains(np.array([pose]))[0]
+        assert stopped.contains(_centres(complete)).all()
+        if stopped.inside.any():
+            assert complete.contains(_centres(stopped)[stopped.inside]).all()
+    assert "time_limit" in stops
