@@ -1442,7 +1442,7 @@ static void mark_outside(const int8_t *echo, const int8_t *block, npy_intp N, np
  * where `use` (or every one when NULL) become NO. has: (N nn) scratch. */
 static void refute(int8_t *decision, const uint8_t *listed, npy_intp pairs, const int64_t *tb, const int64_t *ti,
                    const int8_t *tk, const uint8_t *use, npy_intp K, int kind, npy_intp nn, uint8_t *has) {
-    memset(has, 0, (size_t)pairs);
+    if (pairs > 0) memset(has, 0, (size_t)pairs);
     for (npy_intp t = 0; t < K; t++)
         if (tk[t] == kind && (!use || use[t])) has[tb[t] * nn + ti[t]] = 1;
     for (npy_intp p = 0; p < pairs; p++)
@@ -1492,6 +1492,47 @@ static int as_inout(PyObject *o, int type, npy_intp rows, npy_intp cols, const c
         return 0;
     }
     return 1;
+}
+
+/* What evaluate_batch and disc_prune both take: per (box, beam) the echo and block decisions,
+ * updated in place, and the open triples (b, i, j, k). */
+typedef struct {
+    PyArrayObject *echo, *block, *b, *i, *j, *k;
+    npy_intp nn, T; /* beams, triples */
+} decisions_t;
+
+/* Read them for N boxes, the triples' boxes and beams checked (their facets are the caller's to check):
+ * -> 0 with an exception set, the arrays taken so far left for close_decisions. */
+static int open_decisions(PyObject *o_echo, PyObject *o_block, PyObject *o_b, PyObject *o_i, PyObject *o_j,
+                          PyObject *o_k, npy_intp N, decisions_t *D) {
+    if (!(D->echo = (PyArrayObject *)PyArray_FROMANY(o_echo, NPY_INT8, 2, 2, NPY_ARRAY_INOUT_ARRAY2))) return 0;
+    D->nn = PyArray_DIM(D->echo, 1);
+    if (PyArray_DIM(D->echo, 0) != N) {
+        PyErr_SetString(PyExc_ValueError, "echo must have one row per box");
+        return 0;
+    }
+    if (!as_inout(o_block, NPY_INT8, N, D->nn, "block", &D->block)) return 0;
+    if (!(D->b = as_array(o_b, NPY_INT64, 1, 0, "b")) || !(D->i = as_array(o_i, NPY_INT64, 1, 0, "i")) ||
+        !(D->j = as_array(o_j, NPY_INT64, 1, 0, "j")) || !(D->k = as_array(o_k, NPY_INT8, 1, 0, "k")))
+        return 0;
+    D->T = PyArray_DIM(D->b, 0);
+    if (!check_index(D->b, N, D->T, "b") || !check_index(D->i, D->nn, D->T, "i")) return 0;
+    if (PyArray_DIM(D->k, 0) != D->T) {
+        PyErr_SetString(PyExc_ValueError, "k must have one entry per triple");
+        return 0;
+    }
+    return 1;
+}
+
+static void close_decisions(decisions_t *D) {
+    if (D->echo) PyArray_ResolveWritebackIfCopy(D->echo);
+    if (D->block) PyArray_ResolveWritebackIfCopy(D->block);
+    Py_XDECREF(D->echo);
+    Py_XDECREF(D->block);
+    Py_XDECREF(D->b);
+    Py_XDECREF(D->i);
+    Py_XDECREF(D->j);
+    Py_XDECREF(D->k);
 }
 
 /* ---- disc pruning (evaluate.disc_prune, sector.pair_discs, distfield.lower_bound) ---- */
@@ -1651,9 +1692,10 @@ static PyObject *py_disc_prune(PyObject *self, PyObject *args, PyObject *kw) {
                                      &o_el, &o_bl, &o_b, &o_i, &o_j, &o_k, &o_beams, &fx0, &fy0, &fstep, &o_dist,
                                      &gx0, &gy0, &gcell, &gnx, &gny, &o_start, &o_items, &o_gf, &jobs))
         return NULL;
-    PyArrayObject *boxes = NULL, *echo = NULL, *block = NULL, *el = NULL, *bl = NULL, *b = NULL, *i = NULL,
-                  *j = NULL, *k = NULL, *beams = NULL, *dist = NULL, *st = NULL, *it = NULL, *gf = NULL;
+    PyArrayObject *boxes = NULL, *el = NULL, *bl = NULL, *beams = NULL, *dist = NULL, *st = NULL, *it = NULL,
+                  *gf = NULL;
     PyArrayObject *rb = NULL, *ri = NULL, *rj = NULL, *rk = NULL;
+    decisions_t D = {0};
     PyObject *result = NULL;
     int64_t *pb = NULL, *pi = NULL, *where = NULL, *cand = NULL;
     double *cx = NULL, *cy = NULL, *R = NULL;
@@ -1662,29 +1704,23 @@ static PyObject *py_disc_prune(PyObject *self, PyObject *args, PyObject *kw) {
     npy_intp ccap = 256;
     if (!(boxes = as_array(o_boxes, NPY_DOUBLE, 2, 6, "boxes"))) goto done;
     npy_intp N = PyArray_DIM(boxes, 0);
-    if (!(echo = (PyArrayObject *)PyArray_FROMANY(o_echo, NPY_INT8, 2, 2, NPY_ARRAY_INOUT_ARRAY2))) goto done;
-    npy_intp nn = PyArray_DIM(echo, 1);
-    if (PyArray_DIM(echo, 0) != N) {
-        PyErr_SetString(PyExc_ValueError, "echo must have one row per box");
-        goto done;
-    }
-    if (!as_inout(o_block, NPY_INT8, N, nn, "block", &block)) goto done;
+    if (!open_decisions(o_echo, o_block, o_b, o_i, o_j, o_k, N, &D)) goto done;
+    npy_intp nn = D.nn, T = D.T;
+    PyArrayObject *echo = D.echo, *block = D.block;
     if (o_el != Py_None && !as_inout(o_el, NPY_BOOL, N, nn, "echo_listed", &el)) goto done;
     if (o_bl != Py_None && !as_inout(o_bl, NPY_BOOL, N, nn, "block_listed", &bl)) goto done;
-    if (!(b = as_array(o_b, NPY_INT64, 1, 0, "b")) || !(i = as_array(o_i, NPY_INT64, 1, 0, "i")) ||
-        !(j = as_array(o_j, NPY_INT64, 1, 0, "j")) || !(k = as_array(o_k, NPY_INT8, 1, 0, "k")) ||
-        !(beams = as_array(o_beams, NPY_DOUBLE, 2, B_COLS, "beams")) ||
+    if (!(beams = as_array(o_beams, NPY_DOUBLE, 2, B_COLS, "beams")) ||
         !(dist = (PyArrayObject *)PyArray_FROMANY(o_dist, NPY_DOUBLE, 2, 2, NPY_ARRAY_IN_ARRAY)) ||
         !(st = as_array(o_start, NPY_INT64, 1, 0, "grid_start")) ||
         !(it = as_array(o_items, NPY_INT64, 1, 0, "grid_items")) ||
         !(gf = as_array(o_gf, NPY_DOUBLE, 2, 4, "grid_facets")))
         goto done;
-    npy_intp T = PyArray_DIM(b, 0), m = PyArray_DIM(gf, 0);
+    npy_intp m = PyArray_DIM(gf, 0);
     npy_intp fny = PyArray_DIM(dist, 0), fnx = PyArray_DIM(dist, 1);
-    if (!check_index(b, N, T, "b") || !check_index(i, nn, T, "i") || !check_index(j, m, T, "j")) goto done;
-    if (PyArray_DIM(k, 0) != T || PyArray_DIM(beams, 0) < nn || fnx < 1 || fny < 1 || gnx < 1 || gny < 1 ||
+    if (!check_index(D.j, m, T, "j")) goto done;
+    if (PyArray_DIM(beams, 0) < nn || fnx < 1 || fny < 1 || gnx < 1 || gny < 1 ||
         PyArray_DIM(st, 0) != gnx * gny + 1) {
-        PyErr_SetString(PyExc_ValueError, "inconsistent triples, beams, field or grid");
+        PyErr_SetString(PyExc_ValueError, "inconsistent beams, field or grid");
         goto done;
     }
     if (!check_grid((const int64_t *)PyArray_DATA(st), gnx * gny, (const int64_t *)PyArray_DATA(it),
@@ -1704,9 +1740,9 @@ static PyObject *py_disc_prune(PyObject *self, PyObject *args, PyObject *kw) {
         goto done;
     }
     const double *pbox = (const double *)PyArray_DATA(boxes), *pbeam = (const double *)PyArray_DATA(beams);
-    const int64_t *ib = (const int64_t *)PyArray_DATA(b), *ii = (const int64_t *)PyArray_DATA(i),
-                  *ij = (const int64_t *)PyArray_DATA(j);
-    const int8_t *ik = (const int8_t *)PyArray_DATA(k);
+    const int64_t *ib = (const int64_t *)PyArray_DATA(D.b), *ii = (const int64_t *)PyArray_DATA(D.i),
+                  *ij = (const int64_t *)PyArray_DATA(D.j);
+    const int8_t *ik = (const int8_t *)PyArray_DATA(D.k);
     facet_grid_t G = {gx0, gy0, gcell, gnx, gny, (const int64_t *)PyArray_DATA(st),
                       (const int64_t *)PyArray_DATA(it), (const double *)PyArray_DATA(gf)};
     int failed = 0;
@@ -1800,19 +1836,12 @@ done:
     free(fresh.i);
     free(fresh.j);
     free(fresh.k);
-    if (echo) PyArray_ResolveWritebackIfCopy(echo);
-    if (block) PyArray_ResolveWritebackIfCopy(block);
+    close_decisions(&D);
     if (el) PyArray_ResolveWritebackIfCopy(el);
     if (bl) PyArray_ResolveWritebackIfCopy(bl);
     Py_XDECREF(boxes);
-    Py_XDECREF(echo);
-    Py_XDECREF(block);
     Py_XDECREF(el);
     Py_XDECREF(bl);
-    Py_XDECREF(b);
-    Py_XDECREF(i);
-    Py_XDECREF(j);
-    Py_XDECREF(k);
     Py_XDECREF(beams);
     Py_XDECREF(dist);
     Py_XDECREF(st);
@@ -2017,10 +2046,10 @@ static PyObject *py_evaluate_batch(PyObject *self, PyObject *args, PyObject *kw)
                                      &o_bl, &o_b, &o_i, &o_j, &o_k, &o_beams, &o_facets, &n_o, &inside_test,
                                      &contract, &want_cells, &jobs))
         return NULL;
-    PyArrayObject *boxes = NULL, *echo = NULL, *block = NULL, *el = NULL, *bl = NULL, *b = NULL, *i = NULL,
-                  *j = NULL, *k = NULL, *beams = NULL, *facets = NULL;
+    PyArrayObject *boxes = NULL, *el = NULL, *bl = NULL, *beams = NULL, *facets = NULL;
     PyArrayObject *rb = NULL, *ri = NULL, *rj = NULL, *rk = NULL, *rtm = NULL, *rcells = NULL, *rin = NULL,
                   *rund = NULL;
+    decisions_t D = {0};
     PyObject *result = NULL;
     cols_t C = {0};
     uint8_t *outside = NULL, *has = NULL, *full = NULL, *keep = NULL, *emptied = NULL;
@@ -2029,29 +2058,20 @@ static PyObject *py_evaluate_batch(PyObject *self, PyObject *args, PyObject *kw)
     uint64_t *masks = NULL, *pair = NULL, *cells = NULL;
     if (!as_inout(o_boxes, NPY_DOUBLE, -1, 6, "boxes", &boxes)) goto done;
     npy_intp N = PyArray_DIM(boxes, 0);
-    if (!(echo = (PyArrayObject *)PyArray_FROMANY(o_echo, NPY_INT8, 2, 2, NPY_ARRAY_INOUT_ARRAY2))) goto done;
-    npy_intp nn = PyArray_DIM(echo, 1);
-    if (PyArray_DIM(echo, 0) != N) {
-        PyErr_SetString(PyExc_ValueError, "echo must have one row per box");
-        goto done;
-    }
-    if (!as_inout(o_block, NPY_INT8, N, nn, "block", &block)) goto done;
+    if (!open_decisions(o_echo, o_block, o_b, o_i, o_j, o_k, N, &D)) goto done;
+    npy_intp nn = D.nn, T = D.T;
     if (!(el = as_array(o_el, NPY_BOOL, 2, nn, "echo_listed")) || !(bl = as_array(o_bl, NPY_BOOL, 2, nn, "block_listed")))
         goto done;
     if (PyArray_DIM(el, 0) != N || PyArray_DIM(bl, 0) != N) {
         PyErr_SetString(PyExc_ValueError, "echo_listed and block_listed must be (N, n)");
         goto done;
     }
-    if (!(b = as_array(o_b, NPY_INT64, 1, 0, "b")) || !(i = as_array(o_i, NPY_INT64, 1, 0, "i")) ||
-        !(j = as_array(o_j, NPY_INT64, 1, 0, "j")) || !(k = as_array(o_k, NPY_INT8, 1, 0, "k")) ||
-        !(beams = as_array(o_beams, NPY_DOUBLE, 2, B_COLS, "beams")) ||
+    if (!(beams = as_array(o_beams, NPY_DOUBLE, 2, B_COLS, "beams")) ||
         !(facets = as_array(o_facets, NPY_DOUBLE, 2, F_COLS, "facets")))
         goto done;
-    npy_intp T = PyArray_DIM(b, 0);
-    if (!check_index(b, N, T, "b") || !check_index(i, nn, T, "i") || !check_index(j, PyArray_DIM(facets, 0), T, "j"))
-        goto done;
-    if (PyArray_DIM(k, 0) != T || PyArray_DIM(beams, 0) < nn) {
-        PyErr_SetString(PyExc_ValueError, "k must have one entry per triple and beams one row per beam");
+    if (!check_index(D.j, PyArray_DIM(facets, 0), T, "j")) goto done;
+    if (PyArray_DIM(beams, 0) < nn) {
+        PyErr_SetString(PyExc_ValueError, "beams must have one row per beam");
         goto done;
     }
     long long q = (long long)nn - n_o;
@@ -2072,11 +2092,11 @@ static PyObject *py_evaluate_batch(PyObject *self, PyObject *args, PyObject *kw)
         goto done;
     }
     double *pbox = (double *)PyArray_DATA(boxes);
-    int8_t *pecho = (int8_t *)PyArray_DATA(echo), *pblock = (int8_t *)PyArray_DATA(block);
+    int8_t *pecho = (int8_t *)PyArray_DATA(D.echo), *pblock = (int8_t *)PyArray_DATA(D.block);
     const uint8_t *pel = (const uint8_t *)PyArray_DATA(el), *pbl = (const uint8_t *)PyArray_DATA(bl);
-    const int64_t *ib = (const int64_t *)PyArray_DATA(b), *ii = (const int64_t *)PyArray_DATA(i),
-                  *ij = (const int64_t *)PyArray_DATA(j);
-    const int8_t *ik = (const int8_t *)PyArray_DATA(k);
+    const int64_t *ib = (const int64_t *)PyArray_DATA(D.b), *ii = (const int64_t *)PyArray_DATA(D.i),
+                  *ij = (const int64_t *)PyArray_DATA(D.j);
+    const int8_t *ik = (const int8_t *)PyArray_DATA(D.k);
     int failed = 0, have_cells = 0;
     npy_intp K = 0, tested = 0;
     Py_BEGIN_ALLOW_THREADS;
@@ -2247,17 +2267,10 @@ done:
     free(pair);
     free(cells);
     if (boxes) PyArray_ResolveWritebackIfCopy(boxes);
-    if (echo) PyArray_ResolveWritebackIfCopy(echo);
-    if (block) PyArray_ResolveWritebackIfCopy(block);
+    close_decisions(&D);
     Py_XDECREF(boxes);
-    Py_XDECREF(echo);
-    Py_XDECREF(block);
     Py_XDECREF(el);
     Py_XDECREF(bl);
-    Py_XDECREF(b);
-    Py_XDECREF(i);
-    Py_XDECREF(j);
-    Py_XDECREF(k);
     Py_XDECREF(beams);
     Py_XDECREF(facets);
     Py_XDECREF(rb);
