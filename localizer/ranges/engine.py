@@ -27,7 +27,7 @@ def _load_kernel() -> ModuleType | None:
     # not an error, so it is looked up by name rather than imported. OpenMP's
     # wait policy is left to libgomp (idle threads spin briefly, then sleep):
     # threads put to sleep at once (OMP_WAIT_POLICY=passive) each took a wake-up
-    # per parallel loop, and the small batches of a global search ran 13-20 %
+    # per parallel loop, and the small batches of a global search ran 15-20 %
     # slower on two threads.
     try:
         return importlib.import_module("localizer.ranges._kernel")
