@@ -7,7 +7,7 @@ import sys
 from typing import Any
 
 import typer
-from localize_cli.errors import LocalizeGroup, handles_errors, state
+from localize_cli.errors import LocalizeCommand, LocalizeGroup, handles_errors, state
 
 #: The global flags, accepted before or after the subcommand.
 _GLOBAL_FLAGS = frozenset({"-q", "--quiet", "-v", "--verbose", "-vv", "-vvv", "--debug"})
@@ -65,10 +65,10 @@ def _register() -> None:
     # One module per subcommand; each is wrapped by the shared error boundary.
     from localize_cli import bearings, mapcmd, simulate, sivia, track
 
-    app.command("sivia")(handles_errors(sivia.sivia_command))
-    app.command("bearings")(handles_errors(bearings.bearings_command))
-    app.command("simulate")(handles_errors(simulate.simulate_command))
-    app.command("track")(handles_errors(track.track_command))
+    app.command("sivia", cls=LocalizeCommand)(handles_errors(sivia.sivia_command))
+    app.command("bearings", cls=LocalizeCommand)(handles_errors(bearings.bearings_command))
+    app.command("simulate", cls=LocalizeCommand)(handles_errors(simulate.simulate_command))
+    app.command("track", cls=LocalizeCommand)(handles_errors(track.track_command))
     app.add_typer(mapcmd.map_app, name="map")
 
 

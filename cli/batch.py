@@ -93,7 +93,7 @@ class _Progress:
 def _source(req: BatchRequest, skip: frozenset[int]) -> ScanSource:
     from localizer.batch.source import bag_source, carmen_source
     from localizer.io.carmen import looks_like_carmen
-    from localizer.io.rosbag import is_bag
+    from localizer.io.kinds import is_bag
     from localizer.io.text import read_gzip_text, read_text
 
     if req.scan_file == "-":

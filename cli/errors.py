@@ -17,9 +17,10 @@ from collections.abc import Callable
 from typing import Any, TypeVar
 
 import typer
+from localize_cli.coercion import PlainCoercion
 from localize_cli.options import OptionValueError
 from typer import _click
-from typer.core import TyperGroup
+from typer.core import TyperCommand, TyperGroup
 
 from localizer.errors import InconsistentDataError, LocalizeError, OptionError, one_line
 
@@ -97,7 +98,7 @@ def _usage_line(exc: _click.exceptions.UsageError) -> str:
     return f"localize: error: {where}{_one_line(exc.format_message())} (see '{path} --help')"
 
 
-class LocalizeGroup(TyperGroup):
+class LocalizeGroup(PlainCoercion, TyperGroup):
     """The application's command group: every failure is one line on stderr and an exit status.
 
     Click prints a usage error as a block (usage, hint, message); here it is one
@@ -133,3 +134,11 @@ class LocalizeGroup(TyperGroup):
             code = EXIT_INTERRUPTED
         sys.stderr.flush()
         sys.exit(code)
+
+
+class LocalizeCommand(PlainCoercion, TyperCommand):
+    """A subcommand: typer's, with its option values converted directly."""
+
+
+class SubcommandGroup(PlainCoercion, TyperGroup):
+    """A group below the application (``localize map``): typer's, values converted directly."""

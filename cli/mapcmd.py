@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 
 import typer
 from localize_cli import options
-from localize_cli.errors import handles_errors, state
+from localize_cli.errors import LocalizeCommand, SubcommandGroup, handles_errors, state
 
 if TYPE_CHECKING:  # names for annotations; the modules load when a command runs
     from localizer.core.map import Map
@@ -19,6 +19,7 @@ log = logging.getLogger("localizer")
 
 map_app = typer.Typer(
     name="map",
+    cls=SubcommandGroup,
     help="Maps: turn a ROS occupancy grid or a segment list into facets; summarise and plot a map.",
     no_args_is_help=True,
     add_completion=False,
@@ -139,5 +140,5 @@ def show_command(
         out.add("-", to_json(doc))
 
 
-map_app.command("import")(import_command)
-map_app.command("show")(show_command)
+map_app.command("import", cls=LocalizeCommand)(import_command)
+map_app.command("show", cls=LocalizeCommand)(show_command)

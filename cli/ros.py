@@ -49,13 +49,15 @@ def read_scan_input(
     base_frame: str,
 ) -> tuple[Scan, BagScan | None]:
     """The scan of a file or a bag, and for a bag what it says about the scan (notes logged here)."""
+    from localizer.io.kinds import is_bag
     from localizer.io.load import load_scan
-    from localizer.io.rosbag import is_bag, read_scan
 
     if not is_bag(scan_file):
         if topic is not None:
             raise InputError("selects a LaserScan topic of a ROS bag only", "--topic", scan_file)
         return load_scan(scan_file, defaults, index=index, time=time), None
+    from localizer.io.rosbag import read_scan
+
     bag_scan = read_scan(scan_file, defaults, topic=topic, index=index, time=time, base_frame=base_frame)
     for note in bag_scan.notes:
         log.warning(note)

@@ -10,19 +10,21 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from localizer.core.map import Map
 from localizer.core.scan import BeamDefaults, Scan
 from localizer.errors import InputError
 from localizer.geometry.facing import orientation_warnings
-from localizer.io.bearinglog import looks_like_bearings
 from localizer.io.carmen import looks_like_carmen, parse_carmen
+from localizer.io.kinds import is_bag, is_ros_map_document
 from localizer.io.mapfile import map_from_dict
-from localizer.io.rosbag import import_bag_map, is_bag, read_scan
-from localizer.io.rosgrid import ImportReport, import_ros_map_document, is_ros_map_document
 from localizer.io.scanfile import parse_scan_csv, parse_scan_json
 from localizer.io.segments import looks_like_segments_csv, map_from_segments_csv
 from localizer.io.text import load_yaml, read_gzip_text, read_text
+
+if TYPE_CHECKING:  # the readers of bags, grids and bearings load when a file is one
+    from localizer.io.rosgrid import ImportReport
 
 #: What a map file was: its kind as :func:`load_map_report` names it.
 MAP_KINDS = ("yaml", "segments-csv", "ros-map")
@@ -98,6 +100,8 @@ def _read_map(
     """
     g = grid or GridImport()
     if stdin_text is None and is_bag(path):
+        from localizer.io.rosbag import import_bag_map
+
         m, report = import_bag_map(path, g.topic or "/map", g.tolerance, min_cells=g.min_cells, inset=g.inset)
         return m, report, "ros-bag"
     if g.topic is not None:
@@ -110,6 +114,8 @@ def _read_map(
         return map_from_segments_csv(text, source, name=stem), None, "segments-csv"
     doc = load_yaml(text, source)
     if is_ros_map_document(doc):
+        from localizer.io.rosgrid import import_ros_map_document
+
         base_dir = Path(source).parent if source != "<stdin>" else Path.cwd()
         m, report = import_ros_map_document(
             doc, source, base_dir, g.tolerance, min_cells=g.min_cells, inset=g.inset
@@ -179,6 +185,8 @@ def load_scan(
     (see :func:`localizer.io.rosbag.read_scan`, which also gives its stamp and notes).
     """
     if stdin_text is None and is_bag(path):
+        from localizer.io.rosbag import read_scan
+
         bag_scan = read_scan(path, defaults, topic=topic, index=index, time=time, base_frame=base_frame)
         assert bag_scan.scan is not None
         return bag_scan.scan
@@ -250,6 +258,8 @@ def read_track_log(path: str, stdin_text: str | None = None) -> TrackLog:
         text, source = read_gzip_text(name), name
     else:
         text, source = read_text(path, stdin_text)
+    from localizer.io.bearinglog import looks_like_bearings
+
     if not name.endswith((".log", ".log.gz")) and looks_like_bearings(text):
         return TrackLog("bearings", text, source)
     if not looks_like_carmen(text) and not name.endswith((".log", ".log.gz")):

@@ -37,6 +37,7 @@ import numpy as np
 from localizer.core.map import Map
 from localizer.core.scan import BeamDefaults, Scan
 from localizer.errors import InputError
+from localizer.io.kinds import BAG_SUFFIXES
 from localizer.io.laserscan import LaserMount, laserscan_scan
 from localizer.io.rosgrid import MAX_CELLS, ImportReport, import_grid, parse_ros_map_yaml
 
@@ -49,8 +50,6 @@ TF_STATIC = "/tf_static"
 #: A range ``d`` measured in a plane tilted by ``t`` lies ``d (1 − cos t)`` from its
 #: projection: 0.06 % of the range at 2°, well inside any range error bound.
 MAX_TILT_DEG = 2.0
-_BAG_SUFFIXES = (".bag", ".db3", ".mcap")
-_MAGIC = (b"#ROSBAG V2.0\n", b"\x89MCAP0\r\n")
 
 
 @dataclass(frozen=True)
@@ -140,29 +139,6 @@ class OccupancyGrid:
     stamp_ns: int
 
 
-def is_bag(path: str | Path) -> bool:
-    """Whether ``path`` names a ROS bag: a ``.bag``, ``.db3`` or ``.mcap`` file, a ROS 2 bag folder,
-    or a file that starts like a ROS 1 bag or an MCAP file.
-
-    Examples
-    --------
-    >>> is_bag("run.bag"), is_bag("scan.csv"), is_bag("-")
-    (True, False, False)
-    """
-    name = str(path)
-    if name == "-":
-        return False
-    p = Path(name)
-    if p.suffix.lower() in _BAG_SUFFIXES:
-        return True
-    if p.is_dir():
-        return (p / "metadata.yaml").is_file()
-    try:
-        with p.open("rb") as fh:
-            head = fh.read(16)
-    except OSError:
-        return False
-    return head.startswith(_MAGIC)
 
 
 def _typestore() -> Any:
@@ -191,7 +167,7 @@ class _Bag:
         if not self.path.exists():
             raise InputError("no such file or folder", self.source)
         path = self.path
-        if path.is_file() and path.suffix.lower() not in _BAG_SUFFIXES:
+        if path.is_file() and path.suffix.lower() not in BAG_SUFFIXES:
             raise InputError(
                 "a bag must be named *.bag, *.db3 or *.mcap (or be a ROS 2 bag folder)", self.source
             )

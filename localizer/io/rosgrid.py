@@ -162,17 +162,6 @@ def _finite(value: Any, source: str, item: str) -> float:
     return v
 
 
-def is_ros_map_document(doc: Any) -> bool:
-    """Whether a parsed YAML document is a map_server map (it has an ``image`` key).
-
-    Examples
-    --------
-    >>> is_ros_map_document({"image": "m.pgm", "resolution": 0.05}), is_ros_map_document({"facets": []})
-    (True, False)
-    """
-    return isinstance(doc, dict) and "image" in doc
-
-
 def parse_ros_map_yaml(doc: Any, source: str, base_dir: str | Path) -> RosMapInfo:
     """Validate a map_server YAML document.
 

@@ -28,6 +28,11 @@ LAYERS = {
     "plot": 7,
     "": 8,
 }
+#: Modules allowed to import inside a function, and why. The import graph counts
+#: those imports too, so a circle through them still fails.
+LAZY_IMPORTS = {
+    "localizer.io.load": "it picks a file's reader and loads only that one",
+}
 
 
 def module_name(path: Path) -> str:
@@ -111,6 +116,6 @@ def test_imports_go_down_the_layers(path: Path) -> None:
         theirs = package_of(target)
         if theirs != mine:
             assert LAYERS[theirs] < LAYERS[mine], f"{me} imports {target}: {theirs or 'localizer'} is above"
-        assert at_top, f"{me} imports {target} inside a function"
+        assert at_top or me in LAZY_IMPORTS, f"{me} imports {target} inside a function"
         private = [n for n in names if n.startswith("_")]
         assert not private, f"{me} imports private names {private} from {target}"
