@@ -1219,25 +1219,83 @@ done:
     return result;
 }
 
-/* cellgrid.surviving_cells on raw arrays; pair: (nbox * nn) zeroed scratch. */
-static void surviving_core(npy_intp nbox, npy_intp nn, const int64_t *ib, const int64_t *ii, const uint64_t *pm,
-                           npy_intp n, const uint8_t *pfull, long long q, uint64_t *pair, uint64_t *po) {
-    for (npy_intp t = 0; t < n; t++) pair[ib[t] * nn + ii[t]] |= pm[t];
-#pragma omp parallel for schedule(dynamic, 4) if (nbox * nn > 4096)
-    for (npy_intp x = 0; x < nbox; x++) {
-        int counts[64] = {0};
-        for (npy_intp y = 0; y < nn; y++) {
-            uint64_t v = pfull[x * nn + y] ? ~(uint64_t)0 : pair[x * nn + y];
-            while (v) {
-                counts[__builtin_ctzll(v)]++;
-                v &= v - 1;
-            }
-        }
-        uint64_t alive = 0;
-        for (int c = 0; c < 64; c++)
-            if (counts[c] >= q) alive |= (uint64_t)1 << c;
-        po[x] = alive;
+/* Triples grouped by box, in their order (a stable counting sort): box x's triples are
+ * order[start[x] .. start[x + 1]). Per box work then touches that box's triples and beams only,
+ * never an (nbox, nn) table. -> 0 when out of memory. */
+typedef struct {
+    npy_intp *start, *order;
+} by_box_t;
+
+static int by_box(const int64_t *ib, npy_intp n, npy_intp nbox, by_box_t *G) {
+    G->start = (npy_intp *)calloc((size_t)nbox + 2, sizeof(npy_intp));
+    G->order = (npy_intp *)malloc(sizeof(npy_intp) * (size_t)(n + 1));
+    if (!G->start || !G->order) {
+        free(G->start);
+        free(G->order);
+        G->start = G->order = NULL;
+        return 0;
     }
+    for (npy_intp t = 0; t < n; t++) G->start[ib[t] + 2]++;
+    for (npy_intp x = 2; x < nbox + 2; x++) G->start[x] += G->start[x - 1];
+    for (npy_intp t = 0; t < n; t++) G->order[G->start[ib[t] + 1]++] = t;
+    return 1;
+}
+
+static void free_by_box(by_box_t *G) {
+    free(G->start);
+    free(G->order);
+    G->start = G->order = NULL;
+}
+
+/* How many of box x's beams hold anywhere in it. */
+static inline npy_intp count_full(const uint8_t *fx, npy_intp nn) {
+    npy_intp f = 0;
+    for (npy_intp y = 0; y < nn; y++) f += fx[y] != 0;
+    return f;
+}
+
+/* cellgrid.surviving_cells on raw arrays, box by box (G: the triples by box). A beam that holds
+ * anywhere reaches every cell, so a box with q such beams keeps all 64 without a count. */
+static int surviving_core(npy_intp nbox, npy_intp nn, const by_box_t *G, const int64_t *ii, const uint64_t *pm,
+                          const uint8_t *pfull, long long q, uint64_t *po) {
+    int failed = 0;
+#pragma omp parallel if (nbox * nn > 4096)
+    {
+        uint64_t *pair = (uint64_t *)malloc(sizeof(uint64_t) * (size_t)(nn + 1));
+        if (!pair) {
+#pragma omp atomic write
+            failed = 1;
+        }
+#pragma omp for schedule(dynamic, 64)
+        for (npy_intp x = 0; x < nbox; x++) {
+            if (!pair) continue;
+            const uint8_t *fx = pfull + x * nn;
+            npy_intp f = count_full(fx, nn);
+            if (f >= q) {
+                po[x] = ~(uint64_t)0;
+                continue;
+            }
+            for (npy_intp y = 0; y < nn; y++) pair[y] = 0;
+            for (npy_intp r = G->start[x]; r < G->start[x + 1]; r++) {
+                npy_intp t = G->order[r];
+                pair[ii[t]] |= pm[t];
+            }
+            int counts[64] = {0};
+            for (npy_intp y = 0; y < nn; y++) {
+                if (fx[y]) continue;
+                uint64_t v = pair[y];
+                while (v) {
+                    counts[__builtin_ctzll(v)]++;
+                    v &= v - 1;
+                }
+            }
+            uint64_t alive = 0;
+            for (int c = 0; c < 64; c++)
+                if (counts[c] + f >= q) alive |= (uint64_t)1 << c;
+            po[x] = alive;
+        }
+        }
+    return !failed;
 }
 
 /* cellgrid.surviving_cells: per box, the cells that at least q beams reach. */
@@ -1247,7 +1305,7 @@ static PyObject *py_surviving_cells(PyObject *self, PyObject *args) {
     if (!PyArg_ParseTuple(args, "LLOOOOL", &nb, &nn, &o_b, &o_i, &o_m, &o_full, &q)) return NULL;
     PyArrayObject *b = NULL, *i = NULL, *mk_ = NULL, *full = NULL, *out = NULL;
     PyObject *result = NULL;
-    uint64_t *pair = NULL;
+    by_box_t G = {NULL, NULL};
     if (!(b = as_array(o_b, NPY_INT64, 1, 0, "b")) || !(i = as_array(o_i, NPY_INT64, 1, 0, "i")) ||
         !(mk_ = as_array(o_m, NPY_UINT64, 1, 0, "masks")) || !(full = as_array(o_full, NPY_BOOL, 2, nn, "full")))
         goto done;
@@ -1259,21 +1317,22 @@ static PyObject *py_surviving_cells(PyObject *self, PyObject *args) {
     }
     npy_intp nbox = (npy_intp)nb;
     if (!(out = (PyArrayObject *)PyArray_SimpleNew(1, &nbox, NPY_UINT64))) goto done;
-    if (!(pair = (uint64_t *)calloc((size_t)(nb * nn) + 1, sizeof(uint64_t)))) {
-        PyErr_NoMemory();
-        goto done;
-    }
     const int64_t *ib = (const int64_t *)PyArray_DATA(b), *ii = (const int64_t *)PyArray_DATA(i);
     const uint64_t *pm = (const uint64_t *)PyArray_DATA(mk_);
     const uint8_t *pfull = (const uint8_t *)PyArray_DATA(full);
     uint64_t *po = (uint64_t *)PyArray_DATA(out);
+    int ok = 0;
     Py_BEGIN_ALLOW_THREADS;
-    surviving_core(nbox, nn, ib, ii, pm, n, pfull, q, pair, po);
+    if (by_box(ib, n, nbox, &G)) ok = surviving_core(nbox, nn, &G, ii, pm, pfull, q, po);
     Py_END_ALLOW_THREADS;
+    if (!ok) {
+        PyErr_NoMemory();
+        goto done;
+    }
     result = (PyObject *)out;
     Py_INCREF(result);
 done:
-    free(pair);
+    free_by_box(&G);
     Py_XDECREF(b);
     Py_XDECREF(i);
     Py_XDECREF(mk_);
@@ -1310,15 +1369,43 @@ static double select_kth(double *a, npy_intp n, npy_intp k) {
 }
 
 /* One box of evaluate.q_relaxed_contract: shrunk in place to where q beams' hulls reach; -> 1 if emptied.
- * hx: the box's (nn, 6) hulls; work: (nn) scratch. */
-static int q_relaxed_box(double *box, npy_intp nn, const uint8_t *fx, const double *hx, long long q, double *work) {
+ * fx: the box's beams that hold anywhere (f of them); its triples are order[r0 .. r1); scratch: hull
+ * (6 nn) and work (nn).
+ *
+ * The reference takes the q-th smallest lower bound over all nn beams, a beam that holds anywhere
+ * counting as the box's own bound lo, then max(lo, it). Order statistics commute with the
+ * monotone x -> max(x, lo), and lo is the least of the clamped values, so that number is lo when
+ * f >= q, else the (q - f)-th smallest of the other beams' clamped bounds: the same number,
+ * without the f copies of lo (and without any work when f >= q, the common case deep in a paving).
+ * Upper bounds alike. */
+static int q_relaxed_box(double *box, npy_intp nn, const uint8_t *fx, npy_intp f, const int64_t *ii,
+                         const double *pe, const npy_intp *order, npy_intp r0, npy_intp r1, long long q,
+                         double *hull, double *work) {
+    if (f >= q) return 0;
+    for (npy_intp y = 0; y < nn; y++)
+        for (int d = 0; d < 3; d++) {
+            hull[6 * y + 2 * d] = INFINITY;
+            hull[6 * y + 2 * d + 1] = -INFINITY;
+        }
+    for (npy_intp r = r0; r < r1; r++) {
+        npy_intp t = order[r];
+        double *h = hull + 6 * ii[t];
+        for (int d = 0; d < 3; d++) {
+            h[2 * d] = npmin(h[2 * d], pe[6 * t + 2 * d]);
+            h[2 * d + 1] = npmax(h[2 * d + 1], pe[6 * t + 2 * d + 1]);
+        }
+    }
+    npy_intp k = (npy_intp)q - f; /* 1-based rank among the m = nn - f others */
     for (int d = 0; d < 3; d++) {
-        for (npy_intp y = 0; y < nn; y++) work[y] = fx[y] ? box[2 * d] : hx[6 * y + 2 * d];
-        double q_lo = select_kth(work, nn, (npy_intp)q - 1);
-        /* the q-th largest of the upper bounds: the (n - q)-th smallest */
-        for (npy_intp y = 0; y < nn; y++) work[y] = fx[y] ? box[2 * d + 1] : hx[6 * y + 2 * d + 1];
-        double q_hi = select_kth(work, nn, nn - (npy_intp)q);
-        double new_lo = npmax(box[2 * d], q_lo), new_hi = npmin(box[2 * d + 1], q_hi);
+        double lo = box[2 * d], hi = box[2 * d + 1];
+        npy_intp m = 0;
+        for (npy_intp y = 0; y < nn; y++)
+            if (!fx[y]) work[m++] = npmax(hull[6 * y + 2 * d], lo);
+        double new_lo = select_kth(work, m, k - 1);
+        m = 0;
+        for (npy_intp y = 0; y < nn; y++)
+            if (!fx[y]) work[m++] = npmin(hull[6 * y + 2 * d + 1], hi);
+        double new_hi = select_kth(work, m, m - k);
         if (new_lo > new_hi) return 1;
         box[2 * d] = new_lo;
         box[2 * d + 1] = new_hi;
@@ -1326,36 +1413,26 @@ static int q_relaxed_box(double *box, npy_intp nn, const uint8_t *fx, const doub
     return 0;
 }
 
-/* evaluate.q_relaxed_contract on raw arrays: boxes shrunk in place, po[x] = 1 where emptied;
- * hull: (6 nb nn) scratch. Boxes are independent, so they run over threads. -> 0 when out of memory. */
-static int q_relaxed_core(double *pbox, npy_intp nb, npy_intp nn, const uint8_t *pfull, const int64_t *ib,
-                          const int64_t *ii, const double *pe, npy_intp n, long long q, uint8_t *po, double *hull) {
+/* evaluate.q_relaxed_contract on raw arrays: boxes shrunk in place, po[x] = 1 where emptied.
+ * G: the triples by box. Boxes are independent, so they run over threads. -> 0 when out of memory. */
+static int q_relaxed_core(double *pbox, npy_intp nb, npy_intp nn, const uint8_t *pfull, const by_box_t *G,
+                          const int64_t *ii, const double *pe, long long q, uint8_t *po) {
     int failed = 0;
-    int wide = nb * nn > 4096;
-#pragma omp parallel for schedule(static, 4096) if (wide)
-    for (npy_intp t = 0; t < nb * nn; t++)
-        for (int d = 0; d < 3; d++) {
-            hull[6 * t + 2 * d] = INFINITY;
-            hull[6 * t + 2 * d + 1] = -INFINITY;
-        }
-    for (npy_intp t = 0; t < n; t++) {
-        double *h = hull + 6 * (ib[t] * nn + ii[t]);
-        for (int d = 0; d < 3; d++) {
-            h[2 * d] = npmin(h[2 * d], pe[6 * t + 2 * d]);
-            h[2 * d + 1] = npmax(h[2 * d + 1], pe[6 * t + 2 * d + 1]);
-        }
-    }
-#pragma omp parallel if (wide)
+#pragma omp parallel if (nb * nn > 4096)
     {
-        double *work = (double *)malloc(sizeof(double) * (size_t)(nn + 1));
-        if (!work) {
+        double *hull = (double *)malloc(sizeof(double) * (size_t)(7 * nn + 1));
+        if (!hull) {
 #pragma omp atomic write
             failed = 1;
         }
-#pragma omp for schedule(dynamic, 4)
-        for (npy_intp x = 0; x < nb; x++)
-            if (work) po[x] = (uint8_t)q_relaxed_box(pbox + 6 * x, nn, pfull + x * nn, hull + 6 * x * nn, q, work);
-        free(work);
+#pragma omp for schedule(dynamic, 64)
+        for (npy_intp x = 0; x < nb; x++) {
+            if (!hull) continue;
+            const uint8_t *fx = pfull + x * nn;
+            po[x] = (uint8_t)q_relaxed_box(pbox + 6 * x, nn, fx, count_full(fx, nn), ii, pe, G->order,
+                                           G->start[x], G->start[x + 1], q, hull, hull + 6 * nn);
+        }
+        free(hull);
     }
     return !failed;
 }
@@ -1367,7 +1444,7 @@ static PyObject *py_q_relaxed(PyObject *self, PyObject *args) {
     if (!PyArg_ParseTuple(args, "OOOOOL", &o_boxes, &o_full, &o_b, &o_i, &o_enc, &q)) return NULL;
     PyArrayObject *boxes = NULL, *full = NULL, *b = NULL, *i = NULL, *enc = NULL, *out = NULL;
     PyObject *result = NULL;
-    double *hull = NULL;
+    by_box_t G = {NULL, NULL};
     int ok = 1;
     boxes = (PyArrayObject *)PyArray_FROMANY(o_boxes, NPY_DOUBLE, 2, 2, NPY_ARRAY_INOUT_ARRAY2);
     if (!boxes) goto done;
@@ -1391,18 +1468,13 @@ static PyObject *py_q_relaxed(PyObject *self, PyObject *args) {
         goto done;
     }
     if (!(out = (PyArrayObject *)PyArray_ZEROS(1, &nb, NPY_BOOL, 0))) goto done;
-    hull = (double *)malloc(sizeof(double) * (size_t)(6 * nb * nn + 1));
-    if (!hull) {
-        PyErr_NoMemory();
-        goto done;
-    }
     double *pbox = (double *)PyArray_DATA(boxes);
     const uint8_t *pfull = (const uint8_t *)PyArray_DATA(full);
     const int64_t *ib = (const int64_t *)PyArray_DATA(b), *ii = (const int64_t *)PyArray_DATA(i);
     const double *pe = (const double *)PyArray_DATA(enc);
     uint8_t *po = (uint8_t *)PyArray_DATA(out);
     Py_BEGIN_ALLOW_THREADS;
-    ok = q_relaxed_core(pbox, nb, nn, pfull, ib, ii, pe, n, q, po, hull);
+    ok = by_box(ib, n, nb, &G) && q_relaxed_core(pbox, nb, nn, pfull, &G, ii, pe, q, po);
     Py_END_ALLOW_THREADS;
     if (!ok) {
         PyErr_NoMemory();
@@ -1411,7 +1483,7 @@ static PyObject *py_q_relaxed(PyObject *self, PyObject *args) {
     result = (PyObject *)out;
     Py_INCREF(result);
 done:
-    free(hull);
+    free_by_box(&G);
     if (boxes) PyArray_ResolveWritebackIfCopy(boxes);
     Py_XDECREF(boxes);
     Py_XDECREF(full);
@@ -2054,8 +2126,9 @@ static PyObject *py_evaluate_batch(PyObject *self, PyObject *args, PyObject *kw)
     cols_t C = {0};
     uint8_t *outside = NULL, *has = NULL, *full = NULL, *keep = NULL, *emptied = NULL;
     int64_t *sb = NULL, *si = NULL;
-    double *se = NULL, *hull = NULL;
-    uint64_t *masks = NULL, *pair = NULL, *cells = NULL;
+    double *se = NULL;
+    uint64_t *masks = NULL, *cells = NULL;
+    by_box_t G = {NULL, NULL};
     if (!as_inout(o_boxes, NPY_DOUBLE, -1, 6, "boxes", &boxes)) goto done;
     npy_intp N = PyArray_DIM(boxes, 0);
     if (!open_decisions(o_echo, o_block, o_b, o_i, o_j, o_k, N, &D)) goto done;
@@ -2173,9 +2246,8 @@ static PyObject *py_evaluate_batch(PyObject *self, PyObject *args, PyObject *kw)
             sb = (int64_t *)malloc(sizeof(int64_t) * (size_t)(ns + 1));
             si = (int64_t *)malloc(sizeof(int64_t) * (size_t)(ns + 1));
             se = (double *)malloc(sizeof(double) * (size_t)(6 * ns + 1));
-            hull = (double *)malloc(sizeof(double) * (size_t)(6 * pairs + 1));
             emptied = (uint8_t *)malloc((size_t)N + 1);
-            if (failed || !sb || !si || !se || !hull || !emptied) failed = 1;
+            if (failed || !sb || !si || !se || !emptied) failed = 1;
             if (!failed) {
                 npy_intp s = 0;
                 for (npy_intp t = 0; t < K; t++) {
@@ -2186,21 +2258,21 @@ static PyObject *py_evaluate_batch(PyObject *self, PyObject *args, PyObject *kw)
                     s++;
                 }
                 holds_anywhere(pecho, pblock, pel, pairs, full);
-                if (!q_relaxed_core(pbox, N, nn, full, sb, si, se, ns, q, emptied, hull)) failed = 1;
+                if (!by_box(sb, ns, N, &G) || !q_relaxed_core(pbox, N, nn, full, &G, si, se, q, emptied))
+                    failed = 1;
                 for (npy_intp x = 0; !failed && x < N; x++) outside[x] |= emptied[x];
             }
             if (!failed && want_cells) {
                 masks = (uint64_t *)malloc(sizeof(uint64_t) * (size_t)(ns + 1));
-                pair = (uint64_t *)calloc((size_t)pairs + 1, sizeof(uint64_t));
                 cells = (uint64_t *)malloc(sizeof(uint64_t) * (size_t)(N + 1));
                 C.tm = (uint64_t *)malloc(sizeof(uint64_t) * (size_t)(K + 1));
-                if (!masks || !pair || !cells || !C.tm) failed = 1;
+                if (!masks || !cells || !C.tm) failed = 1;
             }
             if (!failed && want_cells) {
 #pragma omp parallel for schedule(static, 256) if (ns > 1024)
                 for (npy_intp s = 0; s < ns; s++) masks[s] = triple_cells(pbox + 6 * sb[s], se + 6 * s);
                 /* the decisions are unchanged since the q-relaxed contraction: `full` holds */
-                surviving_core(N, nn, sb, si, masks, ns, full, q, pair, cells);
+                if (!surviving_core(N, nn, &G, si, masks, full, q, cells)) failed = 1;
                 for (npy_intp x = 0; x < N; x++) outside[x] |= cells[x] == 0;
                 have_cells = 1;
                 npy_intp s = 0;
@@ -2262,9 +2334,8 @@ done:
     free(sb);
     free(si);
     free(se);
-    free(hull);
+    free_by_box(&G);
     free(masks);
-    free(pair);
     free(cells);
     if (boxes) PyArray_ResolveWritebackIfCopy(boxes);
     close_decisions(&D);
