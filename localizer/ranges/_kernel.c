@@ -592,6 +592,22 @@ typedef struct {
     double dist_lo, phi0;
 } witness_t;
 
+/* Whether the cone test at the end of prove_rounds can pass for a witness at bearing phi0 from the
+ * sensor box's centre. That test needs the interval rel = phi0 + offset - theta - alpha, reduced to
+ * a turn, inside [-gamma + slack, gamma - slack]; rel holds phi0 - theta - alpha for every theta of
+ * the box (offset holds 0: its TRIG_SLACK is far wider than the rounding of the across component at
+ * the centre), an interval of half width h about r. So the test fails when |r| + h > gamma: such a
+ * witness is skipped, with its sincos and two arctangents, and the decisions stay the reference's.
+ * The margin of 1e-9 is above every rounding here by six orders. */
+static inline int in_cone_possible(double phi0, const pending_t *p, const double *beam) {
+    iv_t theta = p->fr.f[T_THETA];
+    double half = 0.5 * (theta.hi - theta.lo);
+    double r = phi0 - 0.5 * (theta.lo + theta.hi) - beam[B_ALPHA];
+    r -= nearbyint(r / TWO_PI) * TWO_PI;
+    double reach = beam[B_GAMMA] - half + 1e-9;
+    return fabs(r) <= reach;
+}
+
 /* sector.always for the chunk's triples [c0, c1): always() above, witness by witness over the whole
  * chunk so that arctan2 and arctan run over arrays; the same tests, hence the same decisions. */
 static void prove_rounds(const job_t *J, npy_intp c0, npy_intp c1, pending_t *P, witness_t *Wt, double *y,
@@ -623,6 +639,7 @@ static void prove_rounds(const job_t *J, npy_intp c0, npy_intp c1, pending_t *P,
         npy_intp nb = 0;
         for (npy_intp a = 0; a < na; a++) {
             witness_t *w = &Wt[a];
+            if (!in_cone_possible(phi[a], &P[w->t - c0], J->beams + B_COLS * J->i[w->t])) continue;
             iv_t c0_, s0_;
             w->phi0 = phi[a];
             trig_point(phi[a], &c0_, &s0_);
@@ -1254,49 +1271,8 @@ static inline npy_intp count_full(const uint8_t *fx, npy_intp nn) {
     return f;
 }
 
-/* cellgrid.surviving_cells on raw arrays, box by box (G: the triples by box). A beam that holds
- * anywhere reaches every cell, so a box with q such beams keeps all 64 without a count. */
 static int surviving_core(npy_intp nbox, npy_intp nn, const by_box_t *G, const int64_t *ii, const uint64_t *pm,
-                          const uint8_t *pfull, long long q, uint64_t *po) {
-    int failed = 0;
-#pragma omp parallel if (nbox * nn > 4096)
-    {
-        uint64_t *pair = (uint64_t *)malloc(sizeof(uint64_t) * (size_t)(nn + 1));
-        if (!pair) {
-#pragma omp atomic write
-            failed = 1;
-        }
-#pragma omp for schedule(dynamic, 64)
-        for (npy_intp x = 0; x < nbox; x++) {
-            if (!pair) continue;
-            const uint8_t *fx = pfull + x * nn;
-            npy_intp f = count_full(fx, nn);
-            if (f >= q) {
-                po[x] = ~(uint64_t)0;
-                continue;
-            }
-            for (npy_intp y = 0; y < nn; y++) pair[y] = 0;
-            for (npy_intp r = G->start[x]; r < G->start[x + 1]; r++) {
-                npy_intp t = G->order[r];
-                pair[ii[t]] |= pm[t];
-            }
-            int counts[64] = {0};
-            for (npy_intp y = 0; y < nn; y++) {
-                if (fx[y]) continue;
-                uint64_t v = pair[y];
-                while (v) {
-                    counts[__builtin_ctzll(v)]++;
-                    v &= v - 1;
-                }
-            }
-            uint64_t alive = 0;
-            for (int c = 0; c < 64; c++)
-                if (counts[c] + f >= q) alive |= (uint64_t)1 << c;
-            po[x] = alive;
-        }
-        }
-    return !failed;
-}
+                          const uint8_t *pfull, long long q, uint64_t *po);
 
 /* cellgrid.surviving_cells: per box, the cells that at least q beams reach. */
 static PyObject *py_surviving_cells(PyObject *self, PyObject *args) {
@@ -1368,44 +1344,81 @@ static double select_kth(double *a, npy_intp n, npy_intp k) {
     return a[k];
 }
 
+/* Per thread, for the box at hand: which of its beams its triples touch (slot[y] >= 0), in order. */
+typedef struct {
+    npy_intp *slot; /* (nn) -1 where untouched; reset after each box */
+    npy_intp *beam; /* (nn) the touched beams, in slot order */
+    npy_intp used;
+} touched_t;
+
+static int touched_init(touched_t *S, npy_intp nn) {
+    S->slot = (npy_intp *)malloc(sizeof(npy_intp) * (size_t)(nn + 1));
+    S->beam = (npy_intp *)malloc(sizeof(npy_intp) * (size_t)(nn + 1));
+    S->used = 0;
+    if (!S->slot || !S->beam) return 0;
+    for (npy_intp y = 0; y < nn; y++) S->slot[y] = -1;
+    return 1;
+}
+
+static void touched_free(touched_t *S) {
+    free(S->slot);
+    free(S->beam);
+}
+
+/* The slot of beam y, taken if new. */
+static inline npy_intp touch(touched_t *S, npy_intp y) {
+    if (S->slot[y] < 0) {
+        S->slot[y] = S->used;
+        S->beam[S->used++] = y;
+    }
+    return S->slot[y];
+}
+
+static inline void touched_reset(touched_t *S) {
+    for (npy_intp s = 0; s < S->used; s++) S->slot[S->beam[s]] = -1;
+    S->used = 0;
+}
+
 /* One box of evaluate.q_relaxed_contract: shrunk in place to where q beams' hulls reach; -> 1 if emptied.
- * fx: the box's beams that hold anywhere (f of them); its triples are order[r0 .. r1); scratch: hull
- * (6 nn) and work (nn).
+ * fx: the box's beams that hold anywhere (f of them); its triples are order[r0 .. r1); scratch: the
+ * touched beams S, hull (6 nn) and work (nn).
  *
  * The reference takes the q-th smallest lower bound over all nn beams, a beam that holds anywhere
- * counting as the box's own bound lo, then max(lo, it). Order statistics commute with the
- * monotone x -> max(x, lo), and lo is the least of the clamped values, so that number is lo when
- * f >= q, else the (q - f)-th smallest of the other beams' clamped bounds: the same number,
- * without the f copies of lo (and without any work when f >= q, the common case deep in a paving).
- * Upper bounds alike. */
-static int q_relaxed_box(double *box, npy_intp nn, const uint8_t *fx, npy_intp f, const int64_t *ii,
-                         const double *pe, const npy_intp *order, npy_intp r0, npy_intp r1, long long q,
+ * counting as the box's own bound lo, one without triples as +inf, then max(lo, it). Order
+ * statistics commute with the monotone x -> max(x, lo), and lo is the least of the clamped values,
+ * so that number is lo when f >= q; else, with k = q - f, the k-th smallest of the clamped bounds of
+ * the e beams with triples when k <= e, and +inf (the box emptied) when k > e. Upper bounds alike.
+ * The same numbers, from a box's own few triples, and no work at all when f >= q (the common case
+ * deep in a paving). */
+static int q_relaxed_box(double *box, const uint8_t *fx, npy_intp f, const int64_t *ii, const double *pe,
+                         const npy_intp *order, npy_intp r0, npy_intp r1, long long q, touched_t *S,
                          double *hull, double *work) {
     if (f >= q) return 0;
-    for (npy_intp y = 0; y < nn; y++)
-        for (int d = 0; d < 3; d++) {
-            hull[6 * y + 2 * d] = INFINITY;
-            hull[6 * y + 2 * d + 1] = -INFINITY;
-        }
+    npy_intp k = (npy_intp)q - f; /* 1-based rank among the beams with triples */
     for (npy_intp r = r0; r < r1; r++) {
-        npy_intp t = order[r];
-        double *h = hull + 6 * ii[t];
+        npy_intp t = order[r], y = ii[t];
+        if (fx[y]) continue;
+        npy_intp before = S->used, sl = touch(S, y);
+        double *h = hull + 6 * sl;
+        if (S->used > before)
+            for (int d = 0; d < 3; d++) {
+                h[2 * d] = INFINITY;
+                h[2 * d + 1] = -INFINITY;
+            }
         for (int d = 0; d < 3; d++) {
             h[2 * d] = npmin(h[2 * d], pe[6 * t + 2 * d]);
             h[2 * d + 1] = npmax(h[2 * d + 1], pe[6 * t + 2 * d + 1]);
         }
     }
-    npy_intp k = (npy_intp)q - f; /* 1-based rank among the m = nn - f others */
+    npy_intp e = S->used;
+    touched_reset(S);
+    if (k > e) return 1;
     for (int d = 0; d < 3; d++) {
         double lo = box[2 * d], hi = box[2 * d + 1];
-        npy_intp m = 0;
-        for (npy_intp y = 0; y < nn; y++)
-            if (!fx[y]) work[m++] = npmax(hull[6 * y + 2 * d], lo);
-        double new_lo = select_kth(work, m, k - 1);
-        m = 0;
-        for (npy_intp y = 0; y < nn; y++)
-            if (!fx[y]) work[m++] = npmin(hull[6 * y + 2 * d + 1], hi);
-        double new_hi = select_kth(work, m, m - k);
+        for (npy_intp sl = 0; sl < e; sl++) work[sl] = npmax(hull[6 * sl + 2 * d], lo);
+        double new_lo = select_kth(work, e, k - 1);
+        for (npy_intp sl = 0; sl < e; sl++) work[sl] = npmin(hull[6 * sl + 2 * d + 1], hi);
+        double new_hi = select_kth(work, e, e - k);
         if (new_lo > new_hi) return 1;
         box[2 * d] = new_lo;
         box[2 * d + 1] = new_hi;
@@ -1420,19 +1433,73 @@ static int q_relaxed_core(double *pbox, npy_intp nb, npy_intp nn, const uint8_t 
     int failed = 0;
 #pragma omp parallel if (nb * nn > 4096)
     {
+        touched_t S;
         double *hull = (double *)malloc(sizeof(double) * (size_t)(7 * nn + 1));
-        if (!hull) {
+        int ok = touched_init(&S, nn) && hull;
+        if (!ok) {
 #pragma omp atomic write
             failed = 1;
         }
 #pragma omp for schedule(dynamic, 64)
         for (npy_intp x = 0; x < nb; x++) {
-            if (!hull) continue;
+            if (!ok) continue;
             const uint8_t *fx = pfull + x * nn;
-            po[x] = (uint8_t)q_relaxed_box(pbox + 6 * x, nn, fx, count_full(fx, nn), ii, pe, G->order,
-                                           G->start[x], G->start[x + 1], q, hull, hull + 6 * nn);
+            po[x] = (uint8_t)q_relaxed_box(pbox + 6 * x, fx, count_full(fx, nn), ii, pe, G->order, G->start[x],
+                                           G->start[x + 1], q, &S, hull, hull + 6 * nn);
         }
         free(hull);
+        touched_free(&S);
+    }
+    return !failed;
+}
+
+/* cellgrid.surviving_cells on raw arrays, box by box (G: the triples by box). A beam that holds
+ * anywhere reaches every cell, one without triples none: a box with q beams of the first kind keeps
+ * all 64 cells without a count, and only the beams its triples touch are counted. */
+static int surviving_core(npy_intp nbox, npy_intp nn, const by_box_t *G, const int64_t *ii, const uint64_t *pm,
+                          const uint8_t *pfull, long long q, uint64_t *po) {
+    int failed = 0;
+#pragma omp parallel if (nbox * nn > 4096)
+    {
+        touched_t S;
+        uint64_t *pair = (uint64_t *)malloc(sizeof(uint64_t) * (size_t)(nn + 1));
+        int ok = touched_init(&S, nn) && pair;
+        if (!ok) {
+#pragma omp atomic write
+            failed = 1;
+        }
+#pragma omp for schedule(dynamic, 64)
+        for (npy_intp x = 0; x < nbox; x++) {
+            if (!ok) continue;
+            const uint8_t *fx = pfull + x * nn;
+            npy_intp f = count_full(fx, nn);
+            if (f >= q) {
+                po[x] = ~(uint64_t)0;
+                continue;
+            }
+            for (npy_intp r = G->start[x]; r < G->start[x + 1]; r++) {
+                npy_intp t = G->order[r], y = ii[t];
+                if (fx[y]) continue;
+                npy_intp before = S.used, sl = touch(&S, y);
+                if (S.used > before) pair[sl] = 0;
+                pair[sl] |= pm[t];
+            }
+            int counts[64] = {0};
+            for (npy_intp sl = 0; sl < S.used; sl++) {
+                uint64_t v = pair[sl];
+                while (v) {
+                    counts[__builtin_ctzll(v)]++;
+                    v &= v - 1;
+                }
+            }
+            touched_reset(&S);
+            uint64_t alive = 0;
+            for (int c = 0; c < 64; c++)
+                if (counts[c] + f >= q) alive |= (uint64_t)1 << c;
+            po[x] = alive;
+        }
+        free(pair);
+        touched_free(&S);
     }
     return !failed;
 }
@@ -1517,8 +1584,12 @@ static void refute(int8_t *decision, const uint8_t *listed, npy_intp pairs, cons
     if (pairs > 0) memset(has, 0, (size_t)pairs);
     for (npy_intp t = 0; t < K; t++)
         if (tk[t] == kind && (!use || use[t])) has[tb[t] * nn + ti[t]] = 1;
-    for (npy_intp p = 0; p < pairs; p++)
-        if (decision[p] == D_OPEN && listed[p] && !has[p]) decision[p] = D_NO;
+    /* without branches, so that it vectorises: most pairs are decided, the rest unpredictable */
+    for (npy_intp p = 0; p < pairs; p++) {
+        int8_t d = decision[p];
+        int refuted = (d == D_OPEN) & (listed[p] != 0) & (has[p] == 0);
+        decision[p] = refuted ? (int8_t)D_NO : d;
+    }
 }
 
 /* evaluate.holds_anywhere. */

@@ -226,11 +226,20 @@ def test_cells_distances_hulls_and_counts_match_numpy() -> None:
         np.maximum.at(ref_hi, (b, i), enc[:, 2 * d + 1])
         np.testing.assert_array_equal(los[d], ref_lo)
         np.testing.assert_array_equal(his[d], ref_hi)
-    full = rng.uniform(size=(len(boxes), n)) < 0.2
-    for q in (1, 3, n):
+    for share in (0.2, 0.6):
+        full = rng.uniform(size=(len(boxes), n)) < share
+        for q in (1, 3, 5, n):
+            np.testing.assert_array_equal(
+                KERNEL.surviving_cells(len(boxes), n, b, i, masks, full, q),
+                cellgrid.surviving_cells(len(boxes), n, b, i, masks, full, q),
+            )
+    # Few triples, most beams of a box with none (only those with triples are counted).
+    few = rng.choice(3000, 60, replace=False)
+    full = rng.uniform(size=(len(boxes), n)) < 0.3
+    for q in (1, 2, 4, n):
         np.testing.assert_array_equal(
-            KERNEL.surviving_cells(len(boxes), n, b, i, masks, full, q),
-            cellgrid.surviving_cells(len(boxes), n, b, i, masks, full, q),
+            KERNEL.surviving_cells(len(boxes), n, b[few], i[few], masks[few], full, q),
+            cellgrid.surviving_cells(len(boxes), n, b[few], i[few], masks[few], full, q),
         )
     # Facet distances and the facet grid.
     facets = np.concatenate([rng.uniform(-5, 5, (60, 4)), [[1.0, 1.0, 1.0, 1.0]]]) + 1e5 * (
@@ -367,16 +376,20 @@ def test_tables_are_packed_in_the_kernel_layout() -> None:
 
 
 @pytest.mark.parametrize("seed", range(6))
-def test_q_relaxed_contraction_matches_numpy(seed: int) -> None:
+@pytest.mark.parametrize("count", [400, 40], ids=["dense", "sparse"])
+def test_q_relaxed_contraction_matches_numpy(seed: int, count: int) -> None:
+    # Sparse: most beams of a box have no triple (the kernel ranks only those that have), and the
+    # beams that hold anywhere number about q, on either side (the kernel skips a box with q).
     from localizer.ranges.evaluate import q_relaxed_contract
 
     rng = np.random.default_rng(seed)
-    n_boxes, n = 30, int(rng.integers(1, 12))
+    n_boxes, n = 30, int(rng.integers(1, 12)) if count > 100 else int(rng.integers(8, 25))
     boxes = _boxes(rng, (1.0, 2.0, 0.5), n_boxes)
-    echo = rng.choice(np.array([-1, 0, 1], dtype=np.int8), size=(n_boxes, n))
+    p_yes = 0.33 if count > 100 else float(rng.uniform(0.1, 0.6))
+    shares = [(1 - p_yes) / 2, (1 - p_yes) / 2, p_yes]
+    echo = rng.choice(np.array([-1, 0, 1], dtype=np.int8), size=(n_boxes, n), p=shares)
     block = rng.choice(np.array([-1, 0, 1], dtype=np.int8), size=(n_boxes, n), p=[0.6, 0.3, 0.1])
     listed = rng.uniform(size=(n_boxes, n)) < 0.8
-    count = 400
     b, i = rng.integers(0, n_boxes, count), rng.integers(0, n, count)
     w = boxes[b][:, 1::2] - boxes[b][:, 0::2]
     lo = boxes[b][:, 0::2] + rng.uniform(-0.3, 1.0, (count, 3)) * w
