@@ -133,8 +133,9 @@ def run_batch(req: BatchRequest) -> None:
     from localizer.batch.local import run_inline, run_processes
     from localizer.batch.output import LineWriter, resume_records
     from localizer.batch.totals import totals
+    from localizer.io.jsontext import to_json
     from localizer.io.load import load_map
-    from localizer.io.outputs import check_destinations, to_json, write_text_atomic
+    from localizer.io.outputs import check_destinations, write_text_atomic
 
     if req.resume and req.output == "-":
         raise InputError("needs an output file (-o FILE) to resume", "--resume")

@@ -88,7 +88,8 @@ def run_guaranteed(
         point_estimates,
     )
     from localizer.bearings.setreport import boxes_csv, boxes_json, set_summary, set_summary_text
-    from localizer.io.outputs import OutputBatch, to_json
+    from localizer.io.jsontext import to_json
+    from localizer.io.outputs import OutputBatch
     from localizer.ranges.pipeline import search_domain
 
     if not len(m.landmarks):

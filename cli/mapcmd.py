@@ -69,8 +69,9 @@ def import_command(
     report_file: str = typer.Option(None, "--report", help="Also write the import report as JSON here."),
 ) -> None:
     """Turn a ROS occupancy grid (or a segment CSV) into a map YAML of facets; the report goes to stderr."""
+    from localizer.io.jsontext import to_json
     from localizer.io.load import GridImport, load_map_report
-    from localizer.io.outputs import OutputBatch, check_destinations, to_json
+    from localizer.io.outputs import OutputBatch, check_destinations
 
     grid = GridImport(tolerance, min_cells, inset, topic)
     # Both destinations are checked first, and both files written together at the end.
@@ -101,8 +102,9 @@ def show_command(
     topic: str | None = options.MapTopic,
 ) -> None:
     """Print a JSON summary of a map (name, facets, landmarks, bounds); --plot draws it."""
+    from localizer.io.jsontext import to_json
     from localizer.io.load import GridImport, load_map_report
-    from localizer.io.outputs import OutputBatch, check_destinations, to_json
+    from localizer.io.outputs import OutputBatch, check_destinations
 
     grid = GridImport(tolerance, min_cells, inset, topic)
     check_destinations({"--plot": plot})

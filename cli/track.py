@@ -129,8 +129,9 @@ def track_command(
 ) -> None:
     """Track the robot through a log: one guaranteed pose set per scan (JSON Lines)."""
     from localizer.core.scan import BeamDefaults
+    from localizer.io.jsontext import clean_json, to_json
     from localizer.io.load import load_map, read_track_log
-    from localizer.io.outputs import OutputBatch, check_destinations, clean_json, to_json
+    from localizer.io.outputs import OutputBatch, check_destinations
     from localizer.ranges.options import SiviaOptions
     from localizer.tracking.observer import LOST, InitialRegion, Observer, TrackOptions
     from localizer.tracking.odometry import OdometryErrorModel

@@ -19,7 +19,7 @@ from localizer.core.bounds import Domain, OutlierAllowance
 from localizer.core.map import Map
 from localizer.core.scan import Scan
 from localizer.errors import LocalizeError
-from localizer.io.outputs import clean_json
+from localizer.io.jsontext import clean_json
 from localizer.ranges.batch import used_mask
 from localizer.ranges.budget import TooManyTestsError
 from localizer.ranges.options import SiviaOptions

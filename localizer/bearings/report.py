@@ -17,7 +17,7 @@ import numpy as np
 
 from localizer.bearings.results import CHI2_ALPHA, BearingSolution
 from localizer.core.angles import wrap_angle
-from localizer.io.outputs import to_json
+from localizer.io.jsontext import to_json
 
 
 def _num(v: float) -> float | None:

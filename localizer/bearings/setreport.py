@@ -16,7 +16,7 @@ import numpy as np
 
 from localizer.bearings.setpipeline import BearingSet, PointEstimate
 from localizer.core.angles import wrap_turn_float
-from localizer.io.outputs import clean_json
+from localizer.io.jsontext import clean_json
 from localizer.ranges.report import hypothesis_doc
 
 BOX_COLUMNS = ("x_lo", "x_hi", "y_lo", "y_hi", "theta_lo", "theta_hi", "status", "component")

@@ -10,14 +10,11 @@ failure leaves nothing new behind.
 from __future__ import annotations
 
 import contextlib
-import json
-import math
 import os
 import sys
 import tempfile
 from collections.abc import Iterable
 from pathlib import Path
-from typing import Any
 
 from localizer.errors import InputError
 
@@ -189,21 +186,3 @@ class OutputBatch:
             self.commit()
         else:
             self.discard()
-
-
-def clean_json(value: Any) -> Any:
-    """Make ``value`` JSON-safe: numpy scalars to Python, non-finite floats to ``None``."""
-    if isinstance(value, dict):
-        return {str(k): clean_json(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [clean_json(v) for v in value]
-    if hasattr(value, "tolist") and not isinstance(value, (str, bytes)):
-        return clean_json(value.tolist())
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    return value
-
-
-def to_json(value: Any, indent: int | None = 2) -> str:
-    """Deterministic JSON text (keys in insertion order, trailing newline)."""
-    return json.dumps(clean_json(value), indent=indent, allow_nan=False) + "\n"

@@ -25,7 +25,8 @@ static const double TWO_PI = 6.283185307179586; /* 2.0 * np.pi */
 
 /* np.mod for doubles: fmod, then shifted into the sign of the divisor. */
 static double np_mod(double a, double b) {
-    double mod = fmod(a, b);
+    /* fmod(a, b) is a itself when |a| < |b| (fmod is exact): no call in the common case. */
+    double mod = fabs(a) < fabs(b) ? a : fmod(a, b);
     if (!b) return mod;
     double div = (a - mod) / b;
     if (mod) {

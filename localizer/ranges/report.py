@@ -17,7 +17,7 @@ import numpy as np
 from localizer.core.angles import wrap_turn_float
 from localizer.core.map import Map
 from localizer.core.scan import Scan
-from localizer.io.outputs import clean_json, to_json
+from localizer.io.jsontext import clean_json, to_json
 from localizer.ranges.pipeline import RangeLocalization
 
 # The summary lists the first warnings only; ``readings_dropped`` counts them all.

@@ -22,10 +22,10 @@ from localizer.core.bounds import Domain, RangeErrorModel
 from localizer.core.scan import BeamDefaults, RawBeam, Scan, build_scan
 from localizer.errors import InputError
 from localizer.io.carmen import read_carmen_log
+from localizer.io.kinds import is_bag
 from localizer.io.load import GridImport, load_map, load_map_report
 from localizer.io.rosbag import (
     LASERSCAN,
-    is_bag,
     iter_scans,
     laserscan_topics,
     read_odometry,

@@ -26,9 +26,9 @@ from typer.testing import CliRunner
 
 from localizer.core.bounds import RangeErrorModel
 from localizer.core.scan import BeamDefaults
+from localizer.io.jsontext import clean_json, to_json
 from localizer.io.load import load_map
 from localizer.io.mapfile import map_from_dict
-from localizer.io.outputs import clean_json, to_json
 from localizer.io.scanfile import parse_scan_csv, scan_to_csv
 from localizer.ranges.options import SiviaOptions
 from localizer.ranges.paving import Paving, SolveStats

@@ -1,0 +1,95 @@
+"""JSON text of results: strict, deterministic, readable, and fast where it is large.
+
+A summary is indented two spaces per level, as ``json.dumps(indent=2)`` would
+write it, except that a list or object holding only numbers, strings, booleans
+and nulls is written on one line (``"pose": {"x": 1.0, "y": 2.0, "theta":
+0.5}``). Those one-line parts are most of a large summary (a hypothesis'
+matching per beam, bounds, poses) and are written by the C encoder of the
+standard library in one call each: the indented encoder of the standard
+library is pure Python, value by value, and took a second on a summary of 800
+hypotheses.
+
+Examples
+--------
+>>> print(to_json({"pose": {"x": 1.0, "y": 2}, "boxes": [[0, 1], [2, 3]], "empty": []}), end="")
+{
+  "pose": {"x": 1.0, "y": 2},
+  "boxes": [
+    [0, 1],
+    [2, 3]
+  ],
+  "empty": []
+}
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any
+
+#: The types written as they are (after :func:`clean_json`, no other value is left).
+_SCALARS = frozenset({str, int, float, bool, type(None)})
+#: One line, ``", "`` and ``": "`` between items: the C encoder (it is used when there is no indent).
+_ONE_LINE = json.JSONEncoder(separators=(", ", ": "), allow_nan=False).encode
+
+
+def clean_json(value: Any) -> Any:
+    """Make ``value`` JSON-safe: numpy scalars to Python, non-finite floats to ``None``."""
+    if isinstance(value, dict):
+        return {str(k): clean_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [clean_json(v) for v in value]
+    if hasattr(value, "tolist") and not isinstance(value, (str, bytes)):
+        return clean_json(value.tolist())
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    return value
+
+
+def _flat(items: Any) -> bool:
+    return all(type(v) in _SCALARS for v in items)
+
+
+def _write(value: Any, pad: str, step: str, out: list[str]) -> None:
+    """Append the text of a cleaned ``value``, its lines indented by ``pad``, to ``out``."""
+    if type(value) is dict:
+        if _flat(value.values()):
+            out.append(_ONE_LINE(value))
+            return
+        inner = "\n" + pad + step
+        out.append("{")
+        sep = inner
+        for key, item in value.items():
+            out.append(sep + _ONE_LINE(key) + ": ")
+            _write(item, pad + step, step, out)
+            sep = "," + inner
+        out.append("\n" + pad + "}")
+    elif type(value) is list:
+        if _flat(value):
+            out.append(_ONE_LINE(value))
+            return
+        inner = "\n" + pad + step
+        out.append("[")
+        sep = inner
+        for item in value:
+            out.append(sep)
+            _write(item, pad + step, step, out)
+            sep = "," + inner
+        out.append("\n" + pad + "]")
+    else:
+        out.append(_ONE_LINE(value))
+
+
+def to_json(value: Any, indent: int | None = 2) -> str:
+    """Strict JSON text with a trailing newline: NaN and infinities as null, keys in insertion order.
+
+    ``indent=None`` gives one line (JSON Lines); otherwise the layout above,
+    ``indent`` spaces per level.
+    """
+    clean = clean_json(value)
+    if indent is None:
+        return json.dumps(clean, allow_nan=False) + "\n"
+    out: list[str] = []
+    _write(clean, "", " " * indent, out)
+    return "".join(out) + "\n"
