@@ -42,7 +42,7 @@ class _PlainRuntimeParam:
         info = descriptor.parameter_info
         self._parser = getattr(info, "parser", None)
         self._type = _plain(descriptor.annotation)
-        # Bounds and clamping on numbers are typer's to check.
+        # Bounds on numbers (and their clamping) are typer's to check.
         if getattr(info, "min", None) is not None or getattr(info, "max", None) is not None:
             self._type = None
 
@@ -57,7 +57,10 @@ class _PlainRuntimeParam:
         if value is None:
             return None
         if self._parser is not None:
-            return self._parser(value)
+            try:
+                return self._parser(value)
+            except ValueError:  # typer makes that a usage error of its own wording
+                return self._fallback().coerce(value, param=param, ctx=ctx)
         kind = self._type
         if kind is not None and type(value) is kind:
             return value
