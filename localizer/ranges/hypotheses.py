@@ -107,10 +107,15 @@ def heading_arc(lo: np.ndarray, hi: np.ndarray, periodic: bool) -> tuple[float, 
     end = start + width
     # Three copies of the circle on the line: on [0, 4π) their union is exactly the
     # periodic union, so every gap of the circle shows once with its left end in [0, 2π).
+    # With start in [0, 2π) the copies lie apart (start - 2π < 0 <= start < 2π <= start + 2π),
+    # and a shift keeps the order (rounding is monotone), so one sort of `start` orders all
+    # three. Where a shift makes two starts equal their order may differ from a sort of the
+    # copies, but a gap inside such a tie is never positive and the reach after it is the
+    # same: the arc is the same.
+    order = np.argsort(start, kind="stable")
+    start, end = start[order], end[order]
     a3 = np.concatenate([start - TWO_PI, start, start + TWO_PI])
     b3 = np.concatenate([end - TWO_PI, end, end + TWO_PI])
-    order = np.argsort(a3, kind="stable")
-    a3, b3 = a3[order], b3[order]
     reach = np.maximum.accumulate(b3)
     gaps = a3[1:] - reach[:-1]
     window = (reach[:-1] >= 0.0) & (reach[:-1] < TWO_PI)
@@ -135,11 +140,37 @@ def circular_mean(theta: np.ndarray, weights: np.ndarray) -> float:
     return wrap_turn_float(np.arctan2(s, c))
 
 
+def nearest_first(dist: np.ndarray, idx: np.ndarray, k: int) -> np.ndarray:
+    """The first ``k`` of ``idx`` (ascending) by ``dist[idx]``, ties by index: a stable argsort's.
+
+    A large set is cut to the values up to its ``k``-th smallest before the sort,
+    which keeps every tie at that value, so the order is the same.
+
+    Examples
+    --------
+    >>> nearest_first(np.array([3.0, 1.0, 2.0, 1.0] * 50), np.arange(200), 3).tolist()
+    [1, 3, 5]
+    """
+    d = dist[idx]
+    if len(idx) > 4 * k > 0:
+        t = np.partition(d, k - 1)[k - 1]
+        if t == t:  # a NaN there: fewer than k numbers, sort them all
+            near = np.flatnonzero(d <= t)
+            return idx[near[np.argsort(d[near], kind="stable")[:k]]]
+    return idx[np.argsort(d, kind="stable")[:k]]
+
+
 def _candidates(centres: np.ndarray, ins_first: np.ndarray, mean_pose: np.ndarray) -> np.ndarray:
     """Box centres to try, nearest the weighted centre first, inside boxes first (``(≤ _TRIES, 3)``)."""
     d_theta = np.abs((centres[:, 2] - mean_pose[2] + np.pi) % TWO_PI - np.pi)
     dist = np.hypot(centres[:, 0] - mean_pose[0], centres[:, 1] - mean_pose[1]) + d_theta
-    q = centres[np.lexsort((dist, ~ins_first))[:_TRIES]].copy()
+    if len(dist) <= 8 * _TRIES:
+        pick = np.lexsort((dist, ~ins_first))[:_TRIES]
+    else:  # the same, without sorting the whole component
+        first = nearest_first(dist, np.flatnonzero(ins_first), _TRIES)
+        rest = nearest_first(dist, np.flatnonzero(~ins_first), _TRIES - len(first))
+        pick = np.concatenate([first, rest])
+    q = centres[pick].copy()
     q[:, 2] = np.mod(q[:, 2], TWO_PI)
     return q
 

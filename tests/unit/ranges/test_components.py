@@ -464,3 +464,77 @@ def test_circular_mean_across_the_seam_and_equivariance() -> None:
 def test_circular_mean_is_below_two_pi() -> None:
     got = circular_mean(np.array([-1e-17]), np.array([1.0]))
     assert 0.0 <= got < TWO_PI
+
+
+def arc_of_three_sorted_copies(lo: np.ndarray, hi: np.ndarray) -> tuple[float, float]:
+    """The arc as the plain construction gives it: the three copies sorted together (3n)."""
+    from localizer.core.angles import wrap_turn, wrap_turn_float
+
+    width = hi - lo
+    if not len(lo) or (width >= TWO_PI).any():
+        return 0.0, TWO_PI
+    start = wrap_turn(lo)
+    end = start + width
+    a3 = np.concatenate([start - TWO_PI, start, start + TWO_PI])
+    b3 = np.concatenate([end - TWO_PI, end, end + TWO_PI])
+    order = np.argsort(a3, kind="stable")
+    a3, b3 = a3[order], b3[order]
+    reach = np.maximum.accumulate(b3)
+    gaps = np.where((reach[:-1] >= 0.0) & (reach[:-1] < TWO_PI), a3[1:] - reach[:-1], -np.inf)
+    k = int(np.argmax(gaps))
+    if not gaps[k] > 0:
+        return 0.0, TWO_PI
+    return wrap_turn_float(a3[k + 1]), max(float(reach[k] + TWO_PI - a3[k + 1]), 0.0)
+
+
+@pytest.mark.parametrize("kind", ["spread", "near-seam", "tiny", "clustered"])
+def test_heading_arc_sorts_once_and_gives_the_same_arc(kind: str) -> None:
+    # One sort of the starts instead of the three copies: the shifted copies can tie where the
+    # starts do not (rounding near 0 and 2π); the arc must still be the same, to the bit.
+    rng = np.random.default_rng(["spread", "near-seam", "tiny", "clustered"].index(kind))
+    seam = np.array([0.0, 1e-17, 5e-17, np.nextafter(TWO_PI, 0), 3.0, math.pi])
+    for _ in range(2000):
+        n = int(rng.integers(1, 40))
+        if kind == "spread":
+            lo, w = rng.uniform(-7, 13, n), rng.uniform(0, 0.5, n)
+        elif kind == "near-seam":
+            lo = rng.choice(seam, n) + rng.choice([0.0, 1e-16, -1e-16], n)
+            w = rng.choice([0.0, 1e-16, 0.1, 1.0], n)
+        elif kind == "tiny":
+            lo, w = rng.uniform(0, 1e-15, n), rng.uniform(0, 1e-15, n)
+        else:
+            lo = rng.uniform(0, TWO_PI) + rng.normal(0, 1e-14, n)
+            w = np.abs(rng.normal(0, 1e-14, n))
+        assert heading_arc(lo, lo + w, True) == arc_of_three_sorted_copies(lo, lo + w)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_nearest_first_is_the_stable_sort_s_first(seed: int) -> None:
+    from localizer.ranges.hypotheses import nearest_first
+
+    rng = np.random.default_rng(seed)
+    for _ in range(300):
+        n = int(rng.integers(0, 400))
+        special = np.array([0.0, -0.0, 1.0, 2.0, np.inf, np.nan])
+        dist = rng.choice(special, n) if seed % 2 else rng.uniform(0, 3, n)
+        dist = np.where(rng.uniform(size=n) < 0.3, np.round(dist, 1), dist)  # ties
+        idx = np.flatnonzero(rng.uniform(size=n) < 0.7)
+        k = int(rng.integers(0, 40))
+        want = idx[np.argsort(dist[idx], kind="stable")[:k]]
+        assert nearest_first(dist, idx, k).tolist() == want.tolist()
+
+
+def test_candidates_of_a_large_component_are_the_full_sort_s() -> None:
+    from localizer.ranges import hypotheses
+
+    rng = np.random.default_rng(7)
+    for n in (10, 300, 2000):
+        for share_inside in (0.0, 0.01, 0.5):
+            centres = np.round(rng.uniform(0, 3, (n, 3)), 1)  # many ties in distance
+            inside = rng.uniform(size=n) < share_inside
+            mean = np.array([1.5, 1.5, 1.0])
+            d_theta = np.abs((centres[:, 2] - mean[2] + np.pi) % TWO_PI - np.pi)
+            dist = np.hypot(centres[:, 0] - mean[0], centres[:, 1] - mean[1]) + d_theta
+            want = centres[np.lexsort((dist, ~inside))[: hypotheses._TRIES]].copy()
+            want[:, 2] = np.mod(want[:, 2], TWO_PI)
+            np.testing.assert_array_equal(hypotheses._candidates(centres, inside, mean), want)
