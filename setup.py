@@ -2,7 +2,8 @@
 
 - ``localizer.ranges._kernel``: the compiled core of the range solver, with
   OpenMP where the compiler has it, else without (one thread);
-- ``localizer.ranges._components``: connected components of the kept boxes.
+- ``localizer.ranges._components``: connected components of the kept boxes (OpenMP
+  likewise: two or more threads sweep runs of cells each).
 
 Without a C compiler their builds fail quietly (``optional``), the package
 still installs, and the numpy paths run (the solver says so once per process).
@@ -30,7 +31,7 @@ class BuildExt(build_ext):
                 raise
             ext.extra_compile_args = [f for f in ext.extra_compile_args if f not in OPENMP]
             ext.extra_link_args = [f for f in ext.extra_link_args if f not in OPENMP]
-            print("localize: building the compiled core without OpenMP (one thread)")
+            print(f"localize: building {ext.name} without OpenMP (one thread)")
             super().build_extension(ext)
 
 
@@ -48,7 +49,8 @@ setup(
             "localizer.ranges._components",
             sources=["localizer/ranges/_components.c"],
             include_dirs=[numpy.get_include()],
-            extra_compile_args=FLAGS,
+            extra_compile_args=FLAGS + OPENMP,
+            extra_link_args=OPENMP,
             optional=True,
         ),
     ],

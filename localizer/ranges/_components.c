@@ -20,6 +20,9 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 static const double TWO_PI = 6.283185307179586; /* 2.0 * np.pi */
 
@@ -91,6 +94,36 @@ static int box_cmp(const void *pa, const void *pb) {
     return (a->box > b->box) - (a->box < b->box);
 }
 
+/* Below this many registrations one thread sweeps them all (a second costs more than it saves). */
+#define PARALLEL_FROM 200000
+#define MAX_PARTS 8
+
+/* Sweep the registrations [r0, r1) (whole cells, sorted) on x, merging touching boxes into parent. */
+static void sweep(const Reg *regs, npy_intp r0, npy_intp r1, const double *B, npy_int64 *parent,
+                  npy_int64 *active, int periodic, double tol) {
+    npy_intp start = r0;
+    while (start < r1) {
+        npy_intp stop = start + 1;
+        while (stop < r1 && regs[stop].key == regs[start].key) stop++;
+        npy_intp n_active = 0;
+        for (npy_intp q = start; q < stop; q++) {
+            const npy_int64 b = regs[q].box;
+            const double *bb = B + 6 * b;
+            npy_intp kept = 0;
+            for (npy_intp a = 0; a < n_active; a++) {
+                const npy_int64 o = active[a];
+                const double *ob = B + 6 * o;
+                if (ob[1] + tol < bb[0]) continue;
+                active[kept++] = o;
+                if (o != b && overlap(ob, bb, periodic, tol)) unite(parent, o, b);
+            }
+            n_active = kept;
+            active[n_active++] = b;
+        }
+        start = stop;
+    }
+}
+
 /* label(boxes (k, 6) float64, small (s,) int64 boxes to register, iy0, iy1, it0, it1 (k,) int64
  *       cell ranges, nt (0: not periodic), parent (k,) int64, periodic, tol)
  * Registers each small box in its cells, sorts by (cell, x_lo, box), sweeps each cell on x and merges. */
@@ -99,9 +132,10 @@ static PyObject *label(PyObject *self, PyObject *args) {
     long long nt;
     int periodic;
     double tol;
-    if (!PyArg_ParseTuple(args, "O!O!O!O!O!O!LO!pd", &PyArray_Type, &boxes_o, &PyArray_Type, &small_o,
+    int threads = 1;
+    if (!PyArg_ParseTuple(args, "O!O!O!O!O!O!LO!pd|i", &PyArray_Type, &boxes_o, &PyArray_Type, &small_o,
                           &PyArray_Type, &iy0_o, &PyArray_Type, &iy1_o, &PyArray_Type, &it0_o, &PyArray_Type,
-                          &it1_o, &nt, &PyArray_Type, &parent_o, &periodic, &tol))
+                          &it1_o, &nt, &PyArray_Type, &parent_o, &periodic, &tol, &threads))
         return NULL;
     if (PyArray_TYPE(boxes_o) != NPY_FLOAT64 || PyArray_NDIM(boxes_o) != 2 || PyArray_DIM(boxes_o, 1) != 6 ||
         !PyArray_IS_C_CONTIGUOUS(boxes_o)) {
@@ -211,26 +245,49 @@ static PyObject *label(PyObject *self, PyObject *args) {
     } else {
         qsort(regs, (size_t)R, sizeof(Reg), reg_cmp);
     }
-    npy_intp start = 0;
-    while (start < R) {
-        npy_intp stop = start + 1;
-        while (stop < R && regs[stop].key == regs[start].key) stop++;
-        npy_intp n_active = 0;
-        for (npy_intp q = start; q < stop; q++) {
-            const npy_int64 b = regs[q].box;
-            const double *bb = B + 6 * b;
-            npy_intp kept = 0;
-            for (npy_intp a = 0; a < n_active; a++) {
-                const npy_int64 o = active[a];
-                const double *ob = B + 6 * o;
-                if (ob[1] + tol < bb[0]) continue;
-                active[kept++] = o;
-                if (o != b && overlap(ob, bb, periodic, tol)) unite(parent, o, b);
+    /* The cells are independent until the merges: with threads, each sweeps a run of cells (about
+     * as many registrations each) into a forest of its own, and the forests are merged at the
+     * end. A set is a set whatever the order of its merges, so the labels do not change. */
+    int parts = 1;
+#ifdef _OPENMP
+    if (threads > 1 && R >= PARALLEL_FROM) parts = threads < MAX_PARTS ? threads : MAX_PARTS;
+#endif
+    npy_intp bound[MAX_PARTS + 1];
+    npy_int64 *forest[MAX_PARTS] = {parent};
+    npy_int64 *scratch[MAX_PARTS] = {active};
+    bound[0] = 0;
+    for (int t = 1; t < parts; t++) {
+        /* the first cell start at or after t R / parts */
+        npy_intp at = bound[t - 1] > (R * t) / parts ? bound[t - 1] : (R * t) / parts;
+        while (at < R && at > 0 && regs[at].key == regs[at - 1].key) at++;
+        bound[t] = at;
+    }
+    bound[parts] = R;
+    int ok = 1;
+    const int made = parts;
+    for (int t = 1; t < made; t++) {
+        forest[t] = (npy_int64 *)malloc(sizeof(npy_int64) * (size_t)k);
+        scratch[t] = (npy_int64 *)malloc(sizeof(npy_int64) * (size_t)(R > 0 ? R : 1));
+        if (!forest[t] || !scratch[t]) ok = 0;
+        else memcpy(forest[t], parent, sizeof(npy_int64) * (size_t)k);
+    }
+    if (!ok) { /* no room for the forests: one sweep, as without threads */
+        parts = 1;
+        bound[1] = R;
+    }
+#ifdef _OPENMP
+#pragma omp parallel for num_threads(parts) schedule(static, 1) if (parts > 1)
+#endif
+    for (int t = 0; t < parts; t++)
+        sweep(regs, bound[t], bound[t + 1], B, forest[t], scratch[t], periodic, tol);
+    for (int t = 1; t < made; t++) {
+        if (t < parts)
+            for (npy_intp v = 0; v < k; v++) {
+                const npy_int64 r = find_root(forest[t], v);
+                if (r != v) unite(parent, v, r);
             }
-            n_active = kept;
-            active[n_active++] = b;
-        }
-        start = stop;
+        free(forest[t]);
+        free(scratch[t]);
     }
     Py_END_ALLOW_THREADS
     free(regs);

@@ -211,12 +211,13 @@ def touching_pairs(
 
 
 def label_touching(
-    boxes: np.ndarray, periodic: bool, tol: float = 1e-12, max_cells: int = 4096
+    boxes: np.ndarray, periodic: bool, tol: float = 1e-12, max_cells: int = 4096, jobs: int = 1
 ) -> np.ndarray:
     """Component label of each box, as ``label_components(k, *touching_pairs(boxes, periodic))``.
 
     The pairs are merged chunk by chunk and never held all at once: memory
-    follows the number of boxes, not the number of touching pairs.
+    follows the number of boxes, not the number of touching pairs. ``jobs``:
+    threads of the compiled sweep (the labels do not depend on it).
 
     Examples
     --------
@@ -234,7 +235,7 @@ def label_touching(
         cells = _cells(boxes, periodic, tol, max_cells)
         small = np.flatnonzero(~cells.big)
         b = np.ascontiguousarray(boxes, dtype=np.float64)
-        compiled(b, small, cells.iy0, cells.iy1, cells.it0, cells.it1, cells.nt, parent, periodic, tol)
+        compiled(b, small, cells.iy0, cells.iy1, cells.it0, cells.it1, cells.nt, parent, periodic, tol, jobs)
         parent = _union(parent, np.zeros(0, np.int64), np.zeros(0, np.int64))
         big = np.flatnonzero(cells.big)
     else:

@@ -231,6 +231,7 @@ def find_hypotheses(
     deadline: float | None = None,
     progress: Callable[[HypothesisProgress], None] | None = None,
     started: float | None = None,
+    jobs: int = 1,
 ) -> tuple[list[Hypothesis], np.ndarray]:
     """Split the paving into hypotheses and explain the readings at each.
 
@@ -249,6 +250,8 @@ def find_hypotheses(
         Called after each chunk of components refined.
     started
         The :func:`time.perf_counter` value progress times count from (default: now).
+    jobs
+        Threads for the connected components (the hypotheses do not depend on it).
 
     Returns
     -------
@@ -260,7 +263,10 @@ def find_hypotheses(
     boxes = paving.boxes
     if len(boxes) == 0:
         return [], np.zeros(0, dtype=np.int64)
-    labels = label_touching(boxes, paving.periodic) if labels is None else np.asarray(labels, dtype=np.int64)
+    if labels is None:
+        labels = label_touching(boxes, paving.periodic, jobs=jobs)
+    else:
+        labels = np.asarray(labels, dtype=np.int64)
     vol = paving.volumes
     labels, groups = ranked_components(boxes, vol, labels)
     n_comp = len(groups)

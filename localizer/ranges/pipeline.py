@@ -12,6 +12,7 @@ from localizer.core.bounds import Domain
 from localizer.core.map import Map
 from localizer.core.scan import Scan
 from localizer.ranges.budget import plan
+from localizer.ranges.engine import resolve_jobs
 from localizer.ranges.hypotheses import Hypothesis, HypothesisProgress, find_hypotheses
 from localizer.ranges.options import Progress, SiviaOptions
 from localizer.ranges.paving import Paving
@@ -101,7 +102,14 @@ def localize_ranges(
     paving = _canonical(sivia(m.facets[solve.facet_index], scan, box, solver_opts, progress, start_boxes))
     t0 = time.perf_counter()
     hyps, labels = find_hypotheses(
-        paving, m.facets, scan, opts.outliers, deadline=deadline, progress=progress, started=started
+        paving,
+        m.facets,
+        scan,
+        opts.outliers,
+        deadline=deadline,
+        progress=progress,
+        started=started,
+        jobs=resolve_jobs(opts.jobs),
     )
     cut = sum(h.cut for h in hyps)
     return RangeLocalization(paving, hyps, labels, opts, time.perf_counter() - t0, cut)

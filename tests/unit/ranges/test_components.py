@@ -538,3 +538,23 @@ def test_candidates_of_a_large_component_are_the_full_sort_s() -> None:
             want = centres[np.lexsort((dist, ~inside))[: hypotheses._TRIES]].copy()
             want[:, 2] = np.mod(want[:, 2], TWO_PI)
             np.testing.assert_array_equal(hypotheses._candidates(centres, inside, mean), want)
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+def test_labels_do_not_depend_on_the_threads(periodic: bool) -> None:
+    # Enough boxes (and registrations) for the compiled sweep to split its cells over threads,
+    # each into a forest of its own, merged at the end: the same labels as one thread and as
+    # the numpy path. Small random boxes on a lattice make many components of many sizes.
+    rng = np.random.default_rng(11)
+    n = 160_000
+    lo = np.floor(rng.uniform(0, 60, (n, 3)) * 8) / 8
+    lo[:, 2] = lo[:, 2] % TWO_PI
+    size = rng.choice(np.array([0.0625, 0.125, 0.25]), (n, 3))
+    boxes = np.empty((n, 6))
+    boxes[:, 0::2], boxes[:, 1::2] = lo, lo + size * rng.uniform(0.3, 1.0, (n, 1))
+    boxes = boxes[np.lexsort(boxes.T[::-1])]
+    one = label_touching(boxes, periodic, jobs=1)
+    assert 1 < one.max() + 1 < n  # neither one component nor none touching
+    for jobs in (2, 3):
+        assert np.array_equal(label_touching(boxes, periodic, jobs=jobs), one)
+    assert np.array_equal(numpy_labels(boxes, periodic), one)
