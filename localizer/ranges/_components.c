@@ -97,6 +97,8 @@ static int box_cmp(const void *pa, const void *pb) {
 /* Below this many registrations one thread sweeps them all (a second costs more than it saves). */
 #define PARALLEL_FROM 200000
 #define MAX_PARTS 8
+/* At most this much more memory (bytes) for the threads' forests and sweep lists. */
+#define THREAD_MEMORY ((npy_intp)256 << 20)
 
 /* Sweep the registrations [r0, r1) (whole cells, sorted) on x, merging touching boxes into parent. */
 static void sweep(const Reg *regs, npy_intp r0, npy_intp r1, const double *B, npy_int64 *parent,
@@ -255,6 +257,14 @@ static PyObject *label(PyObject *self, PyObject *args) {
     npy_intp bound[MAX_PARTS + 1];
     npy_int64 *forest[MAX_PARTS] = {parent};
     npy_int64 *scratch[MAX_PARTS] = {active};
+    /* A sweep's list holds at most one cell's registrations. */
+    npy_intp widest = 0;
+    for (npy_intp q = 0, run = 0; q < R; q++) {
+        run = (q > 0 && regs[q].key == regs[q - 1].key) ? run + 1 : 1;
+        if (run > widest) widest = run;
+    }
+    while (parts > 1 && (npy_intp)(parts - 1) * (npy_intp)sizeof(npy_int64) * (k + widest) > THREAD_MEMORY)
+        parts--;
     bound[0] = 0;
     for (int t = 1; t < parts; t++) {
         /* the first cell start at or after t R / parts */
@@ -267,7 +277,7 @@ static PyObject *label(PyObject *self, PyObject *args) {
     const int made = parts;
     for (int t = 1; t < made; t++) {
         forest[t] = (npy_int64 *)malloc(sizeof(npy_int64) * (size_t)k);
-        scratch[t] = (npy_int64 *)malloc(sizeof(npy_int64) * (size_t)(R > 0 ? R : 1));
+        scratch[t] = (npy_int64 *)malloc(sizeof(npy_int64) * (size_t)(widest > 0 ? widest : 1));
         if (!forest[t] || !scratch[t]) ok = 0;
         else memcpy(forest[t], parent, sizeof(npy_int64) * (size_t)k);
     }
