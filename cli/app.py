@@ -13,8 +13,46 @@ from localize_cli.errors import LocalizeCommand, LocalizeGroup, handles_errors, 
 _GLOBAL_FLAGS = frozenset({"-q", "--quiet", "-v", "--verbose", "-vv", "-vvv", "--debug"})
 
 
+#: The subcommands, in the order ``--help`` lists them: their module and what it defines (a
+#: command function, or the Typer of a group). A run imports only the one it names.
+SUBCOMMANDS = {
+    "sivia": ("localize_cli.sivia", "sivia_command"),
+    "bearings": ("localize_cli.bearings", "bearings_command"),
+    "simulate": ("localize_cli.simulate", "simulate_command"),
+    "track": ("localize_cli.track", "track_command"),
+    "map": ("localize_cli.mapcmd", "map_app"),
+}
+
+
+def _subcommand(name: str) -> Any:
+    """The click command of subcommand ``name``, built from its module (wrapped by the error boundary)."""
+    import importlib
+
+    import typer.main
+
+    module, attr = SUBCOMMANDS[name]
+    target = getattr(importlib.import_module(module), attr)
+    if isinstance(target, typer.Typer):
+        return typer.main.get_command(target)
+    one = typer.Typer(add_completion=False, pretty_exceptions_enable=False, rich_markup_mode=None)
+    one.command(name, cls=LocalizeCommand)(handles_errors(target))
+    return typer.main.get_command(one)
+
+
 class _Group(LocalizeGroup):
-    """The command group, with the global flags also accepted after the subcommand."""
+    """The command group, with the global flags also accepted after the subcommand.
+
+    Subcommands are built when named (a run of ``sivia`` does not import or build
+    the other four); ``--help`` lists them all, so it builds them all.
+    """
+
+    def list_commands(self, ctx: Any) -> list[str]:
+        return list(SUBCOMMANDS)
+
+    def get_command(self, ctx: Any, cmd_name: str) -> Any:
+        if cmd_name in SUBCOMMANDS and cmd_name not in self.commands:
+            self.add_command(_subcommand(cmd_name), cmd_name)
+        return super().get_command(ctx, cmd_name)
 
     def parse_args(self, ctx: Any, args: list[str]) -> list[str]:
         # `localize sivia ... -q` is as natural as `localize -q sivia ...`: the global
@@ -59,20 +97,6 @@ def _global(
     state["quiet"] = quiet
     level = logging.ERROR if quiet else (logging.WARNING, logging.INFO, logging.DEBUG)[min(verbose, 2)]
     logging.basicConfig(level=level, format="localize: %(message)s", stream=sys.stderr, force=True)
-
-
-def _register() -> None:
-    # One module per subcommand; each is wrapped by the shared error boundary.
-    from localize_cli import bearings, mapcmd, simulate, sivia, track
-
-    app.command("sivia", cls=LocalizeCommand)(handles_errors(sivia.sivia_command))
-    app.command("bearings", cls=LocalizeCommand)(handles_errors(bearings.bearings_command))
-    app.command("simulate", cls=LocalizeCommand)(handles_errors(simulate.simulate_command))
-    app.command("track", cls=LocalizeCommand)(handles_errors(track.track_command))
-    app.add_typer(mapcmd.map_app, name="map")
-
-
-_register()
 
 
 def main() -> None:

@@ -54,6 +54,18 @@ def test_sivia_loads_neither_bearings_nor_bags_nor_pydantic() -> None:
     assert "localizer.ranges.solver" in modules  # the probe saw a real run
     unused = ("pydantic", "localizer.bearings", "localizer.io.bearing", "localizer.io.rosbag")
     assert not _heavy(modules, unused)
+    # nor the other subcommands: each is built when the command line names it
+    others = ("localize_cli.bearings", "localize_cli.track", "localize_cli.simulate", "localize_cli.mapcmd")
+    assert not _heavy(modules, others)
+
+
+def test_help_lists_every_subcommand_in_order() -> None:
+    from localize_cli.app import SUBCOMMANDS
+
+    probe = "import sys; sys.argv = ['localize', '--help']; from localize_cli.app import main; main()"
+    res = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=paths.ROOT)
+    listed = [line.split()[0] for line in res.stdout.split("Commands:")[1].splitlines() if line.strip()]
+    assert listed == list(SUBCOMMANDS) == ["sivia", "bearings", "simulate", "track", "map"]
 
 
 @pytest.mark.parametrize(
