@@ -53,32 +53,19 @@ def _flat(items: Any) -> bool:
 
 def _write(value: Any, pad: str, step: str, out: list[str]) -> None:
     """Append the text of a cleaned ``value``, its lines indented by ``pad``, to ``out``."""
-    if type(value) is dict:
-        if _flat(value.values()):
-            out.append(_ONE_LINE(value))
-            return
-        inner = "\n" + pad + step
-        out.append("{")
-        sep = inner
-        for key, item in value.items():
-            out.append(sep + _ONE_LINE(key) + ": ")
-            _write(item, pad + step, step, out)
-            sep = "," + inner
-        out.append("\n" + pad + "}")
-    elif type(value) is list:
-        if _flat(value):
-            out.append(_ONE_LINE(value))
-            return
-        inner = "\n" + pad + step
-        out.append("[")
-        sep = inner
-        for item in value:
-            out.append(sep)
-            _write(item, pad + step, step, out)
-            sep = "," + inner
-        out.append("\n" + pad + "]")
-    else:
+    is_dict = type(value) is dict
+    if not (is_dict or type(value) is list) or _flat(value.values() if is_dict else value):
         out.append(_ONE_LINE(value))
+        return
+    inner = "\n" + pad + step
+    items = ((_ONE_LINE(k) + ": ", v) for k, v in value.items()) if is_dict else (("", v) for v in value)
+    out.append("{" if is_dict else "[")
+    sep = inner
+    for prefix, item in items:
+        out.append(sep + prefix)
+        _write(item, pad + step, step, out)
+        sep = "," + inner
+    out.append("\n" + pad + ("}" if is_dict else "]"))
 
 
 def to_json(value: Any, indent: int | None = 2) -> str:
