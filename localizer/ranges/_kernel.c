@@ -1344,18 +1344,22 @@ static double select_kth(double *a, npy_intp n, npy_intp k) {
     return a[k];
 }
 
-/* Per thread, for the box at hand: which of its beams its triples touch (slot[y] >= 0), in order. */
+/* Per thread, for the box at hand: which of its beams its triples touch (slot[y] >= 0), in order,
+ * and `work` bytes of scratch for what the caller keeps per slot. */
 typedef struct {
     npy_intp *slot; /* (nn) -1 where untouched; reset after each box */
     npy_intp *beam; /* (nn) the touched beams, in slot order */
     npy_intp used;
+    void *work;
 } touched_t;
 
-static int touched_init(touched_t *S, npy_intp nn) {
+/* -> 0 when out of memory (touched_free still to be called). */
+static int touched_init(touched_t *S, npy_intp nn, size_t work) {
     S->slot = (npy_intp *)malloc(sizeof(npy_intp) * (size_t)(nn + 1));
     S->beam = (npy_intp *)malloc(sizeof(npy_intp) * (size_t)(nn + 1));
+    S->work = malloc(work + 1);
     S->used = 0;
-    if (!S->slot || !S->beam) return 0;
+    if (!S->slot || !S->beam || !S->work) return 0;
     for (npy_intp y = 0; y < nn; y++) S->slot[y] = -1;
     return 1;
 }
@@ -1363,11 +1367,13 @@ static int touched_init(touched_t *S, npy_intp nn) {
 static void touched_free(touched_t *S) {
     free(S->slot);
     free(S->beam);
+    free(S->work);
 }
 
-/* The slot of beam y, taken if new. */
-static inline npy_intp touch(touched_t *S, npy_intp y) {
-    if (S->slot[y] < 0) {
+/* The slot of beam y, taken if new (*fresh = 1 then). */
+static inline npy_intp touch(touched_t *S, npy_intp y, int *fresh) {
+    *fresh = S->slot[y] < 0;
+    if (*fresh) {
         S->slot[y] = S->used;
         S->beam[S->used++] = y;
     }
@@ -1398,9 +1404,9 @@ static int q_relaxed_box(double *box, const uint8_t *fx, npy_intp f, const int64
     for (npy_intp r = r0; r < r1; r++) {
         npy_intp t = order[r], y = ii[t];
         if (fx[y]) continue;
-        npy_intp before = S->used, sl = touch(S, y);
-        double *h = hull + 6 * sl;
-        if (S->used > before)
+        int fresh;
+        double *h = hull + 6 * touch(S, y, &fresh);
+        if (fresh)
             for (int d = 0; d < 3; d++) {
                 h[2 * d] = INFINITY;
                 h[2 * d + 1] = -INFINITY;
@@ -1434,8 +1440,8 @@ static int q_relaxed_core(double *pbox, npy_intp nb, npy_intp nn, const uint8_t 
 #pragma omp parallel if (nb * nn > 4096)
     {
         touched_t S;
-        double *hull = (double *)malloc(sizeof(double) * (size_t)(7 * nn + 1));
-        int ok = touched_init(&S, nn) && hull;
+        int ok = touched_init(&S, nn, sizeof(double) * (size_t)(7 * nn)); /* hulls (6 nn), ranks (nn) */
+        double *hull = (double *)S.work;
         if (!ok) {
 #pragma omp atomic write
             failed = 1;
@@ -1447,7 +1453,6 @@ static int q_relaxed_core(double *pbox, npy_intp nb, npy_intp nn, const uint8_t 
             po[x] = (uint8_t)q_relaxed_box(pbox + 6 * x, fx, count_full(fx, nn), ii, pe, G->order, G->start[x],
                                            G->start[x + 1], q, &S, hull, hull + 6 * nn);
         }
-        free(hull);
         touched_free(&S);
     }
     return !failed;
@@ -1462,8 +1467,8 @@ static int surviving_core(npy_intp nbox, npy_intp nn, const by_box_t *G, const i
 #pragma omp parallel if (nbox * nn > 4096)
     {
         touched_t S;
-        uint64_t *pair = (uint64_t *)malloc(sizeof(uint64_t) * (size_t)(nn + 1));
-        int ok = touched_init(&S, nn) && pair;
+        int ok = touched_init(&S, nn, sizeof(uint64_t) * (size_t)nn); /* cell masks per slot */
+        uint64_t *pair = (uint64_t *)S.work;
         if (!ok) {
 #pragma omp atomic write
             failed = 1;
@@ -1480,8 +1485,9 @@ static int surviving_core(npy_intp nbox, npy_intp nn, const by_box_t *G, const i
             for (npy_intp r = G->start[x]; r < G->start[x + 1]; r++) {
                 npy_intp t = G->order[r], y = ii[t];
                 if (fx[y]) continue;
-                npy_intp before = S.used, sl = touch(&S, y);
-                if (S.used > before) pair[sl] = 0;
+                int fresh;
+                npy_intp sl = touch(&S, y, &fresh);
+                if (fresh) pair[sl] = 0;
                 pair[sl] |= pm[t];
             }
             int counts[64] = {0};
@@ -1498,7 +1504,6 @@ static int surviving_core(npy_intp nbox, npy_intp nn, const by_box_t *G, const i
                 if (counts[c] + f >= q) alive |= (uint64_t)1 << c;
             po[x] = alive;
         }
-        free(pair);
         touched_free(&S);
     }
     return !failed;
