@@ -48,7 +48,7 @@ static uint64_t RANGE_MASKS[3][GRID][GRID];
 
 /* Layout of the per-beam and per-facet tables passed from Python. */
 enum { B_MOUNT_R, B_MOUNT_PHI, B_ALPHA, B_GAMMA, B_RHO_LO, B_RHO_HI, B_FREE_HI, B_COLS };
-enum { F_AX, F_AY, F_BX, F_BY, F_LEN, F_ANGLE, F_COS_LO, F_COS_HI, F_SIN_LO, F_SIN_HI, F_COLS };
+enum { F_AX, F_AY, F_BX, F_BY, F_LEN, F_ANGLE, F_COS_LO, F_COS_HI, F_SIN_LO, F_SIN_HI, F_COS, F_SIN, F_COLS };
 /* Per triple frame, as sector.TripleFrame: lo, hi of each field. */
 enum { T_U, T_V, T_PSI, T_SIN, T_COS, T_THETA, T_TX, T_TY, T_FIELDS };
 
@@ -347,10 +347,10 @@ typedef struct {
 static inline wit_t witness_base(const double *box, const double *beam, const double *fac) {
     double xm = 0.5 * (box[0] + box[1]), ym = 0.5 * (box[2] + box[3]), tm = 0.5 * (box[4] + box[5]);
     double r = beam[B_MOUNT_R], phm = beam[B_MOUNT_PHI];
-    double tx = xm + r * cos(tm + phm);
-    double ty = ym + r * sin(tm + phm);
-    double at = fac[F_ANGLE];
-    double ca = cos(at), sa = sin(at);
+    /* r * cos(...) is a zero at the origin (its sign is lost in dx below). */
+    double tx = r == 0.0 ? xm : xm + r * cos(tm + phm);
+    double ty = r == 0.0 ? ym : ym + r * sin(tm + phm);
+    double ca = fac[F_COS], sa = fac[F_SIN]; /* libm's cos and sin of the facet's angle */
     double dx = tx - fac[F_AX], dy = ty - fac[F_AY];
     wit_t w = {dx * ca + dy * sa, dy * ca - dx * sa, tm};
     return w;

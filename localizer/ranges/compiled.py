@@ -12,6 +12,8 @@ uses them: the decisions are the numpy engine's, step by step.
 
 from __future__ import annotations
 
+import math
+
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -35,7 +37,7 @@ class Tables:
     """The beam and facet tables as the kernel reads them: one row each, float64."""
 
     beams: np.ndarray  # (n, 7): mount_r, mount_phi, alpha, gamma, rho_lo, rho_hi, free_hi
-    facets: np.ndarray  # (m, 10): ax, ay, bx, by, length, angle, cos lo/hi, sin lo/hi
+    facets: np.ndarray  # (m, 12): ax, ay, bx, by, length, angle, cos lo/hi, sin lo/hi, cos, sin
 
     @staticmethod
     def pack(beams: BeamTable, free_hi: np.ndarray, facets: FacetTable) -> Tables:
@@ -45,7 +47,9 @@ class Tables:
             axis=1,
         )
         cs = [facets.cos.lo, facets.cos.hi, facets.sin.lo, facets.sin.hi]
-        f = np.column_stack([facets.a, facets.b, facets.length, facets.angle, *cs])
+        # The witnesses' rotation: libm's cos and sin (math's), the values the kernel's own calls gave.
+        point = [[math.cos(a) for a in facets.angle.tolist()], [math.sin(a) for a in facets.angle.tolist()]]
+        f = np.column_stack([facets.a, facets.b, facets.length, facets.angle, *cs, *point])
         return Tables(np.ascontiguousarray(b, dtype=float), np.ascontiguousarray(f, dtype=float))
 
 

@@ -371,7 +371,7 @@ def test_tables_are_packed_in_the_kernel_layout() -> None:
     )
     facets = FacetTable.from_facets(np.array([[0.0, 0.0, 2.0, 0.0]]))
     t = compiled.Tables.pack(beams, np.array([0.9]), facets)
-    assert t.beams.shape == (1, 7) and t.facets.shape == (1, 10)
+    assert t.beams.shape == (1, 7) and t.facets.shape == (1, 12)
     assert t.beams[0, 6] == 0.9 and t.facets[0, 4] == 2.0 and t.beams.flags.c_contiguous
 
 
