@@ -13,7 +13,6 @@ uses them: the decisions are the numpy engine's, step by step.
 from __future__ import annotations
 
 import math
-
 from collections.abc import Callable
 from dataclasses import dataclass
 
