@@ -15,7 +15,8 @@ import numpy as np
 from localizer.bearings.constraints import BearingConstraints
 from localizer.core.angles import TWO_PI, wrap_angle
 from localizer.ranges.components import label_touching
-from localizer.ranges.hypotheses import extent, ranked_components, weighted_centre
+from localizer.ranges.extent import component_extents
+from localizer.ranges.hypotheses import ranked_components
 from localizer.ranges.paving import Paving
 
 
@@ -147,16 +148,16 @@ def find_set_hypotheses(
     given = label_touching(boxes, paving.periodic) if labels is None else labels
     labels, groups = ranked_components(boxes, vol, given)
     need = len(c) - outliers
+    extents, means = component_extents(paving, vol, groups)
     hyps = []
-    for sel in groups:
+    for sel, ext, mean_pose in zip(groups, extents, means, strict=True):
         centre = 0.5 * (boxes[sel, 0::2] + boxes[sel, 1::2])
-        mean_pose = weighted_centre(centre, vol[sel])
         ins = paving.inside[sel]
         pose, lm, err, feasible = _representative(c, mean_pose, centre, ins, need)
         hyps.append(
             SetHypothesis(
                 pose=pose,
-                **vars(extent(paving, vol, sel)),
+                **vars(ext),
                 landmark=lm,
                 error=err,
                 pose_feasible=feasible,

@@ -8,10 +8,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from localizer.core.angles import TWO_PI, wrap_turn, wrap_turn_float
+from localizer.core.angles import TWO_PI
 from localizer.core.scan import Scan
 from localizer.geometry.distfield import FacetGrid
 from localizer.ranges.components import label_touching
+from localizer.ranges.extent import SMALL_COMPONENT, by_size, component_extents
 from localizer.ranges.options import POINTCHECK_GRID_FROM_FACETS
 from localizer.ranges.paving import Paving
 from localizer.ranges.pointbatch import explain_poses, poses_per_call
@@ -23,6 +24,7 @@ _GRID_CELL = 2.0
 _TRIES = 32
 # Components refined between two looks at the clock (fewer when one call checks few poses).
 _CHUNK = 64
+
 
 @dataclass(frozen=True)
 class Hypothesis:
@@ -83,63 +85,6 @@ class HypothesisProgress:
     elapsed_s: float
 
 
-def heading_arc(lo: np.ndarray, hi: np.ndarray, periodic: bool) -> tuple[float, float]:
-    """Smallest arc ``(start, width)`` covering the heading intervals.
-
-    With ``periodic``, headings are taken modulo ``2π`` and ``start`` lies in
-    ``[0, 2π)``: the arc is the circle less its largest gap.
-
-    Examples
-    --------
-    >>> start, width = heading_arc(np.array([6.0, 0.0]), np.array([2 * np.pi, 0.5]), True)
-    >>> round(start, 3), round(width, 3)
-    (6.0, 0.783)
-    >>> start, width = heading_arc(np.array([-0.1, 0.05]), np.array([0.1, 0.08]), True)
-    >>> round(start, 3), round(width, 3)  # across 0: from -0.1 (as 2π - 0.1) to 0.1
-    (6.183, 0.2)
-    """
-    if not periodic:
-        return float(lo.min()), float(hi.max() - lo.min())
-    width = hi - lo
-    if not len(lo) or (width >= TWO_PI).any():
-        return 0.0, TWO_PI
-    start = wrap_turn(lo)
-    end = start + width
-    # Three copies of the circle on the line: on [0, 4π) their union is exactly the
-    # periodic union, so every gap of the circle shows once with its left end in [0, 2π).
-    # With start in [0, 2π) the copies lie apart (start - 2π < 0 <= start < 2π <= start + 2π),
-    # and a shift keeps the order (rounding is monotone), so one sort of `start` orders all
-    # three. Where a shift makes two starts equal their order may differ from a sort of the
-    # copies, but a gap inside such a tie is never positive and the reach after it is the
-    # same: the arc is the same.
-    order = np.argsort(start, kind="stable")
-    start, end = start[order], end[order]
-    a3 = np.concatenate([start - TWO_PI, start, start + TWO_PI])
-    b3 = np.concatenate([end - TWO_PI, end, end + TWO_PI])
-    reach = np.maximum.accumulate(b3)
-    gaps = a3[1:] - reach[:-1]
-    window = (reach[:-1] >= 0.0) & (reach[:-1] < TWO_PI)
-    gaps = np.where(window, gaps, -np.inf)
-    k = int(np.argmax(gaps))
-    if not gaps[k] > 0:
-        return 0.0, TWO_PI
-    # The arc runs from the gap's right end round to its left end.
-    return wrap_turn_float(a3[k + 1]), max(float(reach[k] + TWO_PI - a3[k + 1]), 0.0)
-
-
-def circular_mean(theta: np.ndarray, weights: np.ndarray) -> float:
-    """Weighted circular mean in ``[0, 2π)``.
-
-    Examples
-    --------
-    >>> circular_mean(np.array([-1e-17]), np.array([1.0]))  # np.mod alone gives 2π here
-    0.0
-    """
-    c = float(np.sum(weights * np.cos(theta)))
-    s = float(np.sum(weights * np.sin(theta)))
-    return wrap_turn_float(np.arctan2(s, c))
-
-
 def nearest_first(dist: np.ndarray, idx: np.ndarray, k: int) -> np.ndarray:
     """The first ``k`` of ``idx`` (ascending) by ``dist[idx]``, ties by index: a stable argsort's.
 
@@ -173,6 +118,22 @@ def _candidates(centres: np.ndarray, ins_first: np.ndarray, mean_pose: np.ndarra
     q = centres[pick].copy()
     q[:, 2] = np.mod(q[:, 2], TWO_PI)
     return q
+
+
+def _small_candidates(paving: Paving, groups: list[np.ndarray], means: np.ndarray) -> dict[int, np.ndarray]:
+    """:func:`_candidates` of every component of at most ``SMALL_COMPONENT`` boxes, a size at a time
+    (every box of such a component is a candidate: ``SMALL_COMPONENT <= _TRIES``)."""
+    out: dict[int, np.ndarray] = {}
+    for comps, sel in by_size(groups, SMALL_COMPONENT):
+        b, mean = paving.boxes[sel], means[comps][:, None, :]
+        centres = 0.5 * (b[..., 0::2] + b[..., 1::2])
+        d_theta = np.abs((centres[..., 2] - mean[..., 2] + np.pi) % TWO_PI - np.pi)
+        dist = np.hypot(centres[..., 0] - mean[..., 0], centres[..., 1] - mean[..., 1]) + d_theta
+        pick = np.lexsort((dist, ~paving.inside[sel]), axis=1)
+        q = np.take_along_axis(centres, pick[..., None], axis=1)
+        q[..., 2] = np.mod(q[..., 2], TWO_PI)
+        out.update(zip(comps.tolist(), q, strict=True))
+    return out
 
 
 def _representatives(
@@ -270,6 +231,8 @@ def find_hypotheses(
     vol = paving.volumes
     labels, groups = ranked_components(boxes, vol, labels)
     n_comp = len(groups)
+    extents, means = component_extents(paving, vol, groups)
+    small_candidates = _small_candidates(paving, groups, means)
     used = scan.has_return
     used_scan = scan.subset(used)
     need = int(used.sum()) - outliers
@@ -279,23 +242,45 @@ def find_hypotheses(
     hyps: list[Hypothesis] = []
     for c0 in range(0, n_comp, chunk):
         if deadline is not None and time.perf_counter() > deadline:
-            rest = range(c0, n_comp)
-            hyps += [_cut(paving, boxes, vol, groups[c], len(scan)) for c in rest]
+            hyps += [
+                Hypothesis(
+                    means[c],
+                    **vars(extents[c]),
+                    facet=np.full(len(scan), -1),
+                    consistent=np.zeros(len(scan), dtype=bool),
+                    pose_feasible=None,
+                    centre=means[c],
+                    cut=True,
+                )
+                for c in range(c0, n_comp)
+            ]
             break
-        sels = groups[c0 : c0 + chunk]
-        centres = [0.5 * (boxes[sel, 0::2] + boxes[sel, 1::2]) for sel in sels]
-        means = np.array([weighted_centre(ce, vol[sel]) for ce, sel in zip(centres, sels, strict=True)])
+        comps = range(c0, min(c0 + chunk, n_comp))
         cands = [
-            _candidates(ce, paving.inside[sel], mp) for ce, sel, mp in zip(centres, sels, means, strict=True)
+            small_candidates[c]
+            if c in small_candidates
+            else _candidates(
+                0.5 * (boxes[groups[c], 0::2] + boxes[groups[c], 1::2]), paving.inside[groups[c]], means[c]
+            )
+            for c in comps
         ]
-        poses, f_used, ok_used, feasible = _representatives(facets, used_scan, means, cands, need, grid)
-        for k, sel in enumerate(sels):
+        poses, f_used, ok_used, feasible = _representatives(
+            facets, used_scan, means[c0 : comps.stop], cands, need, grid
+        )
+        for k, c in enumerate(comps):
             facet = np.full(len(scan), -1)
             consistent = np.zeros(len(scan), dtype=bool)
             facet[used] = f_used[k]
             consistent[used] = ok_used[k]
             hyps.append(
-                _hypothesis(paving, vol, sel, means[k], poses[k], facet, consistent, bool(feasible[k]))
+                Hypothesis(
+                    poses[k],
+                    **vars(extents[c]),
+                    facet=facet,
+                    consistent=consistent,
+                    pose_feasible=bool(feasible[k]),
+                    centre=means[c],
+                )
             )
         if progress is not None:
             progress(HypothesisProgress(len(hyps), n_comp, time.perf_counter() - t0))
@@ -331,72 +316,3 @@ def ranked_components(
     by_label = np.argsort(labels, kind="stable")
     cuts = np.searchsorted(labels[by_label], np.arange(n_comp + 1))
     return labels, [by_label[cuts[c] : cuts[c + 1]] for c in range(n_comp)]
-
-
-@dataclass(frozen=True)
-class Extent:
-    """Where a component of a paving lies, and how much of it is proven: bounds, heading arc,
-    volumes (m²·rad) and box counts."""
-
-    x: tuple[float, float]
-    y: tuple[float, float]
-    theta_from: float
-    theta_width: float
-    volume: float
-    inside_volume: float
-    inside_boxes: int
-    boundary_boxes: int
-
-
-def extent(paving: Paving, vol: np.ndarray, sel: np.ndarray) -> Extent:
-    """The :class:`Extent` of the boxes ``sel`` of ``paving`` (``vol``: the volume of each box)."""
-    b, w, ins = paving.boxes[sel], vol[sel], paving.inside[sel]
-    start, width = heading_arc(b[:, 4], b[:, 5], paving.periodic)
-    return Extent(
-        x=(float(b[:, 0].min()), float(b[:, 1].max())),
-        y=(float(b[:, 2].min()), float(b[:, 3].max())),
-        theta_from=start,
-        theta_width=width,
-        volume=float(w.sum()),
-        inside_volume=float(w[ins].sum()),
-        inside_boxes=int(ins.sum()),
-        boundary_boxes=int((~ins).sum()),
-    )
-
-
-def weighted_centre(centre: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """Volume-weighted centre of box centres (equal weights when every box is flat)."""
-    w_safe = w if w.sum() > 0 else np.ones(len(w))
-    x = float(np.average(centre[:, 0], weights=w_safe))
-    y = float(np.average(centre[:, 1], weights=w_safe))
-    return np.array([x, y, circular_mean(centre[:, 2], w_safe)])
-
-
-def _hypothesis(
-    paving: Paving,
-    vol: np.ndarray,
-    sel: np.ndarray,
-    centre: np.ndarray,
-    pose: np.ndarray,
-    facet: np.ndarray,
-    consistent: np.ndarray,
-    feasible: bool | None,
-    cut: bool = False,
-) -> Hypothesis:
-    """The hypothesis of the boxes ``sel``: their bounds, volumes and counts, with the pose given."""
-    return Hypothesis(
-        pose=pose,
-        **vars(extent(paving, vol, sel)),
-        facet=facet,
-        consistent=consistent,
-        pose_feasible=feasible,
-        centre=centre,
-        cut=cut,
-    )
-
-
-def _cut(paving: Paving, boxes: np.ndarray, vol: np.ndarray, sel: np.ndarray, n: int) -> Hypothesis:
-    """A component left unrefined: exact bounds and volumes, its centre as pose, no matching."""
-    centre = weighted_centre(0.5 * (boxes[sel, 0::2] + boxes[sel, 1::2]), vol[sel])
-    none = np.full(n, -1)
-    return _hypothesis(paving, vol, sel, centre, centre, none, np.zeros(n, dtype=bool), None, cut=True)

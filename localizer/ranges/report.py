@@ -138,7 +138,7 @@ def hypothesis_doc(
     """The summary's object for hypothesis ``k``: poses, bounds (the heading as an arc), volumes,
     box counts, then the matching and outliers given; ``cut`` marks one left unrefined.
 
-    ``h`` is any hypothesis with an extent (:class:`~localizer.ranges.hypotheses.Extent`'s
+    ``h`` is any hypothesis with an extent (:class:`~localizer.ranges.extent.Extent`'s
     fields), a ``pose``, a ``centre`` and ``pose_feasible``.
     """
     doc: dict[str, Any] = {"id": k, "pose": pose_doc(h.pose), "pose_feasible": h.pose_feasible}

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from localizer.core.compiled import compiled_function
 from localizer.ranges import components
 from localizer.ranges.components import label_components, label_touching, touching_pairs
-from localizer.ranges.hypotheses import circular_mean, heading_arc
+from localizer.ranges.extent import circular_mean, heading_arc
 
 TWO_PI = 2 * math.pi
 FULL_TURN_HI = float(np.nextafter(TWO_PI, np.inf))  # the solver's full-turn domain ends here

@@ -1,0 +1,63 @@
+"""Component extents: many small components at once give each one's numbers, to the bit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from localizer.core.angles import TWO_PI
+from localizer.ranges.extent import SMALL_COMPONENT, component_extents, extent, weighted_centre
+from localizer.ranges.paving import Paving, SolveStats
+
+
+def _paving(rng: np.random.Generator, n: int, periodic: bool) -> Paving:
+    """``n`` boxes of very different sizes, some flat, headings anywhere on the line and near the seam."""
+    lo = rng.uniform(-5, 5, (n, 3)) * 10.0 ** rng.integers(-3, 2, (n, 1))
+    lo[:, 2] = rng.choice([rng.uniform(-10, 10), -1e-17, TWO_PI - 1e-3, 0.0], n)
+    width = rng.exponential(1.0, (n, 3)) * 10.0 ** rng.integers(-12, 1, (n, 3))
+    width[rng.random((n, 3)) < 0.05] = 0.0  # flat boxes: zero volume
+    width[rng.random(n) < 0.03, 2] = TWO_PI  # a whole turn
+    boxes = np.empty((n, 6))
+    boxes[:, 0::2], boxes[:, 1::2] = lo, lo + width
+    domain = np.array([[-1e3, 1e3], [-1e3, 1e3], [0.0, TWO_PI]])
+    return Paving(boxes, rng.random(n) < 0.4, domain, periodic, SolveStats())
+
+
+def _groups(rng: np.random.Generator, n: int) -> list[np.ndarray]:
+    """A random partition of ``range(n)`` into groups of 1 to 2 SMALL_COMPONENT + 2 boxes, ascending."""
+    order = rng.permutation(n)
+    groups, k = [], 0
+    while k < n:
+        size = int(rng.integers(1, 2 * SMALL_COMPONENT + 3))
+        groups.append(np.sort(order[k : k + size]))
+        k += size
+    return groups
+
+
+@pytest.mark.parametrize("seed", range(40))
+@pytest.mark.parametrize("periodic", [True, False])
+def test_component_extents_are_each_components_own(seed: int, periodic: bool) -> None:
+    rng = np.random.default_rng(seed)
+    paving = _paving(rng, int(rng.integers(1, 400)), periodic)
+    vol = paving.volumes
+    groups = _groups(rng, len(paving.boxes))
+    extents, centres = component_extents(paving, vol, groups)
+    assert len(extents) == len(groups) and centres.shape == (len(groups), 3)
+    for sel, got, centre in zip(groups, extents, centres, strict=True):
+        assert got == extent(paving, vol, sel)
+        want = weighted_centre(0.5 * (paving.boxes[sel, 0::2] + paving.boxes[sel, 1::2]), vol[sel])
+        assert centre.tobytes() == want.tobytes()
+
+
+def test_component_extents_sum_a_mask_like_the_component() -> None:
+    # Numbers whose sum depends on the order they are added in: a row sum with the
+    # boundary boxes' volumes zeroed must still be the inside boxes' own sum.
+    boxes = np.array([[0.0, 1.0, 0.0, 1.0, 0.0, w] for w in [1e-16, 1.0, 1e-16, 1e-16, 1e-16, 3.0, 1e-16]])
+    inside = np.array([True, True, False, True, True, False, True])
+    paving = Paving(boxes, inside, np.array([[0, 1], [0, 1], [0, TWO_PI]]), True, SolveStats())
+    vol = paving.volumes
+    for k in range(1, len(boxes) + 1):
+        sel = np.arange(k)
+        (got,), _ = component_extents(paving, vol, [sel])
+        assert got.inside_volume == float(vol[sel][inside[sel]].sum())
+        assert got.volume == float(vol[sel].sum())
