@@ -26,16 +26,33 @@ from __future__ import annotations
 
 import json
 import math
+from json.encoder import c_make_encoder, encode_basestring_ascii
 from typing import Any
 
 #: The types written as they are (after :func:`clean_json`, no other value is left).
 _SCALARS = frozenset({str, int, float, bool, type(None)})
 #: One line, ``", "`` and ``": "`` between items: the C encoder (it is used when there is no indent).
-_ONE_LINE = json.JSONEncoder(separators=(", ", ": "), allow_nan=False).encode
+_STANDARD = json.JSONEncoder(separators=(", ", ": "), allow_nan=False)
+if c_make_encoder is not None:
+    # The encoder that JSONEncoder.encode builds on every call, built once (half its cost on a
+    # small object); no circular-reference markers, which nothing cleaned can need.
+    _C_one_line = c_make_encoder(
+        None, _STANDARD.default, encode_basestring_ascii, None, ": ", ", ", False, False, False
+    )
+
+    def _one_line(value: Any) -> str:
+        return "".join(_C_one_line(value, 0))
+else:  # pragma: no cover (CPython always has the C encoder)
+    _one_line = _STANDARD.encode
 
 
 def clean_json(value: Any) -> Any:
     """Make ``value`` JSON-safe: numpy scalars to Python, non-finite floats to ``None``."""
+    kind = type(value)
+    if kind is str or kind is int or kind is bool or value is None:
+        return value
+    if kind is float:
+        return value if math.isfinite(value) else None
     if isinstance(value, dict):
         return {str(k): clean_json(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
@@ -48,17 +65,17 @@ def clean_json(value: Any) -> Any:
 
 
 def _flat(items: Any) -> bool:
-    return all(type(v) in _SCALARS for v in items)
+    return _SCALARS.issuperset(map(type, items))
 
 
 def _write(value: Any, pad: str, step: str, out: list[str]) -> None:
     """Append the text of a cleaned ``value``, its lines indented by ``pad``, to ``out``."""
     is_dict = type(value) is dict
     if not (is_dict or type(value) is list) or _flat(value.values() if is_dict else value):
-        out.append(_ONE_LINE(value))
+        out.append(_one_line(value))
         return
     inner = "\n" + pad + step
-    items = ((_ONE_LINE(k) + ": ", v) for k, v in value.items()) if is_dict else (("", v) for v in value)
+    items = ((_one_line(k) + ": ", v) for k, v in value.items()) if is_dict else (("", v) for v in value)
     out.append("{" if is_dict else "[")
     sep = inner
     for prefix, item in items:

@@ -53,27 +53,27 @@ def summary(
         listed in ``inputs.warnings`` before the readings dropped.
     """
     pav = result.paving
+    # The readings with a return, as Python numbers: the same values, read once for every hypothesis.
+    returned = [i for i, finite in enumerate(np.isfinite(scan.ranges).tolist()) if finite]
+    ranges, labels = scan.ranges.tolist(), m.facet_labels
     hyps = []
     for k, h in enumerate(result.hypotheses):
-        matching = []
-        for i in range(len(scan)):
-            if not np.isfinite(scan.ranges[i]):
-                continue
-            f = int(h.facet[i])
-            matching.append(
-                {
-                    "beam": i,
-                    "sensor": scan.sensors[i],
-                    "range": float(scan.ranges[i]),
-                    "facet": f if f >= 0 else None,
-                    "facet_label": m.facet_labels[f] if 0 <= f < len(m.facet_labels) else None,
-                }
-            )
         if h.cut:
             # Left unrefined: exact bounds, volumes and counts; no checked pose, no matching.
             hyps.append(hypothesis_doc(k, h, [], None, cut=True))
             continue
-        outliers = [i for i in range(len(scan)) if np.isfinite(scan.ranges[i]) and not h.consistent[i]]
+        facet, consistent = h.facet.tolist(), h.consistent.tolist()
+        matching = [
+            {
+                "beam": i,
+                "sensor": scan.sensors[i],
+                "range": ranges[i],
+                "facet": facet[i] if facet[i] >= 0 else None,
+                "facet_label": labels[facet[i]] if 0 <= facet[i] < len(labels) else None,
+            }
+            for i in returned
+        ]
+        outliers = [i for i in returned if not consistent[i]]
         hyps.append(hypothesis_doc(k, h, matching, outliers))
     stats: dict[str, Any] = {
         "complete": pav.complete,
