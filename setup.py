@@ -3,7 +3,9 @@
 - ``localizer.ranges._kernel``: the compiled core of the range solver, with
   OpenMP where the compiler has it, else without (one thread);
 - ``localizer.ranges._components``: connected components of the kept boxes (OpenMP
-  likewise: two or more threads sweep runs of cells each).
+  likewise: two or more threads sweep runs of cells each);
+- ``localizer.io._floattext``: floats as their shortest round-trip text (repr's), for
+  the paving's rows.
 
 Without a C compiler their builds fail quietly (``optional``), the package
 still installs, and the numpy paths run (the solver says so once per process).
@@ -43,6 +45,13 @@ setup(
             include_dirs=[numpy.get_include()],
             extra_compile_args=FLAGS + OPENMP,
             extra_link_args=OPENMP,
+            optional=True,
+        ),
+        Extension(
+            "localizer.io._floattext",
+            sources=["localizer/io/_floattext.c"],
+            include_dirs=[numpy.get_include()],
+            extra_compile_args=FLAGS,
             optional=True,
         ),
         Extension(

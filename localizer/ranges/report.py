@@ -17,7 +17,8 @@ import numpy as np
 from localizer.core.angles import wrap_turn_float
 from localizer.core.map import Map
 from localizer.core.scan import Scan
-from localizer.io.jsontext import clean_json, to_json
+from localizer.io.floattext import csv_rows, json_rows
+from localizer.io.jsontext import to_json
 from localizer.ranges.pipeline import RangeLocalization
 
 # The summary lists the first warnings only; ``readings_dropped`` counts them all.
@@ -243,29 +244,23 @@ def _plural(n: int, one: str, many: str | None = None) -> str:
 BOX_COLUMNS = ("x_lo", "x_hi", "y_lo", "y_hi", "theta_lo", "theta_hi", "status", "component")
 
 
-def boxes_rows(result: RangeLocalization, start: int = 0, stop: int | None = None) -> list[list[Any]]:
-    """One row per box: the six bounds, ``inside``/``boundary``, hypothesis id."""
-    pav = result.paving
-    sl = slice(start, stop)
-    status = np.where(pav.inside[sl], "inside", "boundary").tolist()
-    return [
-        [*bounds, st, comp]
-        for bounds, st, comp in zip(pav.boxes[sl].tolist(), status, result.labels[sl].tolist(), strict=True)
-    ]
-
-
 # Rows rendered at a time: the text of a few million boxes never sits in memory at once.
 _ROWS_PER_CHUNK = 50_000
+
+
+def _chunks(result: RangeLocalization, rows: int) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """The paving's boxes, inside flags and hypothesis labels, ``rows`` boxes at a time."""
+    pav = result.paving
+    for start in range(0, len(pav.boxes), rows):
+        sl = slice(start, start + rows)
+        yield pav.boxes[sl], pav.inside[sl], result.labels[sl]
 
 
 def boxes_csv_chunks(result: RangeLocalization, rows: int = _ROWS_PER_CHUNK) -> Iterator[str]:
     """The paving as CSV text, in chunks of ``rows`` boxes (floats in shortest round-trip form)."""
     yield ",".join(BOX_COLUMNS) + "\n"
-    for start in range(0, len(result.paving.boxes), rows):
-        yield "".join(
-            f"{r[0]!r},{r[1]!r},{r[2]!r},{r[3]!r},{r[4]!r},{r[5]!r},{r[6]},{r[7]}\n"
-            for r in boxes_rows(result, start, start + rows)
-        )
+    for boxes, inside, labels in _chunks(result, rows):
+        yield csv_rows(boxes, inside, labels)
 
 
 def boxes_csv(result: RangeLocalization) -> str:
@@ -276,9 +271,8 @@ def boxes_csv(result: RangeLocalization) -> str:
 def boxes_json_chunks(result: RangeLocalization, rows: int = _ROWS_PER_CHUNK) -> Iterator[str]:
     """The text of :func:`boxes_json`, in chunks of ``rows`` boxes."""
     yield '{"columns": ' + json.dumps(list(BOX_COLUMNS)) + ', "boxes": ['
-    for start in range(0, len(result.paving.boxes), rows):
-        body = json.dumps(clean_json(boxes_rows(result, start, start + rows)), allow_nan=False)[1:-1]
-        yield (", " if start else "") + body
+    for k, (boxes, inside, labels) in enumerate(_chunks(result, rows)):
+        yield (", " if k else "") + json_rows(boxes, inside, labels)
     yield "]}\n"
 
 
