@@ -20,8 +20,9 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
 from functools import cache
-from types import ModuleType
 
 import numpy as np
 
@@ -53,16 +54,24 @@ def _tables() -> tuple[bytes, bytes]:
     return _split(inverse), _split(power)
 
 
+@dataclass(frozen=True)
+class _Formatter:
+    """The compiled formatter's functions."""
+
+    box_rows: Callable[[np.ndarray, np.ndarray, np.ndarray, bool], str]
+    reprs: Callable[[np.ndarray], str]
+
+
 @cache
-def _compiled() -> ModuleType | None:
+def _compiled() -> _Formatter | None:
     """The compiled formatter, its tables set; ``None`` when it was not built."""
-    set_tables = compiled_function("localizer.io._floattext", "set_tables")
-    if set_tables is None:
+    set_tables, box_rows, reprs = (
+        compiled_function("localizer.io._floattext", name) for name in ("set_tables", "box_rows", "reprs")
+    )
+    if set_tables is None or box_rows is None or reprs is None:
         return None
     set_tables(*_tables())
-    import localizer.io._floattext as module
-
-    return module
+    return _Formatter(box_rows, reprs)
 
 
 def csv_rows(boxes: np.ndarray, inside: np.ndarray, labels: np.ndarray) -> str:
