@@ -2054,6 +2054,77 @@ done:
  * dimension (relative to scale; the first on ties) that keep cells, each the hull of its cells;
  * each triple goes to the children of its box whose cells it reaches, octant by octant.
  * Returns (children (C, 6), src (C,) parent rows, triple index (T',), child (T',)). */
+/* bisect(boxes (N, 6), rows (P,) ascending, (sx, sy, st), tb (T,)) -> children (2P, 6), ti, tc:
+ * batch.bisect's children of the boxes `rows`, each halved across its widest dimension in units of
+ * the scale (the first of equal ones), left half first; and the triples of those boxes, each once per
+ * child (ti: the parent triple, tc: the child box), in the parents' triple order. */
+static PyObject *py_bisect(PyObject *self, PyObject *args) {
+    PyObject *o_boxes, *o_rows, *o_tb;
+    double scale[3];
+    if (!PyArg_ParseTuple(args, "OO(ddd)O", &o_boxes, &o_rows, &scale[0], &scale[1], &scale[2], &o_tb)) return NULL;
+    PyArrayObject *boxes = NULL, *rows = NULL, *tb = NULL, *rch = NULL, *rti = NULL, *rtc = NULL;
+    PyObject *result = NULL;
+    int64_t *child = NULL;
+    if (!(boxes = as_array(o_boxes, NPY_DOUBLE, 2, 6, "boxes")) || !(rows = as_array(o_rows, NPY_INT64, 1, 0, "rows")) ||
+        !(tb = as_array(o_tb, NPY_INT64, 1, 0, "b")))
+        goto done;
+    npy_intp N = PyArray_DIM(boxes, 0), P = PyArray_DIM(rows, 0), T = PyArray_DIM(tb, 0);
+    const int64_t *pr = (const int64_t *)PyArray_DATA(rows), *pb = (const int64_t *)PyArray_DATA(tb);
+    if (!check_index(rows, N, P, "rows") || !check_index(tb, N, T, "b")) goto done;
+    if (!(child = (int64_t *)malloc(sizeof(int64_t) * (size_t)(N + 1)))) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    for (npy_intp q = 0; q < N; q++) child[q] = -1;
+    for (npy_intp q = 0; q < P; q++) child[pr[q]] = q;
+    npy_intp K = 0;
+    for (npy_intp t = 0; t < T; t++) K += child[pb[t]] >= 0;
+    npy_intp dc[2] = {2 * P, 6}, dt = 2 * K;
+    if (!(rch = (PyArrayObject *)PyArray_SimpleNew(2, dc, NPY_DOUBLE)) ||
+        !(rti = (PyArrayObject *)PyArray_SimpleNew(1, &dt, NPY_INT64)) ||
+        !(rtc = (PyArrayObject *)PyArray_SimpleNew(1, &dt, NPY_INT64)))
+        goto done;
+    const double *pbox = (const double *)PyArray_DATA(boxes);
+    double *pc = (double *)PyArray_DATA(rch);
+    int64_t *pti = (int64_t *)PyArray_DATA(rti), *ptc = (int64_t *)PyArray_DATA(rtc);
+    for (npy_intp q = 0; q < P; q++) {
+        const double *b = pbox + 6 * pr[q];
+        int dim = 0;
+        double widest = (b[1] - b[0]) / scale[0];
+        for (int d = 1; d < 3; d++) {
+            double w = (b[2 * d + 1] - b[2 * d]) / scale[d];
+            if (widest == widest && (w > widest || w != w)) { /* np.argmax: the first maximum, a NaN first */
+                widest = w;
+                dim = d;
+            }
+        }
+        double mid = 0.5 * (b[2 * dim] + b[2 * dim + 1]);
+        double *left = pc + 12 * q, *right = left + 6;
+        memcpy(left, b, 6 * sizeof(double));
+        memcpy(right, b, 6 * sizeof(double));
+        left[2 * dim + 1] = mid;
+        right[2 * dim] = mid;
+    }
+    for (npy_intp t = 0, k = 0; t < T; t++) {
+        int64_t c = child[pb[t]];
+        if (c < 0) continue;
+        pti[k] = pti[k + 1] = t;
+        ptc[k] = 2 * c;
+        ptc[k + 1] = 2 * c + 1;
+        k += 2;
+    }
+    result = Py_BuildValue("OOO", rch, rti, rtc);
+done:
+    free(child);
+    Py_XDECREF(boxes);
+    Py_XDECREF(rows);
+    Py_XDECREF(tb);
+    Py_XDECREF(rch);
+    Py_XDECREF(rti);
+    Py_XDECREF(rtc);
+    return result;
+}
+
 static PyObject *py_split_cells(PyObject *self, PyObject *args) {
     PyObject *o_boxes, *o_cells, *o_rows, *o_tb, *o_tm;
     double s0, s1, s2;
@@ -2456,6 +2527,7 @@ static PyMethodDef methods[] = {
     {"q_relaxed", py_q_relaxed, METH_VARARGS,
      "q_relaxed(boxes, full, b, i, enc, q) -> emptied (N,): boxes shrunk in place to where q beams reach."},
     {"cells_hull", py_cells_hull, METH_VARARGS, "cells_hull(frames, cells) -> (K, 6) hulls."},
+    {"bisect", py_bisect, METH_VARARGS, "Children of boxes halved across their widest dimension, and their triples."},
     {"split_cells", py_split_cells, METH_VARARGS,
      "split_cells(boxes, cells, rows, scale, b, tm) -> (children, src, triple, child)."},
     {"nearest_facet", py_nearest_facet, METH_VARARGS,

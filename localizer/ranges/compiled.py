@@ -20,6 +20,7 @@ import numpy as np
 
 from localizer.geometry.distfield import DistanceField, FacetGrid
 from localizer.ranges.batch import Batch, Beams, Triples, root_batch
+from localizer.ranges.batch import bisect as batch_bisect
 from localizer.ranges.engine import KERNEL
 from localizer.ranges.evaluate import holds_anywhere
 from localizer.ranges.options import SiviaOptions
@@ -223,6 +224,28 @@ def _grid_args(grid: FacetGrid) -> tuple:
 def cells_hull(frames: np.ndarray, cells: np.ndarray) -> np.ndarray:
     """:func:`~localizer.ranges.cellgrid.cells_hull` in the kernel (the same bounds)."""
     return KERNEL.cells_hull(np.ascontiguousarray(frames, dtype=float), np.asarray(cells, dtype=np.uint64))
+
+
+def bisect(
+    batch: Batch, split: np.ndarray, scale: np.ndarray, reset: tuple[Beams, int, bool] | None = None
+) -> Batch:
+    """:func:`~localizer.ranges.batch.bisect` with the children and their triples made in one kernel
+    call: the same batch."""
+    if reset is not None:
+        return batch_bisect(batch, split, scale, reset)
+    rows = np.flatnonzero(split)
+    t = batch.triples
+    children, ti, tc = KERNEL.bisect(batch.boxes, rows, tuple(float(v) for v in scale), t.box)
+    src = np.repeat(rows, 2)
+    return Batch(
+        boxes=children,
+        echo=batch.echo[src],
+        block=batch.block[src],
+        triples=Triples(tc, t.beam[ti], t.facet[ti], t.kind[ti]),
+        depth=batch.depth + 1,
+        echo_listed=batch.echo_listed[src],
+        block_listed=batch.block_listed[src],
+    )
 
 
 def split_cells(

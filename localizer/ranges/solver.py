@@ -257,6 +257,7 @@ class _Problem:
     run: Callable[..., tuple[np.ndarray, np.ndarray, int]]
     hull: Callable[[np.ndarray, np.ndarray], np.ndarray] = cellgrid.cells_hull
     split: Callable[..., Batch] = split_cells
+    halve: Callable[..., Batch] = bisect
     # The compiled core's evaluation for batches evaluated together (their share of the
     # threads); None: one thread, or the numpy engine, evaluates batches one after another.
     run_shared: Callable[..., tuple[np.ndarray, np.ndarray, int]] | None = None
@@ -288,9 +289,9 @@ def _prepare(facets: np.ndarray, scan: Scan, opt: SiviaOptions) -> _Problem:
         run = compiled.evaluator(bt, table, jobs)
         # Batches evaluated together share the threads between the calling thread and the helper.
         shared = compiled.evaluator(bt, table, max(1, jobs // 2)) if jobs > 1 else None
-        hull, split = compiled.cells_hull, compiled.split_cells
+        hull, split, halve = compiled.cells_hull, compiled.split_cells, compiled.bisect
         width = batches_at_once("compiled")
-        return _Problem(bt, table, n, m, scale, lazy, field, opt, run, hull, split, shared, width)
+        return _Problem(bt, table, n, m, scale, lazy, field, opt, run, hull, split, halve, shared, width)
     return _Problem(bt, table, n, m, scale, lazy, field, opt, evaluate)
 
 
@@ -299,7 +300,7 @@ def _children(batch: Batch, split: np.ndarray, prob: _Problem) -> Batch:
     reset = None if prob.options.inherit else (prob.beams, prob.m, prob.lazy)
     if batch.cells is not None:
         return prob.split(batch, split, prob.scale, reset)
-    return bisect(batch, split, prob.scale, reset)
+    return prob.halve(batch, split, prob.scale, reset)
 
 
 class _Kept:
