@@ -105,10 +105,15 @@ def nearest_first(dist: np.ndarray, idx: np.ndarray, k: int) -> np.ndarray:
     return idx[np.argsort(d, kind="stable")[:k]]
 
 
+def _distance(centres: np.ndarray, mean: np.ndarray) -> np.ndarray:
+    """How far box centres ``(..., 3)`` lie from a pose ``(..., 3)``: metres plus radians of heading."""
+    d_theta = np.abs((centres[..., 2] - mean[..., 2] + np.pi) % TWO_PI - np.pi)
+    return np.hypot(centres[..., 0] - mean[..., 0], centres[..., 1] - mean[..., 1]) + d_theta
+
+
 def _candidates(centres: np.ndarray, ins_first: np.ndarray, mean_pose: np.ndarray) -> np.ndarray:
     """Box centres to try, nearest the weighted centre first, inside boxes first (``(≤ _TRIES, 3)``)."""
-    d_theta = np.abs((centres[:, 2] - mean_pose[2] + np.pi) % TWO_PI - np.pi)
-    dist = np.hypot(centres[:, 0] - mean_pose[0], centres[:, 1] - mean_pose[1]) + d_theta
+    dist = _distance(centres, mean_pose)
     if len(dist) <= 8 * _TRIES:
         pick = np.lexsort((dist, ~ins_first))[:_TRIES]
     else:  # the same, without sorting the whole component
@@ -127,9 +132,7 @@ def _small_candidates(paving: Paving, groups: list[np.ndarray], means: np.ndarra
     for comps, sel in by_size(groups, SMALL_COMPONENT):
         b, mean = paving.boxes[sel], means[comps][:, None, :]
         centres = 0.5 * (b[..., 0::2] + b[..., 1::2])
-        d_theta = np.abs((centres[..., 2] - mean[..., 2] + np.pi) % TWO_PI - np.pi)
-        dist = np.hypot(centres[..., 0] - mean[..., 0], centres[..., 1] - mean[..., 1]) + d_theta
-        pick = np.lexsort((dist, ~paving.inside[sel]), axis=1)
+        pick = np.lexsort((_distance(centres, mean), ~paving.inside[sel]), axis=1)
         q = np.take_along_axis(centres, pick[..., None], axis=1)
         q[..., 2] = np.mod(q[..., 2], TWO_PI)
         out.update(zip(comps.tolist(), q, strict=True))
