@@ -236,16 +236,7 @@ def bisect(
     rows = np.flatnonzero(split)
     t = batch.triples
     children, ti, tc = KERNEL.bisect(batch.boxes, rows, tuple(float(v) for v in scale), t.box)
-    src = np.repeat(rows, 2)
-    return Batch(
-        boxes=children,
-        echo=batch.echo[src],
-        block=batch.block[src],
-        triples=Triples(tc, t.beam[ti], t.facet[ti], t.kind[ti]),
-        depth=batch.depth + 1,
-        echo_listed=batch.echo_listed[src],
-        block_listed=batch.block_listed[src],
-    )
+    return _children(batch, children, np.repeat(rows, 2), ti, tc)
 
 
 def split_cells(
@@ -265,6 +256,13 @@ def split_cells(
         child = root_batch(children[0], reset[0], reset[1], boxes=children, lazy=reset[2])
         child.depth = batch.depth + 1
         return child
+    return _children(batch, children, src, ti, tc)
+
+
+def _children(batch: Batch, children: np.ndarray, src: np.ndarray, ti: np.ndarray, tc: np.ndarray) -> Batch:
+    """The batch of ``children``: child ``c`` has the decisions of box ``src[c]``, triple ``q`` is
+    the parent's triple ``ti[q]`` on child ``tc[q]``."""
+    t = batch.triples
     return Batch(
         boxes=children,
         echo=batch.echo[src],
