@@ -16,10 +16,8 @@ import numpy as np
 
 from localizer.bearings.setpipeline import BearingSet, PointEstimate
 from localizer.core.angles import wrap_turn_float
-from localizer.io.jsontext import clean_json
+from localizer.io.floattext import BOX_COLUMNS, csv_rows, json_rows
 from localizer.ranges.report import hypothesis_doc
-
-BOX_COLUMNS = ("x_lo", "x_hi", "y_lo", "y_hi", "theta_lo", "theta_hi", "status", "component")
 
 
 def _pose(p: np.ndarray) -> dict[str, float | None]:
@@ -183,36 +181,22 @@ def set_summary_text(doc: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def box_rows(result: BearingSet, scan: str | None = None) -> list[list[Any]]:
-    """One row per box: the six bounds, ``inside``/``boundary``, hypothesis id (and the scan id)."""
-    pav = result.paving
-    status = np.where(pav.inside, "inside", "boundary").tolist()
-    extra = [] if scan is None else [scan]
-    return [
-        [*bounds, st, comp, *extra]
-        for bounds, st, comp in zip(pav.boxes.tolist(), status, result.labels.tolist(), strict=True)
-    ]
-
-
 def boxes_csv(results: Sequence[tuple[BearingSet, str | None]]) -> Iterator[str]:
     """The pavings as CSV text (a ``scan`` column when the scans have ids)."""
     with_scan = any(s is not None for _, s in results)
     yield ",".join(BOX_COLUMNS + (("scan",) if with_scan else ())) + "\n"
     for result, scan in results:
-        yield "".join(
-            ",".join(repr(v) if isinstance(v, float) else str(v) for v in r) + "\n"
-            for r in box_rows(result, scan)
-        )
+        pav = result.paving
+        yield csv_rows(pav.boxes, pav.inside, result.labels, "" if scan is None else f",{scan}")
 
 
 def boxes_json(results: Sequence[tuple[BearingSet, str | None]]) -> Iterator[str]:
     """The pavings as JSON: ``{"columns": [...], "boxes": [[...], ...]}``."""
     with_scan = any(s is not None for _, s in results)
-    rows = [r for result, scan in results for r in box_rows(result, scan)]
-    yield (
-        json.dumps(
-            {"columns": list(BOX_COLUMNS + (("scan",) if with_scan else ())), "boxes": clean_json(rows)},
-            allow_nan=False,
-        )
-        + "\n"
-    )
+    columns = json.dumps(list(BOX_COLUMNS + (("scan",) if with_scan else ())))
+    rows = [
+        json_rows(r.paving.boxes, r.paving.inside, r.labels, "" if scan is None else ", " + json.dumps(scan))
+        for r, scan in results
+        if len(r.paving.boxes)
+    ]
+    yield '{"columns": ' + columns + ', "boxes": [' + ", ".join(rows) + "]}\n"

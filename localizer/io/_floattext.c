@@ -303,13 +303,15 @@ static PyObject *reprs(PyObject *self, PyObject *arg) {
     return text;
 }
 
-/* box_rows(boxes (k, 6) float64, inside (k,) bool, labels (k,) int64, json: bool) -> str.
- * CSV: "x_lo,x_hi,y_lo,y_hi,theta_lo,theta_hi,status,component\n" per box; JSON: the rows as
- * '[x_lo, ..., "status", component]' joined by ", " (no brackets around them). */
+/* box_rows(boxes (k, 6) float64, inside (k,) bool, labels (k,) int64, json: bool, suffix: str = "")
+ * -> str. CSV: "x_lo,x_hi,y_lo,y_hi,theta_lo,theta_hi,status,component<suffix>\n" per box; JSON: the
+ * rows as '[x_lo, ..., "status", component<suffix>]' joined by ", " (no brackets around them). */
 static PyObject *box_rows(PyObject *self, PyObject *args) {
     PyObject *ob, *oi, *ol;
     int json;
-    if (!PyArg_ParseTuple(args, "OOOp", &ob, &oi, &ol, &json) || !ready()) return NULL;
+    const char *suffix = "";
+    Py_ssize_t suffix_len = 0;
+    if (!PyArg_ParseTuple(args, "OOOp|s#", &ob, &oi, &ol, &json, &suffix, &suffix_len) || !ready()) return NULL;
     PyArrayObject *b = (PyArrayObject *)PyArray_FROMANY(ob, NPY_FLOAT64, 2, 2, NPY_ARRAY_C_CONTIGUOUS);
     PyArrayObject *in = b ? (PyArrayObject *)PyArray_FROMANY(oi, NPY_BOOL, 1, 1, NPY_ARRAY_C_CONTIGUOUS) : NULL;
     PyArrayObject *lab = in ? (PyArrayObject *)PyArray_FROMANY(ol, NPY_INT64, 1, 1, NPY_ARRAY_C_CONTIGUOUS) : NULL;
@@ -322,7 +324,7 @@ static PyObject *box_rows(PyObject *self, PyObject *args) {
         goto done;
     }
     /* A row: six numbers of at most 32 characters, the status, the label, separators. */
-    const size_t row_max = 6 * 34 + 16 + 24 + 16;
+    const size_t row_max = 6 * 34 + 16 + 24 + 16 + (size_t)suffix_len;
     if (!(buf = (char *)PyMem_Malloc((size_t)k * row_max + 1))) {
         PyErr_NoMemory();
         goto done;
@@ -360,10 +362,12 @@ static PyObject *box_rows(PyObject *self, PyObject *args) {
         memcpy(buf + len, sep, sep_len);
         len += sep_len;
         len += (size_t)write_int((long long)l[r], buf + len);
+        memcpy(buf + len, suffix, (size_t)suffix_len);
+        len += (size_t)suffix_len;
         buf[len++] = json ? ']' : '\n';
     }
     Py_END_ALLOW_THREADS;
-    text = PyUnicode_DecodeASCII(buf, (Py_ssize_t)len, NULL);
+    text = PyUnicode_DecodeUTF8(buf, (Py_ssize_t)len, NULL); /* a suffix may be any text */
 done:
     PyMem_Free(buf);
     Py_XDECREF(b);

@@ -18,7 +18,6 @@ Examples
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -27,6 +26,9 @@ from functools import cache
 import numpy as np
 
 from localizer.core.compiled import compiled_function
+
+#: The columns of a paving's rows.
+BOX_COLUMNS = ("x_lo", "x_hi", "y_lo", "y_hi", "theta_lo", "theta_hi", "status", "component")
 
 #: Bits kept of 5^i and of 2^j / 5^i in the formatter's tables (Ryu's choice for doubles), and
 #: the sizes that cover every double's exponent.
@@ -74,30 +76,34 @@ def _compiled() -> _Formatter | None:
     return _Formatter(box_rows, reprs)
 
 
-def csv_rows(boxes: np.ndarray, inside: np.ndarray, labels: np.ndarray) -> str:
-    """``x_lo,x_hi,y_lo,y_hi,theta_lo,theta_hi,status,component`` lines, one per box."""
+def csv_rows(boxes: np.ndarray, inside: np.ndarray, labels: np.ndarray, suffix: str = "") -> str:
+    """``x_lo,x_hi,y_lo,y_hi,theta_lo,theta_hi,status,component`` lines, one per box, each ending
+    in ``suffix`` (more columns, written as given)."""
     fast = _compiled()
     if fast is not None:
-        return fast.box_rows(boxes, inside, labels, False)
-    status = np.where(inside, "inside", "boundary").tolist()
+        return fast.box_rows(boxes, inside, labels, False, suffix)
     return "".join(
-        f"{b[0]!r},{b[1]!r},{b[2]!r},{b[3]!r},{b[4]!r},{b[5]!r},{s},{c}\n"
-        for b, s, c in zip(np.asarray(boxes, dtype=float).tolist(), status, labels.tolist(), strict=True)
+        f"{b[0]!r},{b[1]!r},{b[2]!r},{b[3]!r},{b[4]!r},{b[5]!r},{s},{c}{suffix}\n"
+        for b, s, c in _plain_rows(boxes, inside, labels)
     )
 
 
-def json_rows(boxes: np.ndarray, inside: np.ndarray, labels: np.ndarray) -> str:
+def json_rows(boxes: np.ndarray, inside: np.ndarray, labels: np.ndarray, suffix: str = "") -> str:
     """``[x_lo, ..., theta_hi, "status", component]`` per box, joined by ``", "``; a bound that
-    is not finite as ``null``."""
+    is not finite as ``null``; ``suffix`` (JSON text, ``', "s1"'``) ends each row."""
     fast = _compiled()
     if fast is not None:
-        return fast.box_rows(boxes, inside, labels, True)
+        return fast.box_rows(boxes, inside, labels, True, suffix)
+    return ", ".join(
+        "[" + "".join(f"{v!r}, " if math.isfinite(v) else "null, " for v in b) + f'"{s}", {c}{suffix}]'
+        for b, s, c in _plain_rows(boxes, inside, labels)
+    )
+
+
+def _plain_rows(boxes: np.ndarray, inside: np.ndarray, labels: np.ndarray) -> zip:
+    """Bounds, status and label of each box as Python values."""
     status = np.where(inside, "inside", "boundary").tolist()
-    rows = [
-        [*(v if math.isfinite(v) else None for v in b), s, c]
-        for b, s, c in zip(np.asarray(boxes, dtype=float).tolist(), status, labels.tolist(), strict=True)
-    ]
-    return json.dumps(rows, allow_nan=False)[1:-1]
+    return zip(np.asarray(boxes, dtype=float).tolist(), status, np.asarray(labels).tolist(), strict=True)
 
 
 def float_lines(values: np.ndarray) -> str:

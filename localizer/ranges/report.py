@@ -17,7 +17,7 @@ import numpy as np
 from localizer.core.angles import wrap_turn_float
 from localizer.core.map import Map
 from localizer.core.scan import Scan
-from localizer.io.floattext import csv_rows, json_rows
+from localizer.io.floattext import BOX_COLUMNS, csv_rows, json_rows
 from localizer.io.jsontext import to_json
 from localizer.ranges.pipeline import RangeLocalization
 
@@ -239,9 +239,6 @@ def _plural(n: int, one: str, many: str | None = None) -> str:
     ('1 facet', '38 facets', '2 hypotheses')
     """
     return f"{n} {one if n == 1 else (many or one + 's')}"
-
-
-BOX_COLUMNS = ("x_lo", "x_hi", "y_lo", "y_hi", "theta_lo", "theta_hi", "status", "component")
 
 
 # Rows rendered at a time: the text of a few million boxes never sits in memory at once.

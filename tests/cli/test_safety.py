@@ -219,7 +219,9 @@ def test_ctrl_c_stops_a_long_paving_with_130_and_no_file(tmp_path: Path) -> None
     """A run that takes tens of seconds, interrupted once its progress shows: exit 130 at once."""
     boxes, out = tmp_path / "boxes.csv", tmp_path / "summary.json"
     cmd = [*localize_command(), "sivia", str(MAPS / "hall.yaml"), str(DATASETS / "hall.csv")]
-    cmd += ["--outliers", "16", "--domain=-0.5:5,-0.5:6", "--boxes", str(boxes), "-o", str(out)]
+    # Finer than the default: the paving alone takes tens of seconds, so the interrupt lands in it.
+    cmd += ["--outliers", "16", "--domain=-0.5:5,-0.5:6", "--eps", "0.01"]
+    cmd += ["--boxes", str(boxes), "-o", str(out)]
     # A test run started in the background inherits SIGINT ignored, and Python then keeps
     # ignoring it: give the child the default disposition, as an interactive shell would.
     proc = subprocess.Popen(

@@ -84,10 +84,17 @@ def _rows(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray, np.
 @pytest.mark.parametrize("seed", range(3))
 def test_rows_are_the_same_with_and_without_the_extension(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
     boxes, inside, labels = _rows(np.random.default_rng(seed), 3000)
-    fast = floattext.csv_rows(boxes, inside, labels), floattext.json_rows(boxes, inside, labels)
+    csv_suffix, json_suffix = [("", ""), (",scan 7", ', "scan 7"'), (",é→", ', "\\u00e9"')][seed]
+
+    def rows() -> tuple[str, str]:
+        return (
+            floattext.csv_rows(boxes, inside, labels, csv_suffix),
+            floattext.json_rows(boxes, inside, labels, json_suffix),
+        )
+
+    fast = rows()
     monkeypatch.setattr(floattext, "_compiled", lambda: None)
-    slow = floattext.csv_rows(boxes, inside, labels), floattext.json_rows(boxes, inside, labels)
-    assert fast == slow
+    assert fast == rows()
 
 
 def test_json_rows_are_strict_json() -> None:
