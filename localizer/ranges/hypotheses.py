@@ -146,12 +146,14 @@ def _representatives(
     candidates: list[np.ndarray],
     need: int,
     grid: FacetGrid | None,
+    per_call: int,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """A feasible pose per component: its weighted centre, else the first of its candidates that is.
 
-    The poses of many components are checked in one call; candidates go in
-    rounds of as many per component as one call holds, so that a large map,
-    where one call checks one pose, still stops at the first feasible one.
+    The poses of many components are checked in one call (``per_call`` poses at
+    most); candidates go in rounds of as many per component as one call holds,
+    so that a large map, where one call checks one pose, still stops at the
+    first feasible one.
 
     Returns
     -------
@@ -159,18 +161,18 @@ def _representatives(
         ``(k, 3)``, ``(k, n)``, ``(k, n)``, ``(k,)``; a component with no
         feasible pose keeps its weighted centre and the matching there.
     """
-    facet, ok = explain_poses(facets, scan, means, grid)
+    facet, ok = explain_poses(facets, scan, means, grid, per_call)
     poses = means.copy()
     feasible = ok.sum(axis=1) >= need
     todo = np.flatnonzero(~feasible)
-    per_round = max(1, min(_TRIES, poses_per_call(pairs_per_pose(facets, scan, grid))))
+    per_round = max(1, min(_TRIES, per_call))
     first = 0
     while len(todo) and first < _TRIES:
         trial = [candidates[k][first : first + per_round] for k in todo]
         sizes = np.array([len(t) for t in trial])
         if not sizes.sum():
             break
-        f, o = explain_poses(facets, scan, np.concatenate(trial), grid)
+        f, o = explain_poses(facets, scan, np.concatenate(trial), grid, per_call)
         good = o.sum(axis=1) >= need
         ends = np.cumsum(sizes)
         left = []
@@ -241,7 +243,8 @@ def find_hypotheses(
     need = int(used.sum()) - outliers
     # On large maps each reading looks only at the facets near its sector.
     grid = FacetGrid.build(facets, _GRID_CELL) if len(facets) >= POINTCHECK_GRID_FROM_FACETS else None
-    chunk = max(1, min(_CHUNK, poses_per_call(pairs_per_pose(facets, used_scan, grid)) // (_TRIES + 1)))
+    per_call = poses_per_call(pairs_per_pose(facets, used_scan, grid))
+    chunk = max(1, min(_CHUNK, per_call // (_TRIES + 1)))
     hyps: list[Hypothesis] = []
     for c0 in range(0, n_comp, chunk):
         if deadline is not None and time.perf_counter() > deadline:
@@ -268,7 +271,7 @@ def find_hypotheses(
             for c in comps
         ]
         poses, f_used, ok_used, feasible = _representatives(
-            facets, used_scan, means[c0 : comps.stop], cands, need, grid
+            facets, used_scan, means[c0 : comps.stop], cands, need, grid, per_call
         )
         for k, c in enumerate(comps):
             facet = np.full(len(scan), -1)

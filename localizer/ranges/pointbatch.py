@@ -34,9 +34,14 @@ def poses_per_call(pairs_per_pose: int) -> int:
 
 
 def explain_poses(
-    facets: np.ndarray, scan: Scan, poses: np.ndarray, grid: FacetGrid | None = None
+    facets: np.ndarray,
+    scan: Scan,
+    poses: np.ndarray,
+    grid: FacetGrid | None = None,
+    per_call: int | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`~localizer.ranges.pointcheck.explain` at each of ``poses`` ``(p, 3)``.
+    """:func:`~localizer.ranges.pointcheck.explain` at each of ``poses`` ``(p, 3)``, ``per_call``
+    poses to a call (default: :func:`poses_per_call` of this scan and map).
 
     Returns
     -------
@@ -56,7 +61,7 @@ def explain_poses(
     consistent = np.zeros((p, n), dtype=bool)
     if n == 0 or p == 0:
         return facet, consistent
-    step = poses_per_call(pairs_per_pose(facets, scan, grid))
+    step = per_call if per_call is not None else poses_per_call(pairs_per_pose(facets, scan, grid))
     for start in range(0, p, step):
         chunk = poses[start : start + step]
         k = len(chunk)
