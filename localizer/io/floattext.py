@@ -3,7 +3,7 @@
 ``repr`` of a float (the shortest decimal that reads back as the same double)
 costs about 0.4 µs in CPython, most of the time of writing a large paving.
 The compiled formatter (``_floattext.c``, Ryu's algorithm) writes the same
-characters about ten times faster; without the extension the rows are
+characters eight to ten times faster; without the extension the rows are
 written by ``repr`` itself. Either way the text is the same.
 
 Examples
@@ -43,8 +43,8 @@ def _split(values: list[int]) -> bytes:
 
 
 def _tables() -> tuple[bytes, bytes]:
-    """Ryu's tables: ``2^j / 5^i`` rounded up (``j``: the bits of ``5^i``, − 1, + 125), and the
-    top 125 bits of ``5^i``."""
+    """Ryu's tables: ``⌊2^j / 5^i⌋ + 1`` (``j``: the bits of ``5^i``, − 1, + 125), and the top
+    125 bits of ``5^i`` (the C side checks their sizes)."""
     inverse, power = [], []
     for i in range(_INVERSE_SIZE):
         p = 5**i
