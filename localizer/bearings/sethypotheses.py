@@ -15,7 +15,7 @@ import numpy as np
 from localizer.bearings.constraints import BearingConstraints
 from localizer.core.angles import TWO_PI, wrap_angle
 from localizer.ranges.components import label_touching
-from localizer.ranges.extent import component_extents
+from localizer.ranges.extent import box_centres, component_extents
 from localizer.ranges.hypotheses import ranked_components
 from localizer.ranges.paving import Paving
 
@@ -151,7 +151,7 @@ def find_set_hypotheses(
     extents, means = component_extents(paving, vol, groups)
     hyps = []
     for sel, ext, mean_pose in zip(groups, extents, means, strict=True):
-        centre = 0.5 * (boxes[sel, 0::2] + boxes[sel, 1::2])
+        centre = box_centres(boxes[sel])
         ins = paving.inside[sel]
         pose, lm, err, feasible = _representative(c, mean_pose, centre, ins, need)
         hyps.append(

@@ -39,6 +39,17 @@ class Extent:
     boundary_boxes: int
 
 
+def box_centres(boxes: np.ndarray) -> np.ndarray:
+    """The centres ``(..., 3)`` of boxes ``(..., 6)``.
+
+    Examples
+    --------
+    >>> box_centres(np.array([[0.0, 1.0, 2.0, 4.0, 0.0, 0.5]])).tolist()
+    [[0.5, 3.0, 0.25]]
+    """
+    return 0.5 * (boxes[..., 0::2] + boxes[..., 1::2])
+
+
 def heading_arc(lo: np.ndarray, hi: np.ndarray, periodic: bool) -> tuple[float, float]:
     """Smallest arc ``(start, width)`` covering the heading intervals.
 
@@ -94,13 +105,12 @@ def heading_arcs(lo: np.ndarray, hi: np.ndarray, periodic: bool) -> list[tuple[f
     k = np.argmax(gaps, axis=1)
     # The arc runs from the gap's right end round to its left end.
     gap, right, left = gaps[rows, k], a3[rows, k + 1], reach[rows, k]
-    begin = wrap_turn(right)
     arcs = []
     for r in range(len(lo)):
         if full[r] or not gap[r] > 0:
             arcs.append((0.0, TWO_PI))
         else:
-            arcs.append((float(begin[r]) + 0.0, max(float(left[r] + TWO_PI - right[r]), 0.0)))
+            arcs.append((wrap_turn_float(right[r]), max(float(left[r] + TWO_PI - right[r]), 0.0)))
     return arcs
 
 
@@ -195,11 +205,11 @@ def component_extents(
                 inside_boxes=int(n_inside[r]),
                 boundary_boxes=int(sel.shape[1] - n_inside[r]),
             )
-        centres[comps] = _weighted_centres(0.5 * (b[..., 0::2] + b[..., 1::2]), w)
+        centres[comps] = _weighted_centres(box_centres(b), w)
     for c in np.flatnonzero(~small).tolist():
         sel = groups[c]
         extents[c] = extent(paving, vol, sel)
-        centres[c] = weighted_centre(0.5 * (boxes[sel, 0::2] + boxes[sel, 1::2]), vol[sel])
+        centres[c] = weighted_centre(box_centres(boxes[sel]), vol[sel])
     return extents, centres  # type: ignore[return-value]
 
 

@@ -12,7 +12,7 @@ from localizer.core.angles import TWO_PI
 from localizer.core.scan import Scan
 from localizer.geometry.distfield import FacetGrid
 from localizer.ranges.components import label_touching
-from localizer.ranges.extent import SMALL_COMPONENT, by_size, component_extents
+from localizer.ranges.extent import SMALL_COMPONENT, box_centres, by_size, component_extents
 from localizer.ranges.options import POINTCHECK_GRID_FROM_FACETS
 from localizer.ranges.paving import Paving
 from localizer.ranges.pointbatch import explain_poses, poses_per_call
@@ -130,8 +130,7 @@ def _small_candidates(paving: Paving, groups: list[np.ndarray], means: np.ndarra
     (every box of such a component is a candidate: ``SMALL_COMPONENT <= _TRIES``)."""
     out: dict[int, np.ndarray] = {}
     for comps, sel in by_size(groups, SMALL_COMPONENT):
-        b, mean = paving.boxes[sel], means[comps][:, None, :]
-        centres = 0.5 * (b[..., 0::2] + b[..., 1::2])
+        centres, mean = box_centres(paving.boxes[sel]), means[comps][:, None, :]
         pick = np.lexsort((_distance(centres, mean), ~paving.inside[sel]), axis=1)
         q = np.take_along_axis(centres, pick[..., None], axis=1)
         q[..., 2] = np.mod(q[..., 2], TWO_PI)
@@ -265,9 +264,7 @@ def find_hypotheses(
         cands = [
             small_candidates[c]
             if c in small_candidates
-            else _candidates(
-                0.5 * (boxes[groups[c], 0::2] + boxes[groups[c], 1::2]), paving.inside[groups[c]], means[c]
-            )
+            else _candidates(box_centres(boxes[groups[c]]), paving.inside[groups[c]], means[c])
             for c in comps
         ]
         poses, f_used, ok_used, feasible = _representatives(
