@@ -16,7 +16,7 @@ import numpy as np
 
 from localizer.bearings.setpipeline import BearingSet, PointEstimate
 from localizer.core.angles import wrap_turn_float
-from localizer.io.floattext import BOX_COLUMNS, csv_rows, json_rows
+from localizer.io.floattext import BOX_COLUMNS, csv_rows, json_document, json_rows
 from localizer.ranges.report import hypothesis_doc
 
 
@@ -193,10 +193,8 @@ def boxes_csv(results: Sequence[tuple[BearingSet, str | None]]) -> Iterator[str]
 def boxes_json(results: Sequence[tuple[BearingSet, str | None]]) -> Iterator[str]:
     """The pavings as JSON: ``{"columns": [...], "boxes": [[...], ...]}``."""
     with_scan = any(s is not None for _, s in results)
-    columns = json.dumps(list(BOX_COLUMNS + (("scan",) if with_scan else ())))
-    rows = [
+    rows = (
         json_rows(r.paving.boxes, r.paving.inside, r.labels, "" if scan is None else ", " + json.dumps(scan))
         for r, scan in results
-        if len(r.paving.boxes)
-    ]
-    yield '{"columns": ' + columns + ', "boxes": [' + ", ".join(rows) + "]}\n"
+    )
+    yield "".join(json_document(BOX_COLUMNS + (("scan",) if with_scan else ()), rows))

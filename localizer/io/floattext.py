@@ -18,8 +18,9 @@ Examples
 
 from __future__ import annotations
 
+import json
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from functools import cache
 
@@ -60,7 +61,7 @@ def _tables() -> tuple[bytes, bytes]:
 class _Formatter:
     """The compiled formatter's functions."""
 
-    box_rows: Callable[[np.ndarray, np.ndarray, np.ndarray, bool], str]
+    box_rows: Callable[..., str]  # (boxes, inside, labels, json, suffix)
     reprs: Callable[[np.ndarray], str]
 
 
@@ -104,6 +105,18 @@ def _plain_rows(boxes: np.ndarray, inside: np.ndarray, labels: np.ndarray) -> zi
     """Bounds, status and label of each box as Python values."""
     status = np.where(inside, "inside", "boundary").tolist()
     return zip(np.asarray(boxes, dtype=float).tolist(), status, np.asarray(labels).tolist(), strict=True)
+
+
+def json_document(columns: Sequence[str], rows: Iterable[str]) -> Iterator[str]:
+    """``{"columns": [...], "boxes": [...]}`` around row texts of :func:`json_rows` (empty ones
+    skipped), in pieces: the text ``json.dumps`` gives the same document."""
+    yield '{"columns": ' + json.dumps(list(columns)) + ', "boxes": ['
+    sep = ""
+    for text in rows:
+        if text:
+            yield sep + text
+            sep = ", "
+    yield "]}\n"
 
 
 def float_lines(values: np.ndarray) -> str:

@@ -7,7 +7,6 @@ result file explains itself.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
@@ -17,7 +16,7 @@ import numpy as np
 from localizer.core.angles import wrap_turn_float
 from localizer.core.map import Map
 from localizer.core.scan import Scan
-from localizer.io.floattext import BOX_COLUMNS, csv_rows, json_rows
+from localizer.io.floattext import BOX_COLUMNS, csv_rows, json_document, json_rows
 from localizer.io.jsontext import to_json
 from localizer.ranges.pipeline import RangeLocalization
 
@@ -267,10 +266,7 @@ def boxes_csv(result: RangeLocalization) -> str:
 
 def boxes_json_chunks(result: RangeLocalization, rows: int = _ROWS_PER_CHUNK) -> Iterator[str]:
     """The text of :func:`boxes_json`, in chunks of ``rows`` boxes."""
-    yield '{"columns": ' + json.dumps(list(BOX_COLUMNS)) + ', "boxes": ['
-    for k, (boxes, inside, labels) in enumerate(_chunks(result, rows)):
-        yield (", " if k else "") + json_rows(boxes, inside, labels)
-    yield "]}\n"
+    yield from json_document(BOX_COLUMNS, (json_rows(*chunk) for chunk in _chunks(result, rows)))
 
 
 def boxes_json(result: RangeLocalization) -> str:
