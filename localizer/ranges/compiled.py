@@ -48,7 +48,8 @@ class Tables:
         )
         cs = [facets.cos.lo, facets.cos.hi, facets.sin.lo, facets.sin.hi]
         # The witnesses' rotation: libm's cos and sin (math's), the values the kernel's own calls gave.
-        point = [[math.cos(a) for a in facets.angle.tolist()], [math.sin(a) for a in facets.angle.tolist()]]
+        angles = facets.angle.tolist()
+        point = [list(map(math.cos, angles)), list(map(math.sin, angles))]
         f = np.column_stack([facets.a, facets.b, facets.length, facets.angle, *cs, *point])
         return Tables(np.ascontiguousarray(b, dtype=float), np.ascontiguousarray(f, dtype=float))
 
@@ -88,14 +89,19 @@ def triple_tests(
     )
 
 
-def evaluator(bt: Beams, table: FacetTable, jobs: int) -> Evaluate:
-    """A drop-in for :func:`~localizer.ranges.evaluate.evaluate` on the kernel with ``jobs`` threads."""
+def evaluator(bt: Beams, table: FacetTable, jobs: int) -> tuple[Evaluate, Evaluate | None]:
+    """Drop-ins for :func:`~localizer.ranges.evaluate.evaluate` on the kernel: with ``jobs`` threads,
+    and for batches evaluated two at a time with half of them each (``None`` for one thread); the
+    tables packed once for both."""
     tables = Tables.pack(bt.table, bt.free_hi, table)
 
-    def run(batch, bt, table, n, n_o, opt, field):
-        return evaluate_compiled(batch, bt, n, n_o, opt, field, tables, jobs)
+    def with_threads(threads: int) -> Evaluate:
+        def run(batch, bt, table, n, n_o, opt, field):
+            return evaluate_compiled(batch, bt, n, n_o, opt, field, tables, threads)
 
-    return run
+        return run
+
+    return with_threads(jobs), (with_threads(max(1, jobs // 2)) if jobs > 1 else None)
 
 
 def evaluate_compiled(

@@ -286,9 +286,8 @@ def _prepare(facets: np.ndarray, scan: Scan, opt: SiviaOptions) -> _Problem:
     lazy = uses_lazy(opt, m)
     if use_kernel:
         jobs = engine.resolve_jobs(opt.jobs)
-        run = compiled.evaluator(bt, table, jobs)
         # Batches evaluated together share the threads between the calling thread and the helper.
-        shared = compiled.evaluator(bt, table, max(1, jobs // 2)) if jobs > 1 else None
+        run, shared = compiled.evaluator(bt, table, jobs)
         hull, split, halve = compiled.cells_hull, compiled.split_cells, compiled.bisect
         width = batches_at_once("compiled")
         return _Problem(bt, table, n, m, scale, lazy, field, opt, run, hull, split, halve, shared, width)
