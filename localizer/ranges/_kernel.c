@@ -339,9 +339,11 @@ static inline int never_radius(const frame_t *fr, iv_t rho, double length, int t
     return out;
 }
 
-/* sector.witness_points for one triple: the shared part (mid pose in the facet's frame). */
+/* sector.witness_points for one triple: the shared part (mid pose in the facet's frame), with the
+ * sine and cosine of the central beam's direction there (witness 0's). */
 typedef struct {
     double u0, v0, tm;
+    double sp0, cp0;
 } wit_t;
 
 static inline wit_t witness_base(const double *box, const double *beam, const double *fac) {
@@ -352,7 +354,8 @@ static inline wit_t witness_base(const double *box, const double *beam, const do
     double ty = r == 0.0 ? ym : ym + r * sin(tm + phm);
     double ca = fac[F_COS], sa = fac[F_SIN]; /* libm's cos and sin of the facet's angle */
     double dx = tx - fac[F_AX], dy = ty - fac[F_AY];
-    wit_t w = {dx * ca + dy * sa, dy * ca - dx * sa, tm};
+    wit_t w = {dx * ca + dy * sa, dy * ca - dx * sa, tm, 0.0, 0.0};
+    sincos(tm + beam[B_ALPHA] - fac[F_ANGLE] + 0.0 * beam[B_GAMMA], &w.sp0, &w.cp0);
     return w;
 }
 
@@ -364,10 +367,11 @@ static inline double witness_point(const wit_t *W, const double *beam, const dou
         double half_chord = sqrt(d * d - W->v0 * W->v0);
         w = (W->u0 + (k == 1 ? -half_chord : half_chord)) / length;
     } else {
-        double frac = k == 0 ? 0.0 : (k == 2 ? -0.5 : 0.5);
-        double psi = W->tm + beam[B_ALPHA] - fac[F_ANGLE] + frac * beam[B_GAMMA];
-        double sp, cp;
-        sincos(psi, &sp, &cp);
+        double sp = W->sp0, cp = W->cp0;
+        if (k != 0) {
+            double frac = k == 2 ? -0.5 : 0.5;
+            sincos(W->tm + beam[B_ALPHA] - fac[F_ANGLE] + frac * beam[B_GAMMA], &sp, &cp);
+        }
         double hit = sp < -1e-12 ? -W->v0 / sp : NAN;
         w = (W->u0 + hit * cp) / length;
     }
@@ -474,6 +478,53 @@ typedef struct {
     ends_t ends;  /* sin and cos of the directions' ends */
 } pending_t;
 
+/* Whether a witness of a provable triple can pass both of always()'s first checks (prove_rounds):
+ * its distance from the sensor box inside rho_in, and in_cone_possible, its bearing from the box's
+ * centre c within reach of the beam's axis at mid heading. Every witness lies on the facet, and both
+ * checks hold at c (a point of the box, hence of the distance's enclosure): a witness that passes
+ * lies on the part of the facet inside the wedge of half angle reach about the axis from c, at a
+ * distance from c in rho_in. 0 when no point of the facet is both: none of the witnesses could prove
+ * the triple, so they are skipped and the decisions do not change. The wedge is widened (tan(R) <=
+ * R / (1 - R^2 / 2), R one nanoradian past the reach) and every bound by 1e-9 m and 1e-9 of the
+ * lengths, far above the roundings here (1e-15 relative). */
+static inline int witnesses_possible(const pending_t *p, const double *beam, const double *fac) {
+    iv_t tx = p->fr.f[T_TX], ty = p->fr.f[T_TY], theta = p->fr.f[T_THETA];
+    double half = 0.5 * (theta.hi - theta.lo);
+    double R = beam[B_GAMMA] - half + 2e-9;
+    if (!(R < 1.0)) return 1; /* a wide wedge (or NaN): no test */
+    if (R < 0) return 0;      /* in_cone_possible never holds */
+    double T = R / (1 - 0.5 * R * R);
+    double L = fac[F_LEN], ca = fac[F_COS], sa = fac[F_SIN], cw = p->W.cp0, sw = p->W.sp0;
+    double dx = mid(tx) - fac[F_AX], dy = mid(ty) - fac[F_AY];
+    double u = dx * ca + dy * sa, v = dy * ca - dx * sa; /* c in the facet's frame */
+    double size = fabs(u) + fabs(v) + L + 1.0, slack = 1e-9 * size;
+    /* e(t) = (t L - u, -v) from c to the facet's point t; f+ = a T - b, f- = a T + b with a, b the
+     * components of e along and across the axis: e is in the wedge where both are >= 0. */
+    double a0 = -u * cw - v * sw, b0 = -v * cw + u * sw, da = L * cw, db = -L * sw;
+    double t0 = 0.0, t1 = 1.0;
+    for (int side = -1; side <= 1; side += 2) {
+        double f0 = a0 * T - side * b0, df = da * T - side * db; /* f(t) = f0 + t df >= -slack */
+        if (!(f0 == f0 && df == df)) return 1;
+        if (df == 0) {
+            if (f0 < -slack) return 0;
+            continue;
+        }
+        double at = (-slack - f0) / df;
+        if (df > 0) t0 = npmax(t0, at - 1e-9);
+        else t1 = npmin(t1, at + 1e-9);
+    }
+    if (t0 > t1) return 0;
+    /* Every point of the box within h of c: a witness's distances from the box reach h past
+     * its distance from c on both sides. */
+    double h = 0.5 * npmin(tx.hi - tx.lo, ty.hi - ty.lo);
+    double lo = p->prho.lo + 2 * ETA + h, hi = p->prho.hi - 2 * ETA - h;
+    double tc = clip(u / L, t0, t1);
+    double en = tc * L - u, e0 = t0 * L - u, e1 = t1 * L - u;
+    double near = sqrt(en * en + v * v), far = sqrt(npmax(e0 * e0, e1 * e1) + v * v);
+    if (near > hi + slack || far < lo - slack) return 0;
+    return 1;
+}
+
 /* First pass: frame, never, always; the arguments of the ray directions' arccos and arcsin. */
 static void eval_first(const job_t *J, npy_intp t, pending_t *P, double *args) {
     const double *box = J->boxes + 6 * J->b[t];
@@ -507,6 +558,7 @@ static void eval_first(const job_t *J, npy_intp t, pending_t *P, double *args) {
         P->prove = 1;
         P->prho = two ? mk(2e-9, rho.hi) : rho;
         P->W = witness_base(box, beam, fac);
+        P->prove = witnesses_possible(P, beam, fac);
     }
     J->out[t] = (uint8_t)out;
     J->proven[t] = 0;

@@ -20,6 +20,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from localizer.core.bounds import RangeErrorModel
+from localizer.errors import OptionError
 from localizer.ranges import engine as engines
 from localizer.ranges.options import SiviaOptions
 from localizer.ranges.solver import sivia
@@ -47,18 +48,22 @@ def _problem(seed: int, corrupt: bool, model: str = "sector", generous: bool = F
     if generous:
         bounds = RangeErrorModel(0.02, 0.08)
     n_bad = int(rng.integers(1, 3)) if corrupt else 0
-    scan, _ = simulate_scan(
-        m.facets,
-        layout,
-        pose,
-        bounds,
-        rng,
-        max_range=float(rng.choice([3.0, 20.0])),
-        noise=float(rng.uniform(0.5, 1.0)),
-        outliers=n_bad,
-        outlier_kind="mixed",
-        model=model,
-    )
+    try:
+        scan, _ = simulate_scan(
+            m.facets,
+            layout,
+            pose,
+            bounds,
+            rng,
+            max_range=float(rng.choice([3.0, 20.0])),
+            noise=float(rng.uniform(0.5, 1.0)),
+            outliers=n_bad,
+            outlier_kind="mixed",
+            model=model,
+        )
+    except OptionError:
+        # Fewer returns than readings to corrupt (a short max range in a large room): no problem here.
+        assume(False)
     n_used = int(np.isfinite(scan.ranges).sum()) if model == "sector" else len(scan.ranges)
     # The allowance always covers the corrupted readings (the guarantee's premise),
     # and leaves at least one reading to trust.

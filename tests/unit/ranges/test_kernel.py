@@ -161,6 +161,27 @@ def test_triples_decide_as_the_numpy_engine(seed: int) -> None:
     assert np.all(enc_c[~echo, 0::2] == np.inf)
 
 
+@pytest.mark.parametrize("seed", range(8))
+def test_always_decides_as_the_numpy_engine_near_the_truth(seed: int) -> None:
+    """Where ``always`` succeeds: small boxes about the true pose, narrow in heading. The kernel skips
+    the witnesses of a triple when no point of its facet can pass their first two checks; the
+    triples it proves are still exactly the numpy engine's, near the edge of those checks too."""
+    rng, facets, pose, bt, table = _random_case(seed)
+    x, y, t = pose
+    count = 120
+    h = rng.uniform(1e-4, 0.03, size=count)
+    w = rng.uniform(1e-4, 0.05, size=count)
+    cx, cy = x + rng.normal(scale=0.02, size=count), y + rng.normal(scale=0.02, size=count)
+    tc = t + rng.normal(scale=0.03, size=count)
+    boxes = np.stack([cx - h, cx + h, cy - h, cy + h, tc - w, tc + w], axis=1)
+    b, i, j, k = _all_triples(len(boxes), bt, len(facets))
+    tables = compiled.Tables.pack(bt.table, bt.free_hi, table)
+    _, proven_c, _, _ = compiled.triple_tests(boxes, Triples(b, i, j, k), tables, jobs=1, detail=True)
+    *_, proven_n, _ = _numpy_reference(boxes, bt, table, b, i, j, k)
+    np.testing.assert_array_equal(proven_c, proven_n)
+    assert proven_n.sum() >= 10, "few triples proven: the comparison would be weak"
+
+
 def _trig_cases() -> np.ndarray:
     rng = np.random.default_rng(5)
     centres = [
