@@ -476,6 +476,7 @@ typedef struct {
     iv_t prho;    /* its radii */
     wit_t W;      /* its witnesses' common part */
     ends_t ends;  /* sin and cos of the directions' ends */
+    double t0, t1; /* the part of the facet (0 to 1 from its start) that witnesses may pass on */
 } pending_t;
 
 /* Whether a witness of a provable triple can pass both of always()'s first checks (prove_rounds):
@@ -484,10 +485,13 @@ typedef struct {
  * checks hold at c (a point of the box, hence of the distance's enclosure): a witness that passes
  * lies on the part of the facet inside the wedge of half angle reach about the axis from c, at a
  * distance from c in rho_in. 0 when no point of the facet is both: none of the witnesses could prove
- * the triple, so they are skipped and the decisions do not change. The wedge is widened (tan(R) <=
+ * the triple, so they are skipped and the decisions do not change; else the part of the facet in
+ * the wedge is [p->t0, p->t1], and a witness elsewhere is skipped alike. The wedge is widened (tan(R) <=
  * R / (1 - R^2 / 2), R one nanoradian past the reach) and every bound by 1e-9 m and 1e-9 of the
  * lengths, far above the roundings here (1e-15 relative). */
-static inline int witnesses_possible(const pending_t *p, const double *beam, const double *fac) {
+static inline int witnesses_possible(pending_t *p, const double *beam, const double *fac) {
+    p->t0 = 0.0;
+    p->t1 = 1.0;
     iv_t tx = p->fr.f[T_TX], ty = p->fr.f[T_TY], theta = p->fr.f[T_THETA];
     double half = 0.5 * (theta.hi - theta.lo);
     double R = beam[B_GAMMA] - half + 2e-9;
@@ -514,6 +518,8 @@ static inline int witnesses_possible(const pending_t *p, const double *beam, con
         else t1 = npmin(t1, at + 1e-9);
     }
     if (t0 > t1) return 0;
+    p->t0 = t0;
+    p->t1 = t1;
     /* Every point of the box within h of c: a witness's distances from the box reach h past
      * its distance from c on both sides. */
     double h = 0.5 * npmin(tx.hi - tx.lo, ty.hi - ty.lo);
@@ -673,6 +679,7 @@ static void prove_rounds(const job_t *J, npy_intp c0, npy_intp c1, pending_t *P,
             const double *fac = J->facets + F_COLS * J->j[t];
             iv_t rho_in = mk(p->prho.lo + 2 * ETA, p->prho.hi - 2 * ETA);
             double s = witness_point(&p->W, beam, fac, p->prho, k);
+            if (s < p->t0 || s > p->t1) continue; /* outside the wedge: in_cone_possible fails */
             double px = fac[F_AX] + s * (fac[F_BX] - fac[F_AX]), py = fac[F_AY] + s * (fac[F_BY] - fac[F_AY]);
             iv_t tx = p->fr.f[T_TX], ty = p->fr.f[T_TY];
             iv_t dx = sub(pt(px), tx), dy = sub(pt(py), ty);
