@@ -92,8 +92,9 @@ def heading_arcs(lo: np.ndarray, hi: np.ndarray, periodic: bool) -> list[tuple[f
     # and a shift keeps the order (rounding is monotone), so one sort of `start` orders all
     # three. Where a shift makes two starts equal their order may differ from a sort of the
     # copies, but a gap inside such a tie is never positive and the reach after it is the
-    # same: the arc is the same.
-    order = np.argsort(start, axis=1, kind="stable")
+    # same: the arc is the same. So is the order of equal starts, for the same reason: a sort
+    # that is not stable (four times faster here) gives the same arc.
+    order = np.argsort(start, axis=1)
     start, end = np.take_along_axis(start, order, 1), np.take_along_axis(end, order, 1)
     a3 = np.concatenate([start - TWO_PI, start, start + TWO_PI], axis=1)
     b3 = np.concatenate([end - TWO_PI, end, end + TWO_PI], axis=1)

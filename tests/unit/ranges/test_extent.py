@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from localizer.core.angles import TWO_PI
-from localizer.ranges.extent import SMALL_COMPONENT, component_extents, extent, weighted_centre
+from localizer.ranges.extent import SMALL_COMPONENT, component_extents, extent, heading_arcs, weighted_centre
 from localizer.ranges.paving import Paving, SolveStats
 
 
@@ -61,3 +61,18 @@ def test_component_extents_sum_a_mask_like_the_component() -> None:
         (got,), _ = component_extents(paving, vol, [sel])
         assert got.inside_volume == float(vol[sel][inside[sel]].sum())
         assert got.volume == float(vol[sel].sum())
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_heading_arcs_do_not_depend_on_the_order_of_the_intervals(seed: int) -> None:
+    """The arcs of intervals with many equal starts (coarse decimals, across the seam) are the same
+    whatever order the intervals come in: the sort of their starts need not be stable."""
+    rng = np.random.default_rng(seed)
+    for _ in range(50):
+        m = int(rng.integers(1, 40))
+        lo = np.round(rng.uniform(-7, 13, size=(3, m)), int(rng.integers(0, 3)))
+        hi = lo + np.round(rng.uniform(0, 1.5, size=(3, m)), 1)
+        shuffled = rng.permuted(np.tile(np.arange(m), (3, 1)), axis=1)
+        arcs = heading_arcs(lo, hi, True)
+        again = heading_arcs(np.take_along_axis(lo, shuffled, 1), np.take_along_axis(hi, shuffled, 1), True)
+        assert [tuple(map(float, a)) for a in arcs] == [tuple(map(float, a)) for a in again]
