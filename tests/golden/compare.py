@@ -26,8 +26,8 @@ def difference(expected: str, produced: str) -> str | None:
     --------
     >>> difference('{"x": 0.1, "n": 3}', '{"x": 0.10000000000000002, "n": 3}') is None
     True
-    >>> difference('{"n": 3}', '{"n": 4}')
-    "integer 3 != 4 after '{\\"n\\": '"
+    >>> print(difference('{"n": 3}', '{"n": 4}'))
+    integer 3 != 4 after '{"n": '
     """
     a, b = NUMBER.split(expected), NUMBER.split(produced)
     na, nb = NUMBER.findall(expected), NUMBER.findall(produced)
