@@ -14,6 +14,11 @@ from localizer.core.scan import Scan
 from localizer.geometry.distfield import FacetGrid
 from localizer.ranges import compiled, engine
 
+#: Gaps (m) nearer each other than this explain a reading equally well (at a corner both facets
+#: meet the beam at one point, and which gap is smaller is a matter of the pose's last bits, hence
+#: of the machine): the lowest facet index among them is reported.
+GAP_TIE = 1e-9
+
 
 def sector_hits(
     facets: np.ndarray, scan: Scan, pose: np.ndarray, grid: FacetGrid | None = None
@@ -221,7 +226,8 @@ def _quadratic_le(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarr
 def explain(
     facets: np.ndarray, scan: Scan, pose: np.ndarray, grid: FacetGrid | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """For each reading, the facet that best explains it at ``pose`` (``-1``: none).
+    """For each reading, the facet that best explains it at ``pose`` (``-1``: none): the least gap
+    (:func:`sector_hits`), the lowest index among gaps within :data:`GAP_TIE` of it.
 
     ``grid``, the facets bucketed, only speeds up the search (see :func:`sector_hits`).
 
@@ -232,10 +238,12 @@ def explain(
     """
     pairs = sector_pairs(facets, scan, pose, grid)
     r, f, g = pairs.reading[pairs.hit], pairs.facet[pairs.hit], pairs.gap[pairs.hit]
-    # Per reading the hit of least gap, the lowest facet index among equals (as an argmin would).
-    order = np.lexsort((f, g, r))
-    r, f = r[order], f[order]
-    first = np.concatenate([[True], r[1:] != r[:-1]]) if len(r) else np.zeros(0, dtype=bool)
-    facet = np.full(len(scan), -1, dtype=np.int64)
-    facet[r[first]] = f[first]
+    # Per reading the lowest facet index among the hits within GAP_TIE of the least gap.
+    least = np.full(len(scan), np.inf)
+    np.minimum.at(least, r, g)
+    near = g <= least[r] + GAP_TIE
+    none = np.iinfo(np.int64).max
+    facet = np.full(len(scan), none, dtype=np.int64)
+    np.minimum.at(facet, r[near], f[near])
+    facet[facet == none] = -1
     return facet, facet >= 0

@@ -17,7 +17,8 @@ import pytest
 
 from localizer.core.scan import Scan
 from localizer.geometry.distfield import FacetGrid
-from localizer.ranges.pointcheck import explain, pairs_per_pose, sector_hits, sector_pairs
+from localizer.ranges import pointcheck
+from localizer.ranges.pointcheck import GAP_TIE, explain, pairs_per_pose, sector_hits, sector_pairs
 from tests.support.bruteforce import Checker
 from tests.support.randmaps import random_pose, random_room
 
@@ -111,7 +112,9 @@ def test_explain_takes_the_best_hit_and_the_pair_count_is_bounded(seed: int) -> 
             pose = np.array(random_pose(rng, free) or (0.0, 0.0, 0.0))
             scan = _random_scan(rng, 30, with_mounts=seed % 2 == 0)
             hit, gap = sector_hits(facets, scan, pose, grid)
-            want = np.where(hit.any(axis=1), np.argmin(gap, axis=1), -1)
+            # The lowest index among the gaps within GAP_TIE of the least (a corner's two facets).
+            tied = gap <= gap.min(axis=1, keepdims=True) + GAP_TIE
+            want = np.where(hit.any(axis=1), np.argmax(tied & hit, axis=1), -1)
             facet, ok = explain(facets, scan, pose, grid)
             np.testing.assert_array_equal(facet, want)
             np.testing.assert_array_equal(ok, hit.any(axis=1))
@@ -139,3 +142,21 @@ def test_no_facet_in_reach_matches_nothing() -> None:
         assert facet.tolist() == [-1] and ok.tolist() == [False]
     far = Scan(np.array([5.0]), np.zeros(1), np.zeros((1, 2)), np.array([0.05]), np.array([0.05]))
     assert explain(facets, far, np.zeros(3), FacetGrid.build(facets, 2.0))[0].tolist() == [0]
+
+
+def test_a_reading_at_a_corner_is_explained_by_the_lower_facet_whatever_the_last_bits(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Two walls meet where a narrow beam points: both explain the reading, their gaps differ by
+    rounding only. The lower index is reported, in either order of the walls and for poses a few
+    ulps apart (another machine's libm); by the least gap alone the choice follows the rounding."""
+    corner = np.array([[2.0, -1.0, 2.0, 1.0], [2.0, 1.0, 3.0, 2.5]])  # meeting at (2, 1)
+    pose = np.array([0.0, 0.0, math.atan2(1.0, 2.0)])
+    narrow, bound = np.array([1e-12]), np.array([0.05])
+    scan = Scan(np.array([math.hypot(2.0, 1.0)]), np.zeros(1), np.zeros((1, 2)), narrow, bound)
+    rng = np.random.default_rng(3)
+    poses = [pose + rng.integers(-8, 9, 3) * np.spacing(np.abs(pose) + 1.0) for _ in range(100)]
+    for facets in (corner, corner[::-1].copy()):
+        assert {int(explain(facets, scan, q)[0][0]) for q in poses} == {0}
+    monkeypatch.setattr(pointcheck, "GAP_TIE", 0.0)
+    assert int(explain(corner, scan, pose)[0][0]) == 1, "the gaps are equal here: this test shows nothing"
