@@ -2184,6 +2184,69 @@ done:
     return result;
 }
 
+/* take_rows(arrays, index) -> tuple of arrays[a][index] (rows of C-contiguous 1-D or 2-D arrays):
+ * a batch's children take their parents' decision rows and triple columns in one call, copied
+ * with the GIL released. */
+static PyObject *py_take_rows(PyObject *self, PyObject *args) {
+    PyObject *o_seq, *o_idx;
+    if (!PyArg_ParseTuple(args, "OO", &o_seq, &o_idx)) return NULL;
+    PyObject *seq = PySequence_Fast(o_seq, "arrays must be a sequence");
+    if (!seq) return NULL;
+    Py_ssize_t n = PySequence_Fast_GET_SIZE(seq);
+    PyArrayObject *idx = NULL, **in = NULL, **out = NULL;
+    PyObject *result = NULL;
+    if (!(in = (PyArrayObject **)calloc((size_t)n + 1, sizeof(PyArrayObject *))) ||
+        !(out = (PyArrayObject **)calloc((size_t)n + 1, sizeof(PyArrayObject *)))) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    if (!(idx = as_array(o_idx, NPY_INT64, 1, 0, "index"))) goto done;
+    npy_intp K = PyArray_DIM(idx, 0), rows = -1;
+    const int64_t *pi = (const int64_t *)PyArray_DATA(idx);
+    for (Py_ssize_t a = 0; a < n; a++) {
+        PyObject *o = PySequence_Fast_GET_ITEM(seq, a);
+        in[a] = (PyArrayObject *)PyArray_FromAny(o, NULL, 1, 2, NPY_ARRAY_C_CONTIGUOUS | NPY_ARRAY_ALIGNED, NULL);
+        if (!in[a]) goto done;
+        if (PyDataType_REFCHK(PyArray_DESCR(in[a]))) {
+            PyErr_SetString(PyExc_TypeError, "take_rows copies plain numbers only");
+            goto done;
+        }
+        if (rows < 0 || PyArray_DIM(in[a], 0) < rows) rows = PyArray_DIM(in[a], 0);
+        npy_intp dims[2] = {K, PyArray_NDIM(in[a]) == 2 ? PyArray_DIM(in[a], 1) : 1};
+        PyArray_Descr *d = PyArray_DESCR(in[a]);
+        Py_INCREF(d);
+        out[a] = (PyArrayObject *)PyArray_NewFromDescr(&PyArray_Type, d, PyArray_NDIM(in[a]), dims, NULL, NULL, 0, NULL);
+        if (!out[a]) goto done;
+    }
+    if (n && !check_index(idx, rows, K, "index")) goto done;
+    Py_BEGIN_ALLOW_THREADS;
+    for (Py_ssize_t a = 0; a < n; a++) {
+        size_t rb = (size_t)PyArray_ITEMSIZE(in[a]) * (size_t)(PyArray_NDIM(in[a]) == 2 ? PyArray_DIM(in[a], 1) : 1);
+        const char *src = (const char *)PyArray_DATA(in[a]);
+        char *dst = (char *)PyArray_DATA(out[a]);
+        if (rb == 8)
+            for (npy_intp k = 0; k < K; k++) ((int64_t *)dst)[k] = ((const int64_t *)src)[pi[k]];
+        else if (rb == 1)
+            for (npy_intp k = 0; k < K; k++) dst[k] = src[pi[k]];
+        else
+            for (npy_intp k = 0; k < K; k++) memcpy(dst + (size_t)k * rb, src + (size_t)pi[k] * rb, rb);
+    }
+    Py_END_ALLOW_THREADS;
+    if (!(result = PyTuple_New(n))) goto done;
+    for (Py_ssize_t a = 0; a < n; a++) {
+        PyTuple_SET_ITEM(result, a, (PyObject *)out[a]);
+        out[a] = NULL;
+    }
+done:
+    for (Py_ssize_t a = 0; in && a < n; a++) Py_XDECREF(in[a]);
+    for (Py_ssize_t a = 0; out && a < n; a++) Py_XDECREF(out[a]);
+    free(in);
+    free(out);
+    Py_XDECREF(idx);
+    Py_DECREF(seq);
+    return result;
+}
+
 static PyObject *py_split_cells(PyObject *self, PyObject *args) {
     PyObject *o_boxes, *o_cells, *o_rows, *o_tb, *o_tm;
     double s0, s1, s2;
@@ -2587,6 +2650,7 @@ static PyMethodDef methods[] = {
      "q_relaxed(boxes, full, b, i, enc, q) -> emptied (N,): boxes shrunk in place to where q beams reach."},
     {"cells_hull", py_cells_hull, METH_VARARGS, "cells_hull(frames, cells) -> (K, 6) hulls."},
     {"bisect", py_bisect, METH_VARARGS, "Children of boxes halved across their widest dimension, and their triples."},
+    {"take_rows", py_take_rows, METH_VARARGS, "Rows of several arrays at one index, in one call."},
     {"split_cells", py_split_cells, METH_VARARGS,
      "split_cells(boxes, cells, rows, scale, b, tm) -> (children, src, triple, child)."},
     {"nearest_facet", py_nearest_facet, METH_VARARGS,

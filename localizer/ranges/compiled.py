@@ -267,14 +267,18 @@ def split_cells(
 
 def _children(batch: Batch, children: np.ndarray, src: np.ndarray, ti: np.ndarray, tc: np.ndarray) -> Batch:
     """The batch of ``children``: child ``c`` has the decisions of box ``src[c]``, triple ``q`` is
-    the parent's triple ``ti[q]`` on child ``tc[q]``."""
+    the parent's triple ``ti[q]`` on child ``tc[q]`` (rows taken in the kernel, the GIL released)."""
     t = batch.triples
+    echo, block, echo_listed, block_listed = KERNEL.take_rows(
+        (batch.echo, batch.block, batch.echo_listed, batch.block_listed), src
+    )
+    beam, facet, kind = KERNEL.take_rows((t.beam, t.facet, t.kind), ti)
     return Batch(
         boxes=children,
-        echo=batch.echo[src],
-        block=batch.block[src],
-        triples=Triples(tc, t.beam[ti], t.facet[ti], t.kind[ti]),
+        echo=echo,
+        block=block,
+        triples=Triples(tc, beam, facet, kind),
         depth=batch.depth + 1,
-        echo_listed=batch.echo_listed[src],
-        block_listed=batch.block_listed[src],
+        echo_listed=echo_listed,
+        block_listed=block_listed,
     )

@@ -428,3 +428,22 @@ def test_q_relaxed_contraction_matches_numpy(seed: int, count: int) -> None:
         np.testing.assert_array_equal(got, ref)
         changed |= bool(e_ref.any() or (ref != boxes).any())
     assert changed, "nothing contracted: the comparison would be vacuous"
+
+
+def test_take_rows_is_numpy_indexing_of_each_array() -> None:
+    """The children's decision rows and triple columns (int8, bool and int64; 1-D and 2-D) are the
+    rows numpy's indexing takes; an index out of range is an IndexError, an object array refused."""
+    rng = np.random.default_rng(11)
+    echo = rng.integers(-1, 2, (50, 7)).astype(np.int8)
+    listed = rng.random((50, 7)) < 0.5
+    beam, kind = rng.integers(0, 7, 50), rng.integers(0, 2, 50).astype(np.int8)
+    boxes = rng.random((50, 6))
+    for idx in (rng.integers(0, 50, 123), np.zeros(0, dtype=np.int64), np.repeat(np.arange(50), 2)):
+        arrays = (echo, listed, beam, kind, boxes, echo[:, 2:5].copy())
+        for got, a in zip(KERNEL.take_rows(arrays, idx), arrays, strict=True):
+            assert got.dtype == a.dtype
+            np.testing.assert_array_equal(got, a[idx])
+    with pytest.raises(IndexError):
+        KERNEL.take_rows((echo, beam[:10]), np.array([10]))
+    with pytest.raises(TypeError):
+        KERNEL.take_rows((np.array([None]),), np.array([0]))
