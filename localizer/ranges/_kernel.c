@@ -1086,7 +1086,17 @@ static int near_one(const facet_grid_t *G, double px, double py, double r, int64
             }
             (*cand)[nc++] = fid;
         }
-    qsort(*cand, (size_t)nc, sizeof(int64_t), cmp_i64);
+    int64_t *v = *cand;
+    if (nc <= 32) { /* a few facets (the common case): insertion sort, no comparator calls */
+        for (npy_intp c = 1; c < nc; c++) {
+            int64_t x = v[c];
+            npy_intp d = c;
+            for (; d > 0 && v[d - 1] > x; d--) v[d] = v[d - 1];
+            v[d] = x;
+        }
+    } else {
+        qsort(v, (size_t)nc, sizeof(int64_t), cmp_i64);
+    }
     npy_intp u = 0;
     for (npy_intp c = 0; c < nc; c++)
         if (!c || (*cand)[c] != (*cand)[c - 1]) (*cand)[u++] = (*cand)[c];
