@@ -77,6 +77,19 @@ static inline double up(double a) {
     return a + step;
 }
 
+/* nextafter(a, -inf) and nextafter(a, +inf), the same numbers without the libm call: one step of
+ * the bit pattern (IEEE doubles are ordered as sign and magnitude). */
+static inline double next_down(double a) {
+    if (a != a || a == -INFINITY) return a;
+    if (a == 0) return -4.9406564584124654e-324; /* the least subnormal, either zero */
+    uint64_t u;
+    memcpy(&u, &a, sizeof u);
+    u = a > 0 ? u - 1 : u + 1;
+    memcpy(&a, &u, sizeof u);
+    return a;
+}
+static inline double next_up(double a) { return -next_down(-a); }
+
 static inline iv_t mk(double lo, double hi) {
     iv_t r = {lo, hi};
     return r;
@@ -326,8 +339,8 @@ static inline int never_radius(const frame_t *fr, iv_t rho, double length, int t
     out |= (on_line.lo > ETA) || (on_line.hi < -ETA);
     double s1 = npmax(-s.hi, 0.0), s2 = -s.lo;
     double v_lo = npmax(v.lo, 0.0) - ETA, v_hi = v.hi + ETA;
-    double hit_lo = s2 > 0 ? nextafter(npmax(v_lo, 0.0) / s2, -INFINITY) : 0.0;
-    double hit_hi = s1 > 0 ? nextafter(v_hi / s1, INFINITY) : INFINITY;
+    double hit_lo = s2 > 0 ? next_down(npmax(v_lo, 0.0) / s2) : 0.0;
+    double hit_hi = s1 > 0 ? next_up(v_hi / s1) : INFINITY;
     hit_lo = isfinite(hit_lo) ? npmax(hit_lo, 0.0) : 0.0;
     int usable = two ? (v.lo >= -ETA) : (v.hi >= -ETA);
     iv_t rc = usable ? mk(npmax(rho.lo, hit_lo), npmin(rho.hi, hit_hi)) : rho;
@@ -2085,8 +2098,8 @@ static void hull_of_cells(const double *frame, uint64_t cells, double *out) {
         }
         double lo = frame[2 * d], hi = frame[2 * d + 1], w = hi - lo;
         double new_lo = lo + w * ((double)k0 / GRID), new_hi = lo + w * ((double)(k1 + 1) / GRID);
-        new_lo = nextafter(new_lo - (w * 1e-9 + fabs(new_lo) * 8.881784197001252e-16), -INFINITY);
-        new_hi = nextafter(new_hi + (w * 1e-9 + fabs(new_hi) * 8.881784197001252e-16), INFINITY);
+        new_lo = next_down(new_lo - (w * 1e-9 + fabs(new_lo) * 8.881784197001252e-16));
+        new_hi = next_up(new_hi + (w * 1e-9 + fabs(new_hi) * 8.881784197001252e-16));
         out[2 * d] = k0 <= 0 ? lo : npmax(lo, new_lo);
         out[2 * d + 1] = k1 >= GRID - 1 ? hi : npmin(hi, new_hi);
     }
@@ -2634,6 +2647,30 @@ done:
     return result;
 }
 
+/* next_steps(a) -> (next_down(a), next_up(a)) elementwise, for the tests. */
+static PyObject *py_next_steps(PyObject *self, PyObject *args) {
+    PyObject *o;
+    if (!PyArg_ParseTuple(args, "O", &o)) return NULL;
+    PyArrayObject *a = as_array(o, NPY_DOUBLE, 1, 0, "a");
+    if (!a) return NULL;
+    npy_intp n = PyArray_DIM(a, 0);
+    PyArrayObject *lo = (PyArrayObject *)PyArray_SimpleNew(1, &n, NPY_DOUBLE);
+    PyArrayObject *hi = (PyArrayObject *)PyArray_SimpleNew(1, &n, NPY_DOUBLE);
+    if (!lo || !hi) {
+        Py_DECREF(a);
+        Py_XDECREF(lo);
+        Py_XDECREF(hi);
+        return NULL;
+    }
+    const double *pa = (const double *)PyArray_DATA(a);
+    for (npy_intp q = 0; q < n; q++) {
+        ((double *)PyArray_DATA(lo))[q] = next_down(pa[q]);
+        ((double *)PyArray_DATA(hi))[q] = next_up(pa[q]);
+    }
+    Py_DECREF(a);
+    return Py_BuildValue("NN", lo, hi);
+}
+
 static PyObject *py_max_threads(PyObject *self, PyObject *noargs) {
 #ifdef _OPENMP
     return PyLong_FromLong(omp_get_max_threads());
@@ -2661,6 +2698,7 @@ static PyMethodDef methods[] = {
     {"cells_hull", py_cells_hull, METH_VARARGS, "cells_hull(frames, cells) -> (K, 6) hulls."},
     {"bisect", py_bisect, METH_VARARGS, "Children of boxes halved across their widest dimension, and their triples."},
     {"take_rows", py_take_rows, METH_VARARGS, "Rows of several arrays at one index, in one call."},
+    {"next_steps", py_next_steps, METH_VARARGS, "The kernel's nextafter towards -inf and +inf, elementwise."},
     {"split_cells", py_split_cells, METH_VARARGS,
      "split_cells(boxes, cells, rows, scale, b, tm) -> (children, src, triple, child)."},
     {"nearest_facet", py_nearest_facet, METH_VARARGS,

@@ -447,3 +447,21 @@ def test_take_rows_is_numpy_indexing_of_each_array() -> None:
         KERNEL.take_rows((echo, beam[:10]), np.array([10]))
     with pytest.raises(TypeError):
         KERNEL.take_rows((np.array([None]),), np.array([0]))
+
+
+def test_the_kernels_next_steps_are_nextafter() -> None:
+    """The kernel's own nextafter towards -inf and +inf (a step of the bit pattern) gives numpy's
+    numbers for zeros of either sign, subnormals, the largest finite values, infinities and NaN."""
+    rng = np.random.default_rng(4)
+    tiny = np.finfo(float).smallest_subnormal
+    big, least = np.finfo(float).max, np.finfo(float).tiny
+    special = [0.0, -0.0, tiny, -tiny, 2 * tiny, least, -least, 1.0, -1.0, big, -big, np.inf, -np.inf, np.nan]
+    bits = rng.integers(0, 2**63, 20000, dtype=np.uint64) | rng.integers(0, 2, 20000, dtype=np.uint64) << 63
+    a = np.concatenate([special, bits.view(np.float64), rng.normal(size=1000)])
+    down, up = KERNEL.next_steps(a)
+    with np.errstate(over="ignore"):  # numpy flags the step from the largest double to infinity
+        want_down, want_up = np.nextafter(a, -np.inf), np.nextafter(a, np.inf)
+    number = ~np.isnan(a)
+    np.testing.assert_array_equal(down.view(np.uint64)[number], want_down.view(np.uint64)[number])
+    np.testing.assert_array_equal(up.view(np.uint64)[number], want_up.view(np.uint64)[number])
+    assert np.isnan(down[~number]).all() and np.isnan(up[~number]).all()
