@@ -368,6 +368,7 @@ static inline wit_t witness_base(const double *box, const double *beam, const do
     double ca = fac[F_COS], sa = fac[F_SIN]; /* libm's cos and sin of the facet's angle */
     double dx = tx - fac[F_AX], dy = ty - fac[F_AY];
     wit_t w = {dx * ca + dy * sa, dy * ca - dx * sa, tm, 0.0, 0.0};
+    /* witness_point's direction with frac = 0, written the same way: the same number (-0.0 too) */
     sincos(tm + beam[B_ALPHA] - fac[F_ANGLE] + 0.0 * beam[B_GAMMA], &w.sp0, &w.cp0);
     return w;
 }
