@@ -4,6 +4,8 @@
   OpenMP where the compiler has it, else without (one thread);
 - ``localizer.ranges._components``: connected components of the kept boxes (OpenMP
   likewise: two or more threads sweep runs of cells each);
+- ``localizer.core._order``: the lexicographic order of a paving's boxes (its canonical
+  order), OpenMP likewise;
 - ``localizer.io._floattext``: floats as their shortest round-trip text (repr's), for
   the paving's rows.
 
@@ -52,6 +54,14 @@ setup(
             sources=["localizer/io/_floattext.c"],
             include_dirs=[numpy.get_include()],
             extra_compile_args=FLAGS,
+            optional=True,
+        ),
+        Extension(
+            "localizer.core._order",
+            sources=["localizer/core/_order.c"],
+            include_dirs=[numpy.get_include()],
+            extra_compile_args=FLAGS + OPENMP,
+            extra_link_args=OPENMP,
             optional=True,
         ),
         Extension(

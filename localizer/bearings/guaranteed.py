@@ -26,7 +26,7 @@ import numpy as np
 from localizer.bearings.constraints import BearingConstraints, pair_tests, views
 from localizer.core.angles import TWO_PI
 from localizer.errors import OptionError
-from localizer.ranges.paving import Paving, SolveStats
+from localizer.ranges.paving import Paving, SolveStats, sorted_paving
 
 _OPEN, _YES, _NO = 0, 1, -1
 
@@ -193,9 +193,8 @@ def pave_bearings(
             stack.append(_bisect(f, split, widths[split]))
     boxes = np.concatenate(kept_boxes) if kept_boxes else np.zeros((0, 6))
     inside_all = np.concatenate(kept_inside) if kept_inside else np.zeros(0, bool)
-    order = np.lexsort(boxes.T[::-1]) if len(boxes) else np.zeros(0, dtype=np.int64)
     stats = SolveStats(processed, max_depth, time.perf_counter() - t0, stop, tests)
-    return Paving(boxes[order], inside_all[order], dom, bool(dom[5] - dom[4] >= TWO_PI), stats)
+    return sorted_paving(Paving(boxes, inside_all, dom, bool(dom[5] - dom[4] >= TWO_PI), stats))
 
 
 def _bisect(f: _Frontier, rows: np.ndarray, widths: np.ndarray) -> _Frontier:

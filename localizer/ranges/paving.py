@@ -8,9 +8,11 @@ Poses outside every box are proven infeasible.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
+
+from localizer.core.order import lex_order
 
 
 @dataclass(frozen=True)
@@ -106,3 +108,15 @@ class Paving:
             )
             out |= hit.any(axis=1)
         return out
+
+
+def sorted_paving(paving: Paving, threads: int = 1) -> Paving:
+    """The paving with its boxes in lexicographic order (by ``x_lo``, then ``x_hi``, ...).
+
+    The solver's order follows its batches, whose sizes follow the memory
+    budget; sorted, the boxes (and every sum over them in a summary) do not
+    depend on how the work was cut. ``threads``: for the sort (the order does
+    not depend on it).
+    """
+    order = lex_order(paving.boxes, threads)
+    return replace(paving, boxes=paving.boxes[order], inside=paving.inside[order])

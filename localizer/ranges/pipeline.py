@@ -15,7 +15,7 @@ from localizer.ranges.budget import plan
 from localizer.ranges.engine import resolve_jobs
 from localizer.ranges.hypotheses import Hypothesis, HypothesisProgress, find_hypotheses
 from localizer.ranges.options import Progress, SiviaOptions
-from localizer.ranges.paving import Paving
+from localizer.ranges.paving import Paving, sorted_paving
 from localizer.ranges.solver import full_domain, sivia
 
 #: Part of ``time_limit`` the solver may use; the hypotheses get the rest (and what the solver left).
@@ -99,7 +99,8 @@ def localize_ranges(
         deadline = started + opts.time_limit
         left = SOLVER_SHARE * opts.time_limit - (time.perf_counter() - started)
         solver_opts = replace(solver_opts, time_limit=max(left, 0.0))
-    paving = _canonical(sivia(m.facets[solve.facet_index], scan, box, solver_opts, progress, start_boxes))
+    paving = sivia(m.facets[solve.facet_index], scan, box, solver_opts, progress, start_boxes)
+    paving = sorted_paving(paving, resolve_jobs(opts.jobs))
     t0 = time.perf_counter()
     hyps, labels = find_hypotheses(
         paving,
@@ -113,14 +114,3 @@ def localize_ranges(
     )
     cut = sum(h.cut for h in hyps)
     return RangeLocalization(paving, hyps, labels, opts, time.perf_counter() - t0, cut)
-
-
-def _canonical(paving: Paving) -> Paving:
-    """The paving with its boxes in sorted order (by ``x_lo``, then ``x_hi``, ...).
-
-    The solver's order follows its batches, whose sizes follow the memory
-    budget; sorted, the boxes (and every sum over them in the summary) do not
-    depend on how the work was cut.
-    """
-    order = np.lexsort(paving.boxes.T[::-1]) if len(paving.boxes) else np.zeros(0, dtype=np.int64)
-    return replace(paving, boxes=paving.boxes[order], inside=paving.inside[order])

@@ -32,7 +32,7 @@ from localizer.ranges.batch import used_mask
 from localizer.ranges.budget import plan
 from localizer.ranges.hypotheses import Hypothesis, find_hypotheses
 from localizer.ranges.options import SiviaOptions
-from localizer.ranges.paving import Paving, SolveStats
+from localizer.ranges.paving import Paving, SolveStats, sorted_paving
 from localizer.ranges.solver import sivia
 from localizer.tracking.sightings import LandmarkSightings
 
@@ -76,11 +76,6 @@ class Corrector(Protocol):
     def correct(self, observation: Observation, start: np.ndarray | None) -> Correction: ...
 
 
-def _sorted(pav: Paving) -> Paving:
-    order = np.lexsort(pav.boxes.T[::-1]) if len(pav.boxes) else np.zeros(0, dtype=np.int64)
-    return replace(pav, boxes=pav.boxes[order], inside=pav.inside[order])
-
-
 @dataclass(frozen=True)
 class RangeCorrector:
     """SIVIA on a range scan over the map's facets.
@@ -121,7 +116,7 @@ class RangeCorrector:
         # As localize_ranges, but hypotheses join the parts of the set less than a cell apart.
         solve = plan(self.map.facets, scan, self.domain, sopt)
         pav = sivia(self.map.facets[solve.facet_index], scan, self.domain, solve.options, start_boxes=start)
-        pav = _sorted(pav)
+        pav = sorted_paving(pav)
         hyps, labels = find_hypotheses(pav, self.map.facets, scan, n_o, self.join(pav.boxes))
         finite = np.isfinite(scan.ranges)
         unexplained = tuple(tuple(int(i) for i in index[~h.consistent & finite]) for h in hyps)
@@ -171,7 +166,7 @@ class BearingCorrector:
         if n <= n_o:
             pav = _unconstrained(self.domain, start)
         else:
-            pav = _sorted(pave_bearings(c, self.domain, sopt, start_boxes=start))
+            pav = sorted_paving(pave_bearings(c, self.domain, sopt, start_boxes=start))
         hyps, labels = find_set_hypotheses(pav, c, n_o, self.join(pav.boxes))
         unexplained = tuple(tuple(int(i) for i in h.outliers) for h in hyps)
         return Correction(pav, list(hyps), labels, n_o, unexplained, constrained=n > n_o)
@@ -182,7 +177,7 @@ def _unconstrained(domain: np.ndarray, start: np.ndarray | None) -> Paving:
     boxes = domain[None, :].copy() if start is None else np.array(start, dtype=float).reshape(-1, 6)
     periodic = bool(domain[5] - domain[4] >= 2 * np.pi)
     stats = SolveStats(0, 0, 0.0, "complete", 0)
-    return _sorted(Paving(boxes, np.zeros(len(boxes), bool), domain, periodic, stats))
+    return sorted_paving(Paving(boxes, np.zeros(len(boxes), bool), domain, periodic, stats))
 
 
 def corrector_for(
