@@ -10,8 +10,6 @@ import math
 from typing import Any
 
 import numpy as np
-from shapely.geometry import LinearRing, Polygon
-from shapely.validation import explain_validity
 
 from localizer.core.limits import MAX_COORD
 from localizer.core.map import MIN_FACET_LENGTH, Map
@@ -60,6 +58,8 @@ def _ring(value: Any, source: str, item: str) -> list[tuple[float, float]]:
         a, b = clean[k], clean[(k + 1) % len(clean)]
         if math.hypot(b[0] - a[0], b[1] - a[1]) < MIN_FACET_LENGTH:
             raise InputError(f"edge {k} is shorter than {MIN_FACET_LENGTH:g} m", source, item)
+    from shapely.geometry import LinearRing, Polygon  # here: maps of facets alone never load shapely
+
     ring = LinearRing(clean)
     if not ring.is_simple:
         raise InputError("ring is self-intersecting", source, item)
@@ -85,6 +85,8 @@ def _collinear(points: list[tuple[float, float]]) -> bool:
 
 
 def _oriented(points: list[tuple[float, float]], ccw: bool) -> list[tuple[float, float]]:
+    from shapely.geometry import LinearRing
+
     if LinearRing(points).is_ccw != ccw:
         return points[::-1]
     return points
@@ -116,6 +118,9 @@ def _free_space(value: Any, source: str) -> tuple[list, list[str]]:
         holes = [
             _oriented(_ring(h, source, f"{item}.holes[{k}]"), ccw=False) for k, h in enumerate(holes_raw)
         ]
+        from shapely.geometry import Polygon
+        from shapely.validation import explain_validity
+
         polygon = Polygon(exterior, holes)
         if not polygon.is_valid:
             raise InputError(f"invalid polygon ({explain_validity(polygon)})", source, item)
