@@ -117,7 +117,9 @@ static void sweep(const Reg *regs, npy_intp r0, npy_intp r1, const double *B, np
                 const double *ob = B + 6 * o;
                 if (ob[1] + tol < bb[0]) continue;
                 active[kept++] = o;
-                if (o != b && overlap(ob, bb, periodic, tol)) unite(parent, o, b);
+                /* Boxes with the same parent are in one set already (most touching pairs of a
+                 * paving, once their neighbours are merged): no test, no merge, the same sets. */
+                if (o != b && parent[o] != parent[b] && overlap(ob, bb, periodic, tol)) unite(parent, o, b);
             }
             n_active = kept;
             active[n_active++] = b;
