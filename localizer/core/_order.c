@@ -1,7 +1,8 @@
 /* The lexicographic order of the rows of a float64 array: np.lexsort(a.T[::-1]) in compiled form.
  *
- * A stable merge sort of the row indices, rows compared column by column as numpy's sorts compare
- * floats (NaN after every number, -0.0 equal to 0.0); equal rows keep their index order. With
+ * A stable merge sort of the row indices, each beside its row's first value (most comparisons read
+ * no row), rows compared column by column as numpy's sorts compare floats (NaN after every number,
+ * -0.0 equal to 0.0); equal rows keep their index order; runs already in order are copied. With
  * threads each sorts a part and the parts are merged, which gives the same order: the order of a
  * stable sort is unique. Comparisons only: no arithmetic, nothing rounded.
  */
@@ -25,6 +26,12 @@ typedef struct {
     npy_intp cols;
 } rows_t;
 
+/* A row being sorted: its first value beside its index, so that most comparisons read no row. */
+typedef struct {
+    double first;
+    npy_int64 row;
+} item_t;
+
 /* numpy's order of two floats: -1, 0 or 1, NaN last (and equal to NaN). */
 static inline int cmp_float(double x, double y) {
     if (x < y) return -1;
@@ -33,21 +40,23 @@ static inline int cmp_float(double x, double y) {
     return nx - ny;
 }
 
-/* Whether row p comes after row q (rows equal: by index). */
-static inline int after(const rows_t *R, npy_int64 p, npy_int64 q) {
-    const double *rp = R->a + R->cols * p, *rq = R->a + R->cols * q;
-    for (npy_intp c = 0; c < R->cols; c++) {
-        int s = cmp_float(rp[c], rq[c]);
+/* Whether item p comes after item q (rows equal: by index). */
+static inline int after(const rows_t *R, const item_t *p, const item_t *q) {
+    int s = cmp_float(p->first, q->first);
+    if (s) return s > 0;
+    const double *rp = R->a + R->cols * p->row, *rq = R->a + R->cols * q->row;
+    for (npy_intp c = 1; c < R->cols; c++) {
+        s = cmp_float(rp[c], rq[c]);
         if (s) return s > 0;
     }
-    return p > q;
+    return p->row > q->row;
 }
 
-static void insertion(const rows_t *R, npy_int64 *v, npy_intp n) {
+static void insertion(const rows_t *R, item_t *v, npy_intp n) {
     for (npy_intp i = 1; i < n; i++) {
-        npy_int64 x = v[i];
+        item_t x = v[i];
         npy_intp j = i;
-        while (j > 0 && after(R, v[j - 1], x)) {
+        while (j > 0 && after(R, &v[j - 1], &x)) {
             v[j] = v[j - 1];
             j--;
         }
@@ -56,28 +65,31 @@ static void insertion(const rows_t *R, npy_int64 *v, npy_intp n) {
 }
 
 /* Merge the sorted runs a[0:na] and b[0:nb] into out. */
-static void merge(const rows_t *R, const npy_int64 *a, npy_intp na, const npy_int64 *b, npy_intp nb,
-                  npy_int64 *out) {
+static void merge(const rows_t *R, const item_t *a, npy_intp na, const item_t *b, npy_intp nb, item_t *out) {
     npy_intp i = 0, j = 0, k = 0;
-    while (i < na && j < nb) out[k++] = after(R, a[i], b[j]) ? b[j++] : a[i++];
+    while (i < na && j < nb) out[k++] = after(R, &a[i], &b[j]) ? b[j++] : a[i++];
     while (i < na) out[k++] = a[i++];
     while (j < nb) out[k++] = b[j++];
 }
 
 /* Sort v[0:n] (tmp: room for n); the result is in v. */
-static void merge_sort(const rows_t *R, npy_int64 *v, npy_int64 *tmp, npy_intp n) {
+static void merge_sort(const rows_t *R, item_t *v, item_t *tmp, npy_intp n) {
     for (npy_intp s = 0; s < n; s += RUN) insertion(R, v + s, n - s < RUN ? n - s : RUN);
-    npy_int64 *src = v, *dst = tmp;
+    item_t *src = v, *dst = tmp;
     for (npy_intp w = RUN; w < n; w *= 2) {
         for (npy_intp s = 0; s < n; s += 2 * w) {
             npy_intp m = s + w < n ? s + w : n, e = s + 2 * w < n ? s + 2 * w : n;
+            if (m < e && !after(R, &src[m - 1], &src[m])) { /* already in order: a copy */
+                memcpy(dst + s, src + s, sizeof(item_t) * (size_t)(e - s));
+                continue;
+            }
             merge(R, src + s, m - s, src + m, e - m, dst + s);
         }
-        npy_int64 *t = src;
+        item_t *t = src;
         src = dst;
         dst = t;
     }
-    if (src != v) memcpy(v, src, sizeof(npy_int64) * (size_t)n);
+    if (src != v) memcpy(v, src, sizeof(item_t) * (size_t)n);
 }
 
 /* lex_order(a (k, c) float64, threads=1) -> (k,) int64: the stable lexicographic order of the rows. */
@@ -94,33 +106,41 @@ static PyObject *lex_order(PyObject *self, PyObject *args) {
     PyArrayObject *out = (PyArrayObject *)PyArray_SimpleNew(1, dims, NPY_INT64);
     if (!out) return NULL;
     npy_int64 *v = (npy_int64 *)PyArray_DATA(out);
-    npy_int64 *tmp = (npy_int64 *)malloc(sizeof(npy_int64) * (size_t)(n > 0 ? n : 1));
-    if (!tmp) {
+    item_t *items = (item_t *)malloc(sizeof(item_t) * (size_t)(n > 0 ? n : 1));
+    item_t *tmp = (item_t *)malloc(sizeof(item_t) * (size_t)(n > 0 ? n : 1));
+    if (!items || !tmp) {
+        free(items);
+        free(tmp);
         Py_DECREF(out);
         return PyErr_NoMemory();
     }
     rows_t R = {(const double *)PyArray_DATA(a_o), PyArray_DIM(a_o, 1)};
     Py_BEGIN_ALLOW_THREADS
-    for (npy_intp i = 0; i < n; i++) v[i] = i;
+    for (npy_intp i = 0; i < n; i++) {
+        items[i].first = R.cols ? R.a[R.cols * i] : 0.0;
+        items[i].row = i;
+    }
     int parts = 1;
 #ifdef _OPENMP
     if (threads > 1 && n >= PARALLEL_FROM) parts = 2;
 #endif
     if (parts == 1) {
-        merge_sort(&R, v, tmp, n);
+        merge_sort(&R, items, tmp, n);
     } else {
         npy_intp h = n / 2;
 #ifdef _OPENMP
 #pragma omp parallel for num_threads(2) schedule(static, 1)
 #endif
         for (int t = 0; t < 2; t++) {
-            npy_intp s = t ? h : 0, e = t ? n : h;
-            merge_sort(&R, v + s, tmp + s, e - s);
+            npy_intp s0 = t ? h : 0, e = t ? n : h;
+            merge_sort(&R, items + s0, tmp + s0, e - s0);
         }
-        merge(&R, v, h, v + h, n - h, tmp);
-        memcpy(v, tmp, sizeof(npy_int64) * (size_t)n);
+        merge(&R, items, h, items + h, n - h, tmp);
+        memcpy(items, tmp, sizeof(item_t) * (size_t)n);
     }
+    for (npy_intp i = 0; i < n; i++) v[i] = items[i].row;
     Py_END_ALLOW_THREADS
+    free(items);
     free(tmp);
     return (PyObject *)out;
 }
