@@ -71,7 +71,7 @@ def heading_arc(lo: np.ndarray, hi: np.ndarray, periodic: bool) -> tuple[float, 
 
 
 def heading_arcs(lo: np.ndarray, hi: np.ndarray, periodic: bool) -> list[tuple[float, float]]:
-    """:func:`heading_arc` of each row of ``(g, m)`` heading intervals (``m ≥ 1``).
+    """:func:`heading_arc` of each row of ``(g, m)`` heading intervals (``m ≥ 1``, each ``lo ≤ hi``).
 
     Examples
     --------
@@ -88,24 +88,25 @@ def heading_arcs(lo: np.ndarray, hi: np.ndarray, periodic: bool) -> list[tuple[f
     end = start + width
     # Three copies of the circle on the line: on [0, 4π) their union is exactly the
     # periodic union, so every gap of the circle shows once with its left end in [0, 2π).
-    # With start in [0, 2π) the copies lie apart (start - 2π < 0 <= start < 2π <= start + 2π),
-    # and a shift keeps the order (rounding is monotone), so one sort of `start` orders all
-    # three. Where a shift makes two starts equal their order may differ from a sort of the
-    # copies, but a gap inside such a tie is never positive and the reach after it is the
-    # same: the arc is the same. So is the order of equal starts, for the same reason: a sort
-    # that is not stable (four times faster here) gives the same arc.
-    order = np.argsort(start, axis=1)
-    start, end = np.take_along_axis(start, order, 1), np.take_along_axis(end, order, 1)
-    a3 = np.concatenate([start - TWO_PI, start, start + TWO_PI], axis=1)
-    b3 = np.concatenate([end - TWO_PI, end, end + TWO_PI], axis=1)
-    reach = np.maximum.accumulate(b3, axis=1)
-    gaps = a3[:, 1:] - reach[:, :-1]
-    window = (reach[:, :-1] >= 0.0) & (reach[:, :-1] < TWO_PI)
+    # With start in [0, 2π) the copies of the starts lie apart (start - 2π < 0 <= start <
+    # 2π <= start + 2π) and a shift keeps the order (rounding is monotone): one sort of
+    # `start` orders all three. The ends are sorted on their own (each copy alone, then the
+    # three merged: a stable sort merges sorted runs in linear time): a gap follows the m-th
+    # smallest end exactly when the (m+1)-th smallest start lies past it, since every end is
+    # at or after its own start, and it is the gap between them. Elsewhere that difference is
+    # never positive. No sort carries the ends along with their starts (argsort and gathers
+    # took three quarters of the time).
+    s = np.sort(start, axis=1)
+    e = np.sort(end, axis=1)
+    a3 = np.concatenate([s - TWO_PI, s, s + TWO_PI], axis=1)
+    b3 = np.sort(np.concatenate([e - TWO_PI, e, e + TWO_PI], axis=1), axis=1, kind="stable")
+    gaps = a3[:, 1:] - b3[:, :-1]
+    window = (b3[:, :-1] >= 0.0) & (b3[:, :-1] < TWO_PI)
     gaps = np.where(window, gaps, -np.inf)
     rows = np.arange(len(lo))
     k = np.argmax(gaps, axis=1)
     # The arc runs from the gap's right end round to its left end.
-    gap, right, left = gaps[rows, k], a3[rows, k + 1], reach[rows, k]
+    gap, right, left = gaps[rows, k], a3[rows, k + 1], b3[rows, k]
     arcs = []
     for r in range(len(lo)):
         if full[r] or not gap[r] > 0:

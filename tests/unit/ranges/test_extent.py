@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from localizer.core.angles import TWO_PI
+from localizer.core.angles import TWO_PI, wrap_turn, wrap_turn_float
 from localizer.ranges.extent import SMALL_COMPONENT, component_extents, extent, heading_arcs, weighted_centre
 from localizer.ranges.paving import Paving, SolveStats
 
@@ -76,3 +76,45 @@ def test_heading_arcs_do_not_depend_on_the_order_of_the_intervals(seed: int) -> 
         arcs = heading_arcs(lo, hi, True)
         again = heading_arcs(np.take_along_axis(lo, shuffled, 1), np.take_along_axis(hi, shuffled, 1), True)
         assert [tuple(map(float, a)) for a in arcs] == [tuple(map(float, a)) for a in again]
+
+
+def _arc_by_merging(lo: np.ndarray, hi: np.ndarray) -> tuple[float, float]:
+    """The arc by the definition, in plain Python: the intervals (three copies of the circle on
+    the line) merged in order of their starts, the largest gap left with its left end in
+    [0, 2π) (the first of equal ones along the line), the arc from its right end round to its left."""
+    starts = [float(v) for v in wrap_turn(lo)]
+    widths = [float(b - a) for a, b in zip(lo.tolist(), hi.tolist(), strict=True)]
+    if any(w >= TWO_PI for w in widths):
+        return 0.0, TWO_PI
+    line = sorted((s + shift, s + w + shift) for s, w in zip(starts, widths, strict=True)
+                  for shift in (-TWO_PI, 0.0, TWO_PI))
+    best = None
+    reach = line[0][1]
+    for a, b in line[1:]:
+        if a > reach and 0.0 <= reach < TWO_PI and (best is None or a - reach > best[0]):
+            best = (a - reach, a, reach)
+        reach = max(reach, b)
+    if best is None:
+        return 0.0, TWO_PI
+    _, right, left = best
+    return wrap_turn_float(right), max(left + TWO_PI - right, 0.0)
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_heading_arcs_are_the_merged_intervals_largest_gap_to_the_last_bit(seed: int) -> None:
+    """Starts and ends sorted apart find the same gap as merging the intervals, the same floats:
+    random decimals, coarse grids with many equal ends and starts, equal gaps half a turn apart."""
+    rng = np.random.default_rng(seed)
+    for trial in range(60):
+        m = int(rng.integers(1, 50))
+        if trial % 3 == 0:
+            lo = rng.uniform(-7, 13, size=(2, m))
+            hi = lo + rng.uniform(0, 0.9, size=(2, m))
+        elif trial % 3 == 1:
+            lo = rng.integers(-8, 40, size=(2, m)) * (TWO_PI / 32)
+            hi = lo + rng.integers(0, 4, size=(2, m)) * (TWO_PI / 32)
+        else:
+            centre = rng.integers(0, 2, size=(2, m)) * np.pi
+            lo, hi = centre - 0.25, centre + 0.25
+        arcs = heading_arcs(lo, hi, True)
+        assert [tuple(map(float, a)) for a in arcs] == [_arc_by_merging(lo[r], hi[r]) for r in range(2)]
