@@ -71,6 +71,10 @@ class _Cells:
     big: np.ndarray
 
 
+#: Boxes whose widths set the grid's scale, at most (about).
+_SCALE_SAMPLE = 16384
+
+
 def _middle(a: np.ndarray) -> float:
     """The middle value of ``a`` (the upper median): the grid's scale needs no more, and
     ``np.median`` costs an import of ``numpy.ma`` (30 ms) on its first call."""
@@ -79,7 +83,11 @@ def _middle(a: np.ndarray) -> float:
 
 
 def _cells(boxes: np.ndarray, periodic: bool, tol: float, max_cells: int) -> _Cells:
-    widths = boxes[:, 1::2] - boxes[:, 0::2]
+    # The grid's scale from an evenly spaced sample of the boxes: a touching pair shares a cell
+    # whatever the grid, so the scale moves the time only (a partition of every width took a
+    # quarter of the components' time on 750,000 boxes).
+    step = max(1, len(boxes) // _SCALE_SAMPLE)
+    widths = boxes[::step, 1::2] - boxes[::step, 0::2]
     gy = max(4 * _middle(widths[:, 1]), 1e-9)
     gt = max(4 * _middle(widths[:, 2]), 1e-9)
     y0, t0 = float(boxes[:, 2].min()), float(boxes[:, 4].min())
