@@ -111,9 +111,9 @@ def _distance(centres: np.ndarray, mean: np.ndarray) -> np.ndarray:
     return np.hypot(centres[..., 0] - mean[..., 0], centres[..., 1] - mean[..., 1]) + d_theta
 
 
-def _candidates(centres: np.ndarray, ins_first: np.ndarray, mean_pose: np.ndarray) -> np.ndarray:
-    """Box centres to try, nearest the weighted centre first, inside boxes first (``(≤ _TRIES, 3)``)."""
-    dist = _distance(centres, mean_pose)
+def _candidates(centres: np.ndarray, ins_first: np.ndarray, dist: np.ndarray) -> np.ndarray:
+    """Box centres to try, nearest the weighted centre first (``dist``: each box's :func:`_distance`
+    from it), inside boxes first (``(≤ _TRIES, 3)``)."""
     if len(dist) <= 8 * _TRIES:
         pick = np.lexsort((dist, ~ins_first))[:_TRIES]
     else:  # the same, without sorting the whole component
@@ -237,6 +237,10 @@ def find_hypotheses(
     n_comp = len(groups)
     extents, means = component_extents(paving, vol, groups)
     small_candidates = _small_candidates(paving, groups, means)
+    # Every box's centre and distance from its component's centre, at once: elementwise, so each
+    # component's numbers are the ones it alone would get, without a call per component.
+    centres = box_centres(boxes)
+    dist = _distance(centres, means[labels])
     used = scan.has_return
     used_scan = scan.subset(used)
     need = int(used.sum()) - outliers
@@ -264,7 +268,7 @@ def find_hypotheses(
         cands = [
             small_candidates[c]
             if c in small_candidates
-            else _candidates(box_centres(boxes[groups[c]]), paving.inside[groups[c]], means[c])
+            else _candidates(centres[groups[c]], paving.inside[groups[c]], dist[groups[c]])
             for c in comps
         ]
         poses, f_used, ok_used, feasible = _representatives(

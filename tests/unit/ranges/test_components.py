@@ -537,7 +537,7 @@ def test_candidates_of_a_large_component_are_the_full_sort_s() -> None:
             dist = np.hypot(centres[:, 0] - mean[0], centres[:, 1] - mean[1]) + d_theta
             want = centres[np.lexsort((dist, ~inside))[: hypotheses._TRIES]].copy()
             want[:, 2] = np.mod(want[:, 2], TWO_PI)
-            np.testing.assert_array_equal(hypotheses._candidates(centres, inside, mean), want)
+            np.testing.assert_array_equal(hypotheses._candidates(centres, inside, dist), want)
 
 
 @pytest.mark.parametrize("periodic", [False, True])
