@@ -131,8 +131,12 @@ def circular_mean(theta: np.ndarray, weights: np.ndarray) -> float:
 
 def extent(paving: Paving, vol: np.ndarray, sel: np.ndarray) -> Extent:
     """The :class:`Extent` of the boxes ``sel`` of ``paving`` (``vol``: the volume of each box)."""
-    b, w, ins = paving.boxes[sel], vol[sel], paving.inside[sel]
-    start, width = heading_arc(b[:, 4], b[:, 5], paving.periodic)
+    return _extent_of(paving.boxes[sel], vol[sel], paving.inside[sel], paving.periodic)
+
+
+def _extent_of(b: np.ndarray, w: np.ndarray, ins: np.ndarray, periodic: bool) -> Extent:
+    """The :class:`Extent` of boxes ``b`` with volumes ``w``, inside where ``ins``."""
+    start, width = heading_arc(b[:, 4], b[:, 5], periodic)
     return Extent(
         x=(float(b[:, 0].min()), float(b[:, 1].max())),
         y=(float(b[:, 2].min()), float(b[:, 3].max())),
@@ -210,8 +214,9 @@ def component_extents(
         centres[comps] = _weighted_centres(box_centres(b), w)
     for c in np.flatnonzero(~small).tolist():
         sel = groups[c]
-        extents[c] = extent(paving, vol, sel)
-        centres[c] = weighted_centre(box_centres(boxes[sel]), vol[sel])
+        b, w = boxes[sel], vol[sel]  # gathered once for both
+        extents[c] = _extent_of(b, w, paving.inside[sel], paving.periodic)
+        centres[c] = weighted_centre(box_centres(b), w)
     return extents, centres  # type: ignore[return-value]
 
 
