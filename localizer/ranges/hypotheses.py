@@ -96,8 +96,10 @@ def nearest_first(dist: np.ndarray, idx: np.ndarray, k: int) -> np.ndarray:
     >>> nearest_first(np.array([3.0, 1.0, 2.0, 1.0] * 50), np.arange(200), 3).tolist()
     [1, 3, 5]
     """
+    if k <= 0:
+        return idx[:0]
     d = dist[idx]
-    if len(idx) > 4 * k > 0:
+    if len(idx) > 4 * k:
         t = np.partition(d, k - 1)[k - 1]
         if t == t:  # a NaN there: fewer than k numbers, sort them all
             near = np.flatnonzero(d <= t)
