@@ -32,7 +32,10 @@ def wrap_turn_float(theta: float) -> float:
     >>> wrap_turn_float(2 * np.pi), wrap_turn_float(-0.0)
     (0.0, 0.0)
     """
-    return float(wrap_turn(theta)) + 0.0  # + 0.0: never -0.0
+    # Python's float modulo is numpy's (fmod, then moved to the divisor's sign): the same
+    # number as wrap_turn, without numpy's cost on one value (3 µs against 0.1 µs).
+    r = float(theta) % TWO_PI
+    return (0.0 if r >= TWO_PI else r) + 0.0  # + 0.0: never -0.0
 
 
 def wrap_angle(a: np.ndarray | float) -> np.ndarray:

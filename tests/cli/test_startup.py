@@ -62,7 +62,8 @@ def test_sivia_loads_neither_bearings_nor_bags_nor_pydantic() -> None:
 
 def test_a_map_of_facets_alone_does_not_load_shapely() -> None:
     """shapely validates free-space polygons; the hall's map lists facets, and its run never needs it."""
-    code, modules = loaded_by(["sivia", "maps/hall.yaml", "datasets/hall.csv", "--outliers", "10", "--eps", "0.2", "--eps-theta", "10deg"])
+    coarse = ["--outliers", "10", "--eps", "0.2", "--eps-theta", "10deg"]
+    code, modules = loaded_by(["sivia", "maps/hall.yaml", "datasets/hall.csv", *coarse])
     assert code == 0 and "localizer.ranges.solver" in modules
     assert not _heavy(modules, ("shapely",))
     code, modules = loaded_by(["sivia", "maps/two-corridors.yaml", "datasets/two-corridors.csv"])

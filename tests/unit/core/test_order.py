@@ -60,7 +60,8 @@ def test_other_shapes_and_types() -> None:
 
 def test_a_sorted_paving_has_the_same_boxes_in_order() -> None:
     rng = np.random.default_rng(9)
-    boxes = np.sort(rng.integers(0, 4, size=(2000, 6)).astype(float).reshape(2000, 3, 2), axis=2).reshape(2000, 6)
+    corners = rng.integers(0, 4, size=(2000, 3, 2)).astype(float)
+    boxes = np.sort(corners, axis=2).reshape(2000, 6)
     inside = rng.random(2000) < 0.3
     pav = sorted_paving(Paving(boxes, inside, np.array([0, 4, 0, 4, 0, 4.0]), False), threads=2)
     want = np.lexsort(boxes.T[::-1])
