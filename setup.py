@@ -39,39 +39,25 @@ class BuildExt(build_ext):
             super().build_extension(ext)
 
 
+def extension(name: str, openmp: bool = True) -> Extension:
+    """An optional extension built from its one C file (``a.b._c`` from ``a/b/_c.c``)."""
+    threads = OPENMP if openmp else []
+    return Extension(
+        name,
+        sources=[name.replace(".", "/") + ".c"],
+        include_dirs=[numpy.get_include()],
+        extra_compile_args=FLAGS + threads,
+        extra_link_args=threads,
+        optional=True,
+    )
+
+
 setup(
     ext_modules=[
-        Extension(
-            "localizer.ranges._kernel",
-            sources=["localizer/ranges/_kernel.c"],
-            include_dirs=[numpy.get_include()],
-            extra_compile_args=FLAGS + OPENMP,
-            extra_link_args=OPENMP,
-            optional=True,
-        ),
-        Extension(
-            "localizer.io._floattext",
-            sources=["localizer/io/_floattext.c"],
-            include_dirs=[numpy.get_include()],
-            extra_compile_args=FLAGS,
-            optional=True,
-        ),
-        Extension(
-            "localizer.core._order",
-            sources=["localizer/core/_order.c"],
-            include_dirs=[numpy.get_include()],
-            extra_compile_args=FLAGS + OPENMP,
-            extra_link_args=OPENMP,
-            optional=True,
-        ),
-        Extension(
-            "localizer.ranges._components",
-            sources=["localizer/ranges/_components.c"],
-            include_dirs=[numpy.get_include()],
-            extra_compile_args=FLAGS + OPENMP,
-            extra_link_args=OPENMP,
-            optional=True,
-        ),
+        extension("localizer.ranges._kernel"),
+        extension("localizer.io._floattext", openmp=False),
+        extension("localizer.core._order"),
+        extension("localizer.ranges._components"),
     ],
     cmdclass={"build_ext": BuildExt},
 )
