@@ -39,12 +39,14 @@ class BuildExt(build_ext):
             super().build_extension(ext)
 
 
-def extension(name: str, openmp: bool = True) -> Extension:
-    """An optional extension built from its one C file (``a.b._c`` from ``a/b/_c.c``)."""
+def extension(name: str, openmp: bool = True, depends: tuple[str, ...] = ()) -> Extension:
+    """An optional extension built from its one C file (``a.b._c`` from ``a/b/_c.c``) and the
+    headers it includes (``depends``: a change to one rebuilds it)."""
     threads = OPENMP if openmp else []
     return Extension(
         name,
         sources=[name.replace(".", "/") + ".c"],
+        depends=list(depends),
         include_dirs=[numpy.get_include()],
         extra_compile_args=FLAGS + threads,
         extra_link_args=threads,
@@ -54,7 +56,7 @@ def extension(name: str, openmp: bool = True) -> Extension:
 
 setup(
     ext_modules=[
-        extension("localizer.ranges._kernel"),
+        extension("localizer.ranges._kernel", depends=("localizer/ranges/_kernel_eval.h",)),
         extension("localizer.io._floattext", openmp=False),
         extension("localizer.core._order"),
         extension("localizer.ranges._components"),

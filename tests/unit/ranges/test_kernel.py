@@ -465,3 +465,59 @@ def test_the_kernels_next_steps_are_nextafter() -> None:
     np.testing.assert_array_equal(down.view(np.uint64)[number], want_down.view(np.uint64)[number])
     np.testing.assert_array_equal(up.view(np.uint64)[number], want_up.view(np.uint64)[number])
     assert np.isnan(down[~number]).all() and np.isnan(up[~number]).all()
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_boxes_with_infinite_bounds_decide_as_the_numpy_engine(seed: int) -> None:
+    """The kernel runs each chunk of triples with plain minimum and maximum, and again with
+    numpy's NaN-propagating ones where the chunk made a NaN (an invalid operation). Boxes
+    infinite in x make infinities and NaNs in the witnesses and frames: the results must be the
+    numpy engine's still, bit for bit, those boxes' triples and their neighbours' in a chunk."""
+    rng, facets, pose, bt, table = _random_case(seed)
+    boxes = _boxes(rng, pose, 24)
+    boxes[::5, 0:2] = [-np.inf, np.inf]  # every x: the centre (a witness's) is inf - inf
+    b, i, j, k = _all_triples(len(boxes), bt, len(facets))
+    tables = compiled.Tables.pack(bt.table, bt.free_hi, table)
+    out_c, proven_c, enc_c, detail = compiled.triple_tests(
+        boxes, Triples(b, i, j, k), tables, jobs=2, detail=True
+    )
+    with np.errstate(all="ignore"):
+        frame, out_n, rho_c, rays, proven_n, enc_n = _numpy_reference(boxes, bt, table, b, i, j, k)
+    for f, name in enumerate(FRAME_FIELDS):
+        got = getattr(frame, name)
+        np.testing.assert_array_equal(detail[:, 2 * f], got.lo, err_msg=f"{name}.lo")
+        np.testing.assert_array_equal(detail[:, 2 * f + 1], got.hi, err_msg=f"{name}.hi")
+    np.testing.assert_array_equal(out_c, out_n)
+    np.testing.assert_array_equal(detail[:, 16:18], np.stack([rho_c.lo, rho_c.hi], axis=1))
+    np.testing.assert_array_equal(proven_c, proven_n)
+    echo = ~out_n & (k == ECHO)
+    np.testing.assert_array_equal(detail[echo, 18:20], np.stack([rays.lo, rays.hi], axis=1)[echo])
+    np.testing.assert_array_equal(enc_c[echo], enc_n[echo])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_nan_among_the_boxes_decides_as_the_numpy_engine(seed: int) -> None:
+    """A NaN among the inputs is not made, so the kernel runs the NaN-propagating functions
+    alone where the boxes or tables hold one (a comparison with a NaN may raise the invalid
+    flag too, but that is the compiler's choice): its numbers stay the numpy engine's."""
+    rng, facets, pose, bt, table = _random_case(seed)
+    boxes = _boxes(rng, pose, 24)
+    boxes[::4, 0] = np.nan
+    boxes[1::4, 5] = np.nan
+    b, i, j, k = _all_triples(len(boxes), bt, len(facets))
+    tables = compiled.Tables.pack(bt.table, bt.free_hi, table)
+    out_c, proven_c, enc_c, detail = compiled.triple_tests(
+        boxes, Triples(b, i, j, k), tables, jobs=2, detail=True
+    )
+    with np.errstate(all="ignore"):
+        frame, out_n, rho_c, rays, proven_n, enc_n = _numpy_reference(boxes, bt, table, b, i, j, k)
+    for f, name in enumerate(FRAME_FIELDS):
+        got = getattr(frame, name)
+        np.testing.assert_array_equal(detail[:, 2 * f], got.lo, err_msg=f"{name}.lo")
+        np.testing.assert_array_equal(detail[:, 2 * f + 1], got.hi, err_msg=f"{name}.hi")
+    np.testing.assert_array_equal(out_c, out_n)
+    np.testing.assert_array_equal(detail[:, 16:18], np.stack([rho_c.lo, rho_c.hi], axis=1))
+    np.testing.assert_array_equal(proven_c, proven_n)
+    echo = ~out_n & (k == ECHO)
+    np.testing.assert_array_equal(detail[echo, 18:20], np.stack([rays.lo, rays.hi], axis=1)[echo])
+    np.testing.assert_array_equal(enc_c[echo], enc_n[echo])
