@@ -133,16 +133,16 @@ def _numpy_reference(boxes, bt, table, b, i, j, k):
     return frame, out, rho_c, rays, proven, enc
 
 
-@pytest.mark.parametrize("seed", range(12))
-def test_triples_decide_as_the_numpy_engine(seed: int) -> None:
-    rng, facets, pose, bt, table = _random_case(seed)
-    boxes = _boxes(rng, pose, 24)
-    b, i, j, k = _all_triples(len(boxes), bt, len(facets))
+def _assert_kernel_is_numpy(boxes, bt, table, n_facets) -> np.ndarray:
+    """Every triple of ``boxes`` through the kernel and through the numpy engine's steps: the
+    same frames, decisions, radii, rays and enclosures, bit for bit. Returns the numpy proofs."""
+    b, i, j, k = _all_triples(len(boxes), bt, n_facets)
     tables = compiled.Tables.pack(bt.table, bt.free_hi, table)
     out_c, proven_c, enc_c, detail = compiled.triple_tests(
         boxes, Triples(b, i, j, k), tables, jobs=2, detail=True
     )
-    frame, out_n, rho_c, rays, proven_n, enc_n = _numpy_reference(boxes, bt, table, b, i, j, k)
+    with np.errstate(all="ignore"):  # boxes with infinities or NaN make NaNs in numpy too
+        frame, out_n, rho_c, rays, proven_n, enc_n = _numpy_reference(boxes, bt, table, b, i, j, k)
     for f, name in enumerate(FRAME_FIELDS):
         got = getattr(frame, name)
         np.testing.assert_array_equal(detail[:, 2 * f], got.lo, err_msg=f"{name}.lo")
@@ -151,7 +151,6 @@ def test_triples_decide_as_the_numpy_engine(seed: int) -> None:
     np.testing.assert_array_equal(detail[:, 16], rho_c.lo)
     np.testing.assert_array_equal(detail[:, 17], rho_c.hi)
     np.testing.assert_array_equal(proven_c, proven_n)
-    assert proven_n.any() or seed % 3, "no triple proven: the comparison would be vacuous"
     echo = ~out_n & (k == ECHO)
     # The kernel calls numpy's own arccos, arcsin, arctan and arctan2 loops: the bounds are
     # the numpy engine's bit for bit (libm's differ from them in the last bit now and then).
@@ -159,6 +158,14 @@ def test_triples_decide_as_the_numpy_engine(seed: int) -> None:
     np.testing.assert_array_equal(enc_c[echo], enc_n[echo])
     # Elsewhere the kernel leaves the enclosures empty (never used).
     assert np.all(enc_c[~echo, 0::2] == np.inf)
+    return proven_n
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_triples_decide_as_the_numpy_engine(seed: int) -> None:
+    rng, facets, pose, bt, table = _random_case(seed)
+    proven = _assert_kernel_is_numpy(_boxes(rng, pose, 24), bt, table, len(facets))
+    assert proven.any() or seed % 3, "no triple proven: the comparison would be vacuous"
 
 
 @pytest.mark.parametrize("seed", range(8))
@@ -475,24 +482,8 @@ def test_boxes_with_infinite_bounds_decide_as_the_numpy_engine(seed: int) -> Non
     numpy engine's still, bit for bit, those boxes' triples and their neighbours' in a chunk."""
     rng, facets, pose, bt, table = _random_case(seed)
     boxes = _boxes(rng, pose, 24)
-    boxes[::5, 0:2] = [-np.inf, np.inf]  # every x: the centre (a witness's) is inf - inf
-    b, i, j, k = _all_triples(len(boxes), bt, len(facets))
-    tables = compiled.Tables.pack(bt.table, bt.free_hi, table)
-    out_c, proven_c, enc_c, detail = compiled.triple_tests(
-        boxes, Triples(b, i, j, k), tables, jobs=2, detail=True
-    )
-    with np.errstate(all="ignore"):
-        frame, out_n, rho_c, rays, proven_n, enc_n = _numpy_reference(boxes, bt, table, b, i, j, k)
-    for f, name in enumerate(FRAME_FIELDS):
-        got = getattr(frame, name)
-        np.testing.assert_array_equal(detail[:, 2 * f], got.lo, err_msg=f"{name}.lo")
-        np.testing.assert_array_equal(detail[:, 2 * f + 1], got.hi, err_msg=f"{name}.hi")
-    np.testing.assert_array_equal(out_c, out_n)
-    np.testing.assert_array_equal(detail[:, 16:18], np.stack([rho_c.lo, rho_c.hi], axis=1))
-    np.testing.assert_array_equal(proven_c, proven_n)
-    echo = ~out_n & (k == ECHO)
-    np.testing.assert_array_equal(detail[echo, 18:20], np.stack([rays.lo, rays.hi], axis=1)[echo])
-    np.testing.assert_array_equal(enc_c[echo], enc_n[echo])
+    boxes[::5, 0:2] = [-np.inf, np.inf]  # every fifth box: the centre (a witness's) is inf - inf
+    _assert_kernel_is_numpy(boxes, bt, table, len(facets))
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -504,20 +495,4 @@ def test_a_nan_among_the_boxes_decides_as_the_numpy_engine(seed: int) -> None:
     boxes = _boxes(rng, pose, 24)
     boxes[::4, 0] = np.nan
     boxes[1::4, 5] = np.nan
-    b, i, j, k = _all_triples(len(boxes), bt, len(facets))
-    tables = compiled.Tables.pack(bt.table, bt.free_hi, table)
-    out_c, proven_c, enc_c, detail = compiled.triple_tests(
-        boxes, Triples(b, i, j, k), tables, jobs=2, detail=True
-    )
-    with np.errstate(all="ignore"):
-        frame, out_n, rho_c, rays, proven_n, enc_n = _numpy_reference(boxes, bt, table, b, i, j, k)
-    for f, name in enumerate(FRAME_FIELDS):
-        got = getattr(frame, name)
-        np.testing.assert_array_equal(detail[:, 2 * f], got.lo, err_msg=f"{name}.lo")
-        np.testing.assert_array_equal(detail[:, 2 * f + 1], got.hi, err_msg=f"{name}.hi")
-    np.testing.assert_array_equal(out_c, out_n)
-    np.testing.assert_array_equal(detail[:, 16:18], np.stack([rho_c.lo, rho_c.hi], axis=1))
-    np.testing.assert_array_equal(proven_c, proven_n)
-    echo = ~out_n & (k == ECHO)
-    np.testing.assert_array_equal(detail[echo, 18:20], np.stack([rays.lo, rays.hi], axis=1)[echo])
-    np.testing.assert_array_equal(enc_c[echo], enc_n[echo])
+    _assert_kernel_is_numpy(boxes, bt, table, len(facets))
