@@ -127,14 +127,16 @@ def _candidates(centres: np.ndarray, ins_first: np.ndarray, dist: np.ndarray) ->
     return q
 
 
-def _small_candidates(paving: Paving, groups: list[np.ndarray], means: np.ndarray) -> dict[int, np.ndarray]:
+def _small_candidates(
+    paving: Paving, groups: list[np.ndarray], centres: np.ndarray, dist: np.ndarray
+) -> dict[int, np.ndarray]:
     """:func:`_candidates` of every component of at most ``SMALL_COMPONENT`` boxes, a size at a time
-    (every box of such a component is a candidate: ``SMALL_COMPONENT <= _TRIES``)."""
+    (every box of such a component is a candidate: ``SMALL_COMPONENT <= _TRIES``); ``centres`` and
+    ``dist`` of every box of the paving."""
     out: dict[int, np.ndarray] = {}
     for comps, sel in by_size(groups, SMALL_COMPONENT):
-        centres, mean = box_centres(paving.boxes[sel]), means[comps][:, None, :]
-        pick = np.lexsort((_distance(centres, mean), ~paving.inside[sel]), axis=1)
-        q = np.take_along_axis(centres, pick[..., None], axis=1)
+        pick = np.lexsort((dist[sel], ~paving.inside[sel]), axis=1)
+        q = np.take_along_axis(centres[sel], pick[..., None], axis=1)
         q[..., 2] = np.mod(q[..., 2], TWO_PI)
         out.update(zip(comps.tolist(), q, strict=True))
     return out
@@ -238,11 +240,11 @@ def find_hypotheses(
     labels, groups = ranked_components(boxes, vol, labels)
     n_comp = len(groups)
     extents, means = component_extents(paving, vol, groups)
-    small_candidates = _small_candidates(paving, groups, means)
     # Every box's centre and distance from its component's centre, at once: elementwise, so each
     # component's numbers are the ones it alone would get, without a call per component.
     centres = box_centres(boxes)
     dist = _distance(centres, means[labels])
+    small_candidates = _small_candidates(paving, groups, centres, dist)
     used = scan.has_return
     used_scan = scan.subset(used)
     need = int(used.sum()) - outliers
