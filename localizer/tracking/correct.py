@@ -166,7 +166,7 @@ class BearingCorrector:
         if n <= n_o:
             pav = _unconstrained(self.domain, start)
         else:
-            pav = sorted_paving(pave_bearings(c, self.domain, sopt, start_boxes=start))
+            pav = pave_bearings(c, self.domain, sopt, start_boxes=start)  # already in sorted order
         hyps, labels = find_set_hypotheses(pav, c, n_o, self.join(pav.boxes))
         unexplained = tuple(tuple(int(i) for i in h.outliers) for h in hyps)
         return Correction(pav, list(hyps), labels, n_o, unexplained, constrained=n > n_o)
