@@ -100,7 +100,8 @@ def localize_ranges(
         left = SOLVER_SHARE * opts.time_limit - (time.perf_counter() - started)
         solver_opts = replace(solver_opts, time_limit=max(left, 0.0))
     paving = sivia(m.facets[solve.facet_index], scan, box, solver_opts, progress, start_boxes)
-    paving = sorted_paving(paving, resolve_jobs(opts.jobs))
+    jobs = resolve_jobs(opts.jobs)
+    paving = sorted_paving(paving, jobs)
     t0 = time.perf_counter()
     hyps, labels = find_hypotheses(
         paving,
@@ -110,7 +111,7 @@ def localize_ranges(
         deadline=deadline,
         progress=progress,
         started=started,
-        jobs=resolve_jobs(opts.jobs),
+        jobs=jobs,
     )
     cut = sum(h.cut for h in hyps)
     return RangeLocalization(paving, hyps, labels, opts, time.perf_counter() - t0, cut)
