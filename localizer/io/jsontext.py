@@ -5,9 +5,10 @@ write it, except that a list or object holding only numbers, strings, booleans
 and nulls is written on one line (``"pose": {"x": 1.0, "y": 2.0, "theta":
 0.5}``). Those one-line parts are most of a large summary (a hypothesis'
 matching per beam, bounds, poses) and are written by the C encoder of the
-standard library in one call each: the indented encoder of the standard
-library is pure Python, value by value, and took a second on a summary of 800
-hypotheses.
+standard library, a list of such rows in one call: the indented encoder of
+the standard library is pure Python, value by value, and took a second on a
+summary of 800 hypotheses. Values are cleaned (:func:`clean_json`) only in the
+containers that hold something to clean.
 
 Examples
 --------
@@ -26,11 +27,16 @@ from __future__ import annotations
 
 import json
 import math
+from itertools import chain
 from json.encoder import c_make_encoder, encode_basestring_ascii
 from typing import Any
 
 #: The types written as they are (after :func:`clean_json`, no other value is left).
 _SCALARS = frozenset({str, int, float, bool, type(None)})
+#: What a container may hold to be written without cleaning first: scalars and containers.
+_PLAIN = _SCALARS | {dict, list}
+#: The type of every key written without cleaning (clean_json makes keys strings).
+_KEYS = frozenset({str})
 #: One line, ``", "`` and ``": "`` between items: the C encoder (it is used when there is no indent).
 _STANDARD = json.JSONEncoder(separators=(", ", ": "), allow_nan=False)
 if c_make_encoder is not None:
@@ -68,19 +74,87 @@ def _flat(items: Any) -> bool:
     return _SCALARS.issuperset(map(type, items))
 
 
+def _line(value: Any) -> str:
+    """One line of a flat container of plain scalars, non-finite floats written as null."""
+    try:
+        return _one_line(value)
+    except ValueError:  # NaN or an infinity (allow_nan=False): rare, so cleaned only then
+        return _one_line(clean_json(value))
+
+
+#: Between two rows of a list of flat objects or of flat lists, as the one-line encoder writes them.
+_ROW_BREAK = {dict: "}, {", list: "], ["}
+
+
+def _rows(value: list, inner: str, pad: str, out: list[str]) -> bool:
+    """Append a list of flat objects (or of flat lists) of plain scalars, a row per line, in one
+    encoder call; ``False`` (nothing appended) for any other list.
+
+    The rows are found again in the one-line text by the break between two of them; a string
+    holding that break would split a row, so then the count tells and the list is left to the
+    caller.
+    """
+    kind = type(value[0])
+    if kind not in _ROW_BREAK or not all(type(row) is kind for row in value):
+        return False
+    scalars = chain.from_iterable(map(dict.values, value)) if kind is dict else chain.from_iterable(value)
+    if not _SCALARS.issuperset(map(type, scalars)):
+        return False
+    if kind is dict and not _KEYS.issuperset(map(type, chain.from_iterable(value))):
+        return False
+    try:
+        text = _one_line(value)
+    except ValueError:
+        return False
+    brk = _ROW_BREAK[kind]
+    if text.count(brk) != len(value) - 1:
+        return False
+    out.append("[" + inner + text[1:-1].replace(brk, brk[0] + "," + inner + brk[-1]) + "\n" + pad + "]")
+    return True
+
+
+def _scalar(value: Any) -> str:
+    """The text of a plain scalar as the one-line encoder writes it (non-finite floats: null)."""
+    kind = type(value)
+    if kind is str:
+        return encode_basestring_ascii(value)
+    if kind is float:
+        return float.__repr__(value) if math.isfinite(value) else "null"
+    if kind is int:
+        return int.__repr__(value)
+    return "null" if value is None else "true" if value else "false"
+
+
 def _write(value: Any, pad: str, step: str, out: list[str]) -> None:
-    """Append the text of a cleaned ``value``, its lines indented by ``pad``, to ``out``."""
+    """Append the text of the container ``value``, its lines indented by ``pad``, to ``out``: the
+    text of ``clean_json(value)``, cleaning only the containers that hold something to clean."""
     is_dict = type(value) is dict
-    if not (is_dict or type(value) is list) or _flat(value.values() if is_dict else value):
-        out.append(_one_line(value))
+    items = value.values() if is_dict else value
+    types = set(map(type, items))
+    if not _PLAIN.issuperset(types) or (is_dict and not _KEYS.issuperset(map(type, value))):
+        value = clean_json(value)
+        items = value.values() if is_dict else value
+        types = set(map(type, items))
+    if _SCALARS.issuperset(types):
+        out.append(_line(value))
         return
     inner = "\n" + pad + step
-    items = ((_one_line(k) + ": ", v) for k, v in value.items()) if is_dict else (("", v) for v in value)
+    if not is_dict and _rows(value, inner, pad, out):
+        return
+    keyed = (
+        ((encode_basestring_ascii(k) + ": ", v) for k, v in value.items())
+        if is_dict
+        else (("", v) for v in value)
+    )
     out.append("{" if is_dict else "[")
     sep = inner
-    for prefix, item in items:
-        out.append(sep + prefix)
-        _write(item, pad + step, step, out)
+    deeper = pad + step
+    for prefix, item in keyed:
+        if type(item) in _SCALARS:
+            out.append(sep + prefix + _scalar(item))
+        else:
+            out.append(sep + prefix)
+            _write(item, deeper, step, out)
         sep = "," + inner
     out.append("\n" + pad + ("}" if is_dict else "]"))
 
@@ -91,9 +165,11 @@ def to_json(value: Any, indent: int | None = 2) -> str:
     ``indent=None`` gives one line (JSON Lines); otherwise the layout above,
     ``indent`` spaces per level.
     """
-    clean = clean_json(value)
     if indent is None:
-        return json.dumps(clean, allow_nan=False) + "\n"
+        return json.dumps(clean_json(value), allow_nan=False) + "\n"
+    clean = clean_json(value) if type(value) not in (dict, list) else value
+    if type(clean) not in (dict, list):
+        return _one_line(clean) + "\n"
     out: list[str] = []
     _write(clean, "", " " * indent, out)
     return "".join(out) + "\n"
