@@ -14,6 +14,7 @@ import numpy as np
 from localizer.core.limits import MAX_COORD
 from localizer.core.map import MIN_FACET_LENGTH, Map
 from localizer.errors import InputError, short
+from localizer.geometry import rings
 from localizer.io.landmarkclasses import check_class_names, landmark_class
 
 _KNOWN_KEYS = {"name", "units", "free_space", "facets", "walls", "landmarks"}
@@ -58,13 +59,16 @@ def _ring(value: Any, source: str, item: str) -> list[tuple[float, float]]:
         a, b = clean[k], clean[(k + 1) % len(clean)]
         if math.hypot(b[0] - a[0], b[1] - a[1]) < MIN_FACET_LENGTH:
             raise InputError(f"edge {k} is shorter than {MIN_FACET_LENGTH:g} m", source, item)
-    from shapely.geometry import LinearRing, Polygon  # here: maps of facets alone never load shapely
+    simple = rings.is_simple(clean)
+    if simple is None:  # too large or too close to call: shapely decides
+        from shapely.geometry import LinearRing, Polygon  # here: small maps never load shapely
 
-    ring = LinearRing(clean)
-    if not ring.is_simple:
+        simple = LinearRing(clean).is_simple
+        if simple and Polygon(clean).area <= 0:
+            raise InputError("ring encloses no area", source, item)
+    # A simple ring through three points not on one line encloses an area.
+    if not simple:
         raise InputError("ring is self-intersecting", source, item)
-    if Polygon(clean).area <= 0:
-        raise InputError("ring encloses no area", source, item)
     return clean
 
 
@@ -85,11 +89,12 @@ def _collinear(points: list[tuple[float, float]]) -> bool:
 
 
 def _oriented(points: list[tuple[float, float]], ccw: bool) -> list[tuple[float, float]]:
-    from shapely.geometry import LinearRing
+    turns_ccw = rings.is_ccw(points)
+    if turns_ccw is None:
+        from shapely.geometry import LinearRing
 
-    if LinearRing(points).is_ccw != ccw:
-        return points[::-1]
-    return points
+        turns_ccw = LinearRing(points).is_ccw
+    return points if turns_ccw == ccw else points[::-1]
 
 
 def _ring_facets(points: list[tuple[float, float]]) -> list[tuple[float, float, float, float]]:
@@ -118,12 +123,14 @@ def _free_space(value: Any, source: str) -> tuple[list, list[str]]:
         holes = [
             _oriented(_ring(h, source, f"{item}.holes[{k}]"), ccw=False) for k, h in enumerate(holes_raw)
         ]
-        from shapely.geometry import Polygon
-        from shapely.validation import explain_validity
+        if holes or rings.is_simple(exterior) is None:
+            # A simple exterior alone is a valid polygon; with holes, shapely decides.
+            from shapely.geometry import Polygon
+            from shapely.validation import explain_validity
 
-        polygon = Polygon(exterior, holes)
-        if not polygon.is_valid:
-            raise InputError(f"invalid polygon ({explain_validity(polygon)})", source, item)
+            polygon = Polygon(exterior, holes)
+            if not polygon.is_valid:
+                raise InputError(f"invalid polygon ({explain_validity(polygon)})", source, item)
         for k, f in enumerate(_ring_facets(exterior)):
             facets.append(f)
             labels.append(f"{item}.exterior[{k}]")

@@ -3,7 +3,7 @@
 A small localization's whole command is mostly start-up, so a command loads
 what it uses and nothing else: ``sivia`` on a YAML map and a CSV scan loads
 neither the bearing readers nor the ROS bag reader (nor shapely, on a map of
-facets alone, which needs no polygon checked), and no command loads
+facets or of small rings without holes, which are checked without it), and no command loads
 pydantic, which typer would otherwise import to convert plain option values.
 The direct conversion must agree with typer's own on every value.
 """
@@ -60,14 +60,18 @@ def test_sivia_loads_neither_bearings_nor_bags_nor_pydantic() -> None:
     assert not _heavy(modules, others)
 
 
-def test_a_map_of_facets_alone_does_not_load_shapely() -> None:
-    """shapely validates free-space polygons; the hall's map lists facets, and its run never needs it."""
+def test_a_map_of_facets_or_small_rings_does_not_load_shapely() -> None:
+    """shapely validates free-space polygons with holes, and rings too large or too close to call;
+    the hall's map lists facets and the corridors' is one small ring: their runs never need it."""
     coarse = ["--outliers", "10", "--eps", "0.2", "--eps-theta", "10deg"]
     code, modules = loaded_by(["sivia", "maps/hall.yaml", "datasets/hall.csv", *coarse])
     assert code == 0 and "localizer.ranges.solver" in modules
     assert not _heavy(modules, ("shapely",))
     code, modules = loaded_by(["sivia", "maps/two-corridors.yaml", "datasets/two-corridors.csv"])
-    assert code == 0 and "shapely" in modules  # its free space is polygons: the probe sees the import
+    assert code == 0 and "localizer.ranges.solver" in modules
+    assert not _heavy(modules, ("shapely",))
+    code, modules = loaded_by(["map", "show", "maps/office.yaml"])
+    assert code == 0 and "shapely" in modules  # the office has holes: the probe sees the import
 
 
 def test_help_lists_every_subcommand_in_order() -> None:
