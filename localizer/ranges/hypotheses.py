@@ -318,12 +318,24 @@ def ranked_components(
     """
     n_comp = int(labels.max()) + 1
     comp_vol = np.bincount(labels, weights=vol, minlength=n_comp)
+    # Each component's leftmost x from its boxes in label order (np.minimum.at took 44 ms on
+    # 752,047 boxes); a label no box has keeps +inf.
+    by_label, cuts = _by_label(labels, n_comp)
     first_x = np.full(n_comp, np.inf)
-    np.minimum.at(first_x, labels, boxes[:, 0])
+    some = cuts[1:] > cuts[:-1]
+    first_x[some] = np.minimum.reduceat(np.take(boxes[:, 0], by_label), cuts[:-1][some])
     order = np.lexsort((first_x, -comp_vol))
     rank = np.empty(n_comp, dtype=np.int64)
     rank[order] = np.arange(n_comp)
     labels = rank[labels]
-    by_label = np.argsort(labels, kind="stable")
-    cuts = np.searchsorted(labels[by_label], np.arange(n_comp + 1))
+    by_label, cuts = _by_label(labels, n_comp)
     return labels, [by_label[cuts[c] : cuts[c + 1]] for c in range(n_comp)]
+
+
+def _by_label(labels: np.ndarray, n_comp: int) -> tuple[np.ndarray, np.ndarray]:
+    """The boxes by label, ascending within a label (a stable sort), and where each label starts
+    ``(n_comp + 1,)``. Labels below 2^16 are sorted as 16-bit integers: numpy's stable sort of
+    those is a radix sort, the same order in a third of the time."""
+    keys = labels.astype(np.uint16) if n_comp <= 1 << 16 else labels
+    by_label = np.argsort(keys, kind="stable")
+    return by_label, np.searchsorted(np.take(labels, by_label), np.arange(n_comp + 1))

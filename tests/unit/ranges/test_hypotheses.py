@@ -117,3 +117,36 @@ def test_deadline_mid_way_cuts_the_smaller_rest():
     assert all(not h.cut for h in hyps[: len(refined)])  # the largest parts are refined first
     for a, b in zip(full[: len(refined)], refined, strict=True):
         assert np.array_equal(a.pose, b.pose) and a.pose_feasible == b.pose_feasible
+
+
+def _ranked_by_hand(boxes: np.ndarray, vol: np.ndarray, labels: np.ndarray) -> list[list[int]]:
+    """Each component's boxes (ascending), largest volume first, ties leftmost first; in Python."""
+    members: dict[int, list[int]] = {}
+    for k, lab in enumerate(labels.tolist()):
+        members.setdefault(lab, []).append(k)
+    n_comp = int(labels.max()) + 1
+    key = {}
+    for lab in range(n_comp):
+        got = members.get(lab, [])
+        # numpy's bincount adds the volumes in box order, as here
+        total = 0.0
+        for k in got:
+            total += float(vol[k])
+        key[lab] = (-total, min((float(boxes[k, 0]) for k in got), default=np.inf), lab)
+    return [members.get(lab, []) for lab in sorted(range(n_comp), key=lambda lab: key[lab])]
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_components_are_ranked_by_volume_then_leftmost_with_labels_missing_or_many(seed):
+    from localizer.ranges.hypotheses import ranked_components
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 400))
+    n_labels = int(rng.choice([3, 50, 70_000]))  # past 2^16 labels, and labels no box has
+    labels = rng.integers(0, n_labels, n)
+    boxes = np.repeat(rng.integers(0, 5, (n, 1)).astype(float), 6, axis=1)  # ties in x
+    vol = rng.choice([0.5, 1.0, 2.0], n)  # ties in volume
+    new, groups = ranked_components(boxes, vol, labels)
+    assert [g.tolist() for g in groups] == _ranked_by_hand(boxes, vol, labels)
+    for c, g in enumerate(groups):
+        assert (new[g] == c).all()
