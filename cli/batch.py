@@ -50,20 +50,6 @@ class BatchRequest:
     timings: bool
 
 
-def refuse_single_scan_options(given: dict[str, bool]) -> None:
-    """A batch writes records only: the options of one scan's outputs are refused, naming the first."""
-    for flag, present in given.items():
-        if present:
-            raise InputError("applies to one scan, not to a batch (--all-scans or --scans)", flag)
-
-
-def refuse_batch_options(given: dict[str, bool]) -> None:
-    """Options that only make sense for a batch, given without ``--all-scans`` or ``--scans``."""
-    for flag, present in given.items():
-        if present:
-            raise InputError("needs a batch: add --all-scans or --scans START:STOP", flag)
-
-
 class _Progress:
     """``scans done / total``, rate, ETA and failures on stderr, about once a second."""
 
@@ -92,8 +78,7 @@ class _Progress:
 
 def _source(req: BatchRequest, skip: frozenset[int]) -> ScanSource:
     from localizer.batch.source import bag_source, carmen_source
-    from localizer.io.carmen import looks_like_carmen
-    from localizer.io.kinds import is_bag
+    from localizer.io.kinds import is_bag, looks_like_carmen
     from localizer.io.text import read_gzip_text, read_text
 
     if req.scan_file == "-":

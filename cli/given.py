@@ -1,4 +1,5 @@
-"""Options the user gave that a run did not use: each one is a warning, never silence.
+"""Options the user gave that a run did not use: each one is a warning, never silence; options
+that cannot apply to the run asked for (a batch's to one scan, one scan's to a batch) are refused.
 
 A scan file's own ``range_error`` and ``beam_width_*`` columns win over
 ``--range-error`` and ``--beam-width`` (a simulated scan carries both on every
@@ -13,6 +14,8 @@ from typing import TYPE_CHECKING
 
 import typer
 from typer._click.core import ParameterSource
+
+from localizer.errors import InputError
 
 if TYPE_CHECKING:  # names for annotations; the modules load when a command runs
     from localizer.core.scan import Scan
@@ -52,3 +55,17 @@ def unused_bound_options(ctx: typer.Context, scan: Scan) -> list[str]:
                 f"their own {column} (add --override-bounds to apply the option to every beam)"
             )
     return notes
+
+
+def refuse_single_scan_options(given: dict[str, bool]) -> None:
+    """A batch writes records only: the options of one scan's outputs are refused, naming the first."""
+    for flag, present in given.items():
+        if present:
+            raise InputError("applies to one scan, not to a batch (--all-scans or --scans)", flag)
+
+
+def refuse_batch_options(given: dict[str, bool]) -> None:
+    """Options that only make sense for a batch, given without ``--all-scans`` or ``--scans``."""
+    for flag, present in given.items():
+        if present:
+            raise InputError("needs a batch: add --all-scans or --scans START:STOP", flag)

@@ -87,10 +87,10 @@ def add_pose_outputs(
     hypotheses_poses: str | None,
 ) -> None:
     """Stage the ``--initialpose`` and ``--hypotheses-poses`` files; nothing when no pose is feasible."""
-    from localizer.ranges.rospose import initialpose_message, message_yaml, pose_array_message
-
     if initialpose is None and hypotheses_poses is None:
         return
+    from localizer.ranges.rospose import initialpose_message, message_yaml, pose_array_message
+
     if not result.hypotheses:
         log.warning("no hypothesis: --initialpose and --hypotheses-poses are not written")
         return

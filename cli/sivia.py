@@ -8,9 +8,8 @@ from typing import TYPE_CHECKING
 
 import typer
 from localize_cli import options, ros, values
-from localize_cli.batch import BatchRequest, refuse_batch_options, refuse_single_scan_options, run_batch
 from localize_cli.errors import state
-from localize_cli.given import unused_bound_options
+from localize_cli.given import refuse_batch_options, refuse_single_scan_options, unused_bound_options
 from localize_cli.values import Pose
 
 from localizer.core.bounds import Domain, OutlierAllowance, RangeErrorModel
@@ -136,6 +135,8 @@ def sivia_command(
                 "--hypotheses-poses": hypotheses_poses is not None,
             }
         )
+        from localize_cli.batch import BatchRequest, run_batch
+
         # Cores go to worker processes, one thread each.
         opts = SiviaOptions(
             eps=eps,

@@ -29,7 +29,6 @@ Readings that are not positive, or ``nan``, are dropped with a warning.
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,7 +39,6 @@ from localizer.errors import InputError
 
 LASER_RECORDS = ("FLASER", "ROBOTLASER1")
 _SATURATION_CODES = (8.191, 16.383, 32.767, 81.91)
-_RECORD_TYPE = re.compile(r"[A-Z][A-Z0-9_]*\s")
 
 
 @dataclass(frozen=True)
@@ -105,23 +103,6 @@ def flaser_angles(n: int) -> np.ndarray:
         return np.array([-math.pi / 2])
     step = math.pi / (n - 1) if n % 2 else math.pi / n
     return -math.pi / 2 + step * np.arange(n)
-
-
-def looks_like_carmen(text: str) -> bool:
-    """Whether the first line (after ``#`` comments) starts with a CARMEN record type.
-
-    Examples
-    --------
-    >>> looks_like_carmen("# log\\nPARAM robot_use_laser on nohost 0\\n")
-    True
-    >>> looks_like_carmen("range,angle_deg\\n1,0\\n"), looks_like_carmen('{"beams": []}')
-    (False, False)
-    """
-    for line in text.splitlines():
-        stripped = line.strip()
-        if stripped and not stripped.startswith("#"):
-            return _RECORD_TYPE.match(stripped) is not None
-    return False
 
 
 def _numbers(tokens: list[str], source: str, item: str, what: str) -> np.ndarray:

@@ -6,6 +6,7 @@ file does not load the readers of the formats it is not.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any
 
@@ -13,6 +14,8 @@ from typing import Any
 BAG_SUFFIXES = (".bag", ".db3", ".mcap")
 #: How a ROS 1 bag and an MCAP file begin.
 _MAGIC = (b"#ROSBAG V2.0\n", b"\x89MCAP0\r\n")
+#: How a CARMEN log's record begins: its type in capitals, then a space.
+_CARMEN_RECORD = re.compile(r"[A-Z][A-Z0-9_]*\s")
 
 
 def is_bag(path: str | Path) -> bool:
@@ -49,3 +52,20 @@ def is_ros_map_document(doc: Any) -> bool:
     (True, False)
     """
     return isinstance(doc, dict) and "image" in doc
+
+
+def looks_like_carmen(text: str) -> bool:
+    """Whether the first line (after ``#`` comments) starts with a CARMEN record type.
+
+    Examples
+    --------
+    >>> looks_like_carmen("# log\\nPARAM robot_use_laser on nohost 0\\n")
+    True
+    >>> looks_like_carmen("range,angle_deg\\n1,0\\n"), looks_like_carmen('{"beams": []}')
+    (False, False)
+    """
+    for line in text.splitlines():
+        stripped = line.strip()
+        if stripped and not stripped.startswith("#"):
+            return _CARMEN_RECORD.match(stripped) is not None
+    return False

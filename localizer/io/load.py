@@ -16,8 +16,7 @@ from localizer.core.map import Map
 from localizer.core.scan import BeamDefaults, Scan
 from localizer.errors import InputError
 from localizer.geometry.facing import orientation_warnings
-from localizer.io.carmen import looks_like_carmen, parse_carmen
-from localizer.io.kinds import is_bag, is_ros_map_document
+from localizer.io.kinds import is_bag, is_ros_map_document, looks_like_carmen
 from localizer.io.mapfile import map_from_dict
 from localizer.io.scanfile import parse_scan_csv, parse_scan_json
 from localizer.io.segments import looks_like_segments_csv, map_from_segments_csv
@@ -158,6 +157,8 @@ def parse_scan(
     if not text.strip():
         raise InputError("file is empty", source)
     if looks_like_carmen(text):
+        from localizer.io.carmen import parse_carmen
+
         return parse_carmen(text, source, defaults, index=index, time=time)[0]
     if index is not None or time is not None:
         raise InputError("a record index or time only selects a scan in a CARMEN log", source)
@@ -200,6 +201,8 @@ def load_scan(
     if name.endswith((".log", ".log.gz")):
         if not text.strip():
             raise InputError("file is empty", source)
+        from localizer.io.carmen import parse_carmen
+
         return parse_carmen(text, source, defaults, index=index, time=time)[0]
     return parse_scan(text, source, defaults, index=index, time=time)
 

@@ -23,7 +23,6 @@ import numpy as np
 from localizer.core.limits import MAX_ANGLE, MAX_BEAMS, MAX_MOUNT, MAX_RANGE
 from localizer.core.scan import BeamDefaults, RawBeam, Scan, build_scan
 from localizer.errors import InputError, short
-from localizer.io.laserscan import laserscan_scan
 
 _CSV_COLUMNS = {
     "range",
@@ -278,6 +277,8 @@ def _laserscan(doc: dict[str, Any], source: str, defaults: BeamDefaults) -> Scan
         if isinstance(r, int) and abs(r) > MAX_RANGE:  # an integer reading, maybe beyond floats
             r = 2 * MAX_RANGE if r > 0 else -2 * MAX_RANGE
         values[k] = float(r)
+    from localizer.io.laserscan import laserscan_scan  # only LaserScan-shaped scans need it
+
     return laserscan_scan(
         header["angle_min"],
         header["angle_increment"],

@@ -16,7 +16,6 @@ import numpy as np
 from localizer.core.angles import wrap_turn_float
 from localizer.core.map import Map
 from localizer.core.scan import Scan
-from localizer.io.floattext import BOX_COLUMNS, csv_rows, json_document, json_rows
 from localizer.io.jsontext import to_json
 from localizer.ranges.pipeline import RangeLocalization
 
@@ -254,6 +253,8 @@ def _chunks(result: RangeLocalization, rows: int) -> Iterator[tuple[np.ndarray, 
 
 def boxes_csv_chunks(result: RangeLocalization, rows: int = _ROWS_PER_CHUNK) -> Iterator[str]:
     """The paving as CSV text, in chunks of ``rows`` boxes (floats in shortest round-trip form)."""
+    from localizer.io.floattext import BOX_COLUMNS, csv_rows  # only a run that writes its boxes needs it
+
     yield ",".join(BOX_COLUMNS) + "\n"
     for boxes, inside, labels in _chunks(result, rows):
         yield csv_rows(boxes, inside, labels)
@@ -266,6 +267,8 @@ def boxes_csv(result: RangeLocalization) -> str:
 
 def boxes_json_chunks(result: RangeLocalization, rows: int = _ROWS_PER_CHUNK) -> Iterator[str]:
     """The text of :func:`boxes_json`, in chunks of ``rows`` boxes."""
+    from localizer.io.floattext import BOX_COLUMNS, json_document, json_rows
+
     yield from json_document(BOX_COLUMNS, (json_rows(*chunk) for chunk in _chunks(result, rows)))
 
 

@@ -32,6 +32,8 @@ LAYERS = {
 #: those imports too, so a circle through them still fails.
 LAZY_IMPORTS = {
     "localizer.io.load": "it picks a file's reader and loads only that one",
+    "localizer.io.scanfile": "only a LaserScan-shaped JSON scan needs the LaserScan rules",
+    "localizer.ranges.report": "only a run that writes its boxes needs the float formatter",
 }
 
 

@@ -2,7 +2,8 @@
 
 A small localization's whole command is mostly start-up, so a command loads
 what it uses and nothing else: ``sivia`` on a YAML map and a CSV scan loads
-neither the bearing readers nor the ROS bag reader (nor shapely, on a map of
+neither the bearing readers nor the ROS bag reader, the CARMEN and LaserScan
+readers, the batch runner or the box writer (nor shapely, on a map of
 facets or of small rings without holes, which are checked without it), and no command loads
 pydantic, which typer would otherwise import to convert plain option values.
 The direct conversion must agree with typer's own on every value.
@@ -39,7 +40,10 @@ def loaded_by(args: list[str]) -> tuple[int, set[str]]:
     """Exit status and the modules loaded by ``localize ARGS`` in a fresh interpreter."""
     res = subprocess.run(
         [sys.executable, "-c", _PROBE, json.dumps(args)],
-        capture_output=True, text=True, cwd=paths.ROOT, check=True,
+        capture_output=True,
+        text=True,
+        cwd=paths.ROOT,
+        check=True,
     )
     doc = json.loads(res.stdout.strip().splitlines()[-1])
     return doc["code"], set(doc["modules"])
@@ -55,6 +59,15 @@ def test_sivia_loads_neither_bearings_nor_bags_nor_pydantic() -> None:
     assert "localizer.ranges.solver" in modules  # the probe saw a real run
     unused = ("pydantic", "localizer.bearings", "localizer.io.bearing", "localizer.io.rosbag")
     assert not _heavy(modules, unused)
+    # nor the readers of scan formats it was not given, the batch runner, the ROS pose messages,
+    # or the box writer when no box is written
+    readers = (
+        "localizer.io.carmen",
+        "localizer.io.laserscan",
+        "localizer.ranges.rospose",
+        "localizer.io.floattext",
+    )
+    assert not _heavy(modules, (*readers, "localize_cli.batch"))
     # nor the other subcommands: each is built when the command line names it
     others = ("localize_cli.bearings", "localize_cli.track", "localize_cli.simulate", "localize_cli.mapcmd")
     assert not _heavy(modules, others)

@@ -13,7 +13,8 @@ import pytest
 from localizer.core.bounds import RangeErrorModel
 from localizer.core.scan import BeamDefaults
 from localizer.errors import InputError
-from localizer.io.carmen import flaser_angles, looks_like_carmen, parse_carmen, read_carmen_log
+from localizer.io.carmen import flaser_angles, parse_carmen, read_carmen_log
+from localizer.io.kinds import looks_like_carmen
 from localizer.io.load import load_scan, parse_scan
 from tests.support import paths
 

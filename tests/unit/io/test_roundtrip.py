@@ -26,6 +26,7 @@ from typer.testing import CliRunner
 
 from localizer.core.bounds import RangeErrorModel
 from localizer.core.scan import BeamDefaults
+from localizer.io.floattext import BOX_COLUMNS
 from localizer.io.jsontext import clean_json, to_json
 from localizer.io.load import load_map
 from localizer.io.mapfile import map_from_dict
@@ -33,7 +34,7 @@ from localizer.io.scanfile import parse_scan_csv, scan_to_csv
 from localizer.ranges.options import SiviaOptions
 from localizer.ranges.paving import Paving, SolveStats
 from localizer.ranges.pipeline import RangeLocalization
-from localizer.ranges.report import BOX_COLUMNS, boxes_csv, boxes_csv_chunks, boxes_json, boxes_json_chunks
+from localizer.ranges.report import boxes_csv, boxes_csv_chunks, boxes_json, boxes_json_chunks
 from localizer.simulate.ranges import SensorLayout, simulate_scan, true_ranges
 from tests.support import paths
 
