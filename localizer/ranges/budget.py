@@ -22,7 +22,7 @@ import numpy as np
 from localizer.core.scan import Scan
 from localizer.errors import InputError, OptionError
 from localizer.ranges.engine import resolve_engine
-from localizer.ranges.options import SiviaOptions, batches_at_once, field_step, uses_field, uses_lazy
+from localizer.ranges.options import BATCHES_AT_ONCE, SiviaOptions, field_step, uses_field, uses_lazy
 
 #: Peak memory a run may use (bytes), all included.
 MEMORY_BUDGET = 3 * 2**30
@@ -160,26 +160,27 @@ def plan(facets: np.ndarray, scan: Scan, domain: np.ndarray, options: SiviaOptio
             f"for one box: more than the memory budget allows ({int(batch_bytes / per_test)}); "
             "use fewer readings (subsample the scan)",
         )
-    # The frontier keeps up to batches_at_once batches per bisection level (the solver takes that
-    # many off its stack at a time), each box with its open tests.
+    # The frontier keeps up to BATCHES_AT_ONCE batches per bisection level (the compiled engine
+    # takes that many off its stack at a time, the numpy engine one), each box with its decisions
+    # and open tests: each batch gets its share, counted on what it holds. (A box deep in the
+    # search holds a few of the tests the first box held: bounding every box by the first one's
+    # made batches of 16 boxes on ACES, and 7-10 % more time than these.) The same share on
+    # both engines, so the same batches.
     depth = _depth(domain, options)
-    per_frontier_box = n * (_BYTES_PER_OPEN_TEST * (per_box // n) + _BYTES_PER_DECISION)
-    width = batches_at_once(resolve_engine(options.engine))
+    share = _STACK_SHARE * MEMORY_BUDGET / (depth * BATCHES_AT_ONCE)
     opts = replace(
         options,
-        batch_boxes=int(
-            max(
-                16,
-                min(
-                    options.batch_boxes,
-                    batch_bytes / (_BYTES_PER_PAIR * n),
-                    _STACK_SHARE * MEMORY_BUDGET / (depth * width * per_frontier_box),
-                ),
-            )
-        ),
+        batch_boxes=int(max(16, min(options.batch_boxes, batch_bytes / (_BYTES_PER_PAIR * n)))),
         batch_triples=int(min(options.batch_triples, batch_bytes / per_test)),
+        frontier_bytes=int(min(options.frontier_bytes, share)),
     )
     return SolvePlan(index, opts)
+
+
+def frontier_bytes(boxes: int, beams: int, tests: int) -> int:
+    """Bytes ``boxes`` boxes of ``beams`` beams with ``tests`` open tests in all hold while they wait
+    in the solver's frontier (their decisions and their tests' indices)."""
+    return boxes * beams * _BYTES_PER_DECISION + tests * _BYTES_PER_OPEN_TEST
 
 
 def bytes_per_test(engine: str) -> int:

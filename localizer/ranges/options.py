@@ -90,6 +90,10 @@ class SiviaOptions:
         Boxes evaluated together; bounds memory with ``batch_triples``.
     batch_triples
         Beam × facet tests held at once.
+    frontier_bytes
+        Bytes the boxes of one batch may hold while they wait to be evaluated
+        (their decisions and open tests, :func:`~localizer.ranges.budget.frontier_bytes`):
+        a batch holding more is halved. The memory planner sets it.
     contract
         Shrink each triple's headings and positions to where its facet can
         answer, drop triples left with none, and shrink boxes in ``x, y, θ`` to
@@ -133,6 +137,7 @@ class SiviaOptions:
     time_limit: float | None = None
     batch_boxes: int = 65536
     batch_triples: int = 4_000_000
+    frontier_bytes: int = 2**62
     contract: bool = True
     inherit: bool = True
     inside_test: bool = True

@@ -22,6 +22,7 @@ from localizer.errors import InputError, OptionError
 from localizer.geometry.distfield import DistanceField, FacetGrid
 from localizer.ranges import cellgrid, compiled, engine
 from localizer.ranges.batch import Batch, Beams, beam_table, bisect, root_batch, split_batch, split_cells
+from localizer.ranges.budget import frontier_bytes
 from localizer.ranges.evaluate import build_field, evaluate
 from localizer.ranges.options import (
     Progress,
@@ -102,7 +103,7 @@ def sivia(
     helper = Helper() if prob.run_shared is not None else None
     try:
         while stack:
-            group = _take(stack, opt, prob.width)
+            group = _take(stack, opt, prob.width, opt.max_boxes - processed)
             deadline = None if opt.time_limit is None else t0 + opt.time_limit
             steps = _evaluate(group, prob, helper, deadline)
             pushed: list[Batch] = []
@@ -174,16 +175,25 @@ class _Step:
     split: np.ndarray
 
 
-def _take(stack: list[Batch], opt: SiviaOptions, width: int) -> list[Batch]:
-    """Up to ``width`` batches off the stack, halving those over the batch limits."""
+def _take(stack: list[Batch], opt: SiviaOptions, width: int, room: int) -> list[Batch]:
+    """Up to ``width`` batches off the stack, halving those over the batch limits, and holding
+    together at most ``room`` boxes (at least one box): ``max_boxes`` is then passed by less than
+    a batch, whatever the batches' size."""
     group: list[Batch] = []
+    taken = 0
     while stack and len(group) < width:
         batch = stack.pop()
-        many_tests = len(batch.triples) > opt.batch_triples and len(batch.boxes) > 1
-        if len(batch.boxes) > opt.batch_boxes or many_tests:
+        k, tests = len(batch.boxes), len(batch.triples)
+        waiting = frontier_bytes(k, batch.echo.shape[1], tests)
+        too_much = tests > opt.batch_triples or waiting > opt.frontier_bytes or taken + k > max(room, 1)
+        if k > opt.batch_boxes or (too_much and k > 1):
             stack.extend(split_batch(batch))
             continue
+        if group and taken + k > room:
+            stack.append(batch)
+            break
         group.append(batch)
+        taken += k
     return group
 
 

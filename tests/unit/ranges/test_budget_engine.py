@@ -42,8 +42,9 @@ opts = SiviaOptions(
     outliers=55, eps=0.001, eps_theta=math.radians(0.01), max_boxes=40000, engine="compiled", jobs=1
 )
 sp = plan(m.facets, s, box, opts)
-# Many boxes per batch, so that the tests per batch (the planned cap) bind, not the boxes.
-o = replace(sp.options, batch_boxes=65536)
+# Many boxes per batch, so that the tests per batch (the planned cap) bind, not the boxes or the
+# frontier's share.
+o = replace(sp.options, batch_boxes=65536, frontier_bytes=2**62)
 seen = [0]
 inner = compiled.evaluate_compiled
 def counted(batch, *a, **k):

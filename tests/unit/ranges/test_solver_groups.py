@@ -97,3 +97,37 @@ def test_a_time_limit_inside_a_group_leaves_an_outer_approximation(jobs: int) ->
         if stopped.inside.any():
             assert complete.contains(_centres(stopped)[stopped.inside]).all()
     assert "time_limit" in stops
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_batches_hold_at_most_their_frontier_share_and_the_paving_does_not_move(
+    seed: int, monkeypatch
+) -> None:
+    """A batch whose decisions and open tests exceed ``frontier_bytes`` is halved before it is
+    evaluated (down to one box); the boxes are the same whatever the share."""
+    from localizer.ranges import solver
+    from localizer.ranges.budget import frontier_bytes
+
+    facets, scan, domain, _ = _problem(seed)
+    base = SiviaOptions(eps=0.05, eps_theta=math.radians(3), outliers=1)
+    whole = sivia(facets, scan, domain, base)
+    seen: list[tuple[int, int]] = []
+    step = solver._step
+
+    def recording(batch, prob, run):
+        seen.append(
+            (len(batch.boxes), frontier_bytes(len(batch.boxes), batch.echo.shape[1], len(batch.triples)))
+        )
+        return step(batch, prob, run)
+
+    monkeypatch.setattr(solver, "_step", recording)
+    share = 20_000
+    cut = sivia(
+        facets,
+        scan,
+        domain,
+        SiviaOptions(eps=0.05, eps_theta=math.radians(3), outliers=1, frontier_bytes=share),
+    )
+    assert seen and all(held <= share or boxes == 1 for boxes, held in seen)
+    assert max(boxes for boxes, _ in seen) > 1  # the share still lets several boxes go together
+    _same(whole, cut, any_order=True)
