@@ -70,10 +70,6 @@ def clean_json(value: Any) -> Any:
     return value
 
 
-def _flat(items: Any) -> bool:
-    return _SCALARS.issuperset(map(type, items))
-
-
 def _line(value: Any) -> str:
     """One line of a flat container of plain scalars, non-finite floats written as null."""
     try:
@@ -167,9 +163,10 @@ def to_json(value: Any, indent: int | None = 2) -> str:
     """
     if indent is None:
         return json.dumps(clean_json(value), allow_nan=False) + "\n"
-    clean = clean_json(value) if type(value) not in (dict, list) else value
-    if type(clean) not in (dict, list):
-        return _one_line(clean) + "\n"
+    if type(value) not in (dict, list):  # _write cleans the containers it is given
+        value = clean_json(value)
+        if type(value) not in (dict, list):
+            return _one_line(value) + "\n"
     out: list[str] = []
-    _write(clean, "", " " * indent, out)
+    _write(value, "", " " * indent, out)
     return "".join(out) + "\n"
