@@ -327,9 +327,8 @@ def ranked_components(
     order = np.lexsort((first_x, -comp_vol))
     rank = np.empty(n_comp, dtype=np.int64)
     rank[order] = np.arange(n_comp)
-    labels = rank[labels]
-    by_label, cuts = _by_label(labels, n_comp)
-    return labels, [by_label[cuts[c] : cuts[c + 1]] for c in range(n_comp)]
+    # The groups in their new order are the groups of the sort above, reordered.
+    return rank[labels], [by_label[cuts[c] : cuts[c + 1]] for c in order.tolist()]
 
 
 def _by_label(labels: np.ndarray, n_comp: int) -> tuple[np.ndarray, np.ndarray]:
