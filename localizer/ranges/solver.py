@@ -180,16 +180,16 @@ def _take(stack: list[Batch], opt: SiviaOptions, width: int, room: int) -> list[
     together at most ``room`` boxes (at least one box): ``max_boxes`` is then passed by less than
     a batch, whatever the batches' size."""
     group: list[Batch] = []
-    taken = 0
+    taken, limit = 0, max(room, 1)
     while stack and len(group) < width:
         batch = stack.pop()
         k, tests = len(batch.boxes), len(batch.triples)
         waiting = frontier_bytes(k, batch.echo.shape[1], tests)
-        too_much = tests > opt.batch_triples or waiting > opt.frontier_bytes or taken + k > max(room, 1)
+        too_much = tests > opt.batch_triples or waiting > opt.frontier_bytes or taken + k > limit
         if k > opt.batch_boxes or (too_much and k > 1):
             stack.extend(split_batch(batch))
             continue
-        if group and taken + k > room:
+        if taken + k > limit:  # a box alone past the room the group has left: for the next group
             stack.append(batch)
             break
         group.append(batch)
