@@ -31,6 +31,25 @@ _EXACT = 2.0**53
 _WHOLE = 2.0**52
 
 
+def without_repeats(points: Sequence[Point]) -> list[Point]:
+    """The ring through ``points`` with each vertex once: a point equal to the one before it
+    dropped, and a last point equal to the first.
+
+    Examples
+    --------
+    >>> without_repeats([(0, 0), (1, 0), (1, 0), (1, 1), (0, 0)])
+    [(0, 0), (1, 0), (1, 1)]
+    """
+    out: list[Point] = []
+    for p in points:
+        if not out or p != out[-1]:
+            out.append(p)
+    # One drop is enough: the point before the last differs from the last, so from the first.
+    if len(out) > 1 and out[0] == out[-1]:
+        out.pop()
+    return out
+
+
 def orientation(a: Point, b: Point, c: Point) -> int | None:
     """The side of ``c`` from the line ``a → b``: 1 left, -1 right, 0 on it; ``None`` when the
     rounding could have changed the sign.

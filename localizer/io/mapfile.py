@@ -40,17 +40,12 @@ def _coord(value: Any, source: str, item: str) -> float:
     return v
 
 
-def _ring(value: Any, source: str, item: str) -> list[tuple[float, float]]:
+def _ring(value: Any, source: str, item: str) -> tuple[list[tuple[float, float]], bool]:
+    """The ring's points, checked, and whether they were checked without shapely."""
     if not isinstance(value, (list, tuple)):
         raise InputError("a ring must be a list of [x, y] points", source, item)
-    pts = [_point(p, source, f"{item}[{k}]") for k, p in enumerate(value)]
-    # Users often repeat the first point at the end, or a vertex twice: drop both.
-    clean: list[tuple[float, float]] = []
-    for p in pts:
-        if not clean or p != clean[-1]:
-            clean.append(p)
-    if len(clean) > 1 and clean[0] == clean[-1]:
-        clean.pop()
+    # Users often repeat the first point at the end, or a vertex twice: both are dropped.
+    clean = rings.without_repeats([_point(p, source, f"{item}[{k}]") for k, p in enumerate(value)])
     if len(clean) < 3:
         raise InputError("a ring needs at least 3 distinct points", source, item)
     if _collinear(clean):
@@ -60,7 +55,8 @@ def _ring(value: Any, source: str, item: str) -> list[tuple[float, float]]:
         if math.hypot(b[0] - a[0], b[1] - a[1]) < MIN_FACET_LENGTH:
             raise InputError(f"edge {k} is shorter than {MIN_FACET_LENGTH:g} m", source, item)
     simple = rings.is_simple(clean)
-    if simple is None:  # too large or too close to call: shapely decides
+    checked_here = simple is not None
+    if not checked_here:  # too large or too close to call: shapely decides
         from shapely.geometry import LinearRing, Polygon  # here: small maps never load shapely
 
         simple = LinearRing(clean).is_simple
@@ -69,7 +65,7 @@ def _ring(value: Any, source: str, item: str) -> list[tuple[float, float]]:
     # A simple ring through three points not on one line encloses an area.
     if not simple:
         raise InputError("ring is self-intersecting", source, item)
-    return clean
+    return clean, checked_here
 
 
 def _collinear(points: list[tuple[float, float]]) -> bool:
@@ -116,14 +112,15 @@ def _free_space(value: Any, source: str) -> tuple[list, list[str]]:
         extra = set(poly) - {"exterior", "holes"}
         if extra:
             raise InputError(f"unknown key {short(sorted(extra, key=str)[0])}", source, item)
-        exterior = _oriented(_ring(poly["exterior"], source, f"{item}.exterior"), ccw=True)
+        exterior, checked_here = _ring(poly["exterior"], source, f"{item}.exterior")
+        exterior = _oriented(exterior, ccw=True)
         holes_raw = poly.get("holes") or []
         if not isinstance(holes_raw, list):
             raise InputError("'holes' must be a list of rings", source, item)
         holes = [
-            _oriented(_ring(h, source, f"{item}.holes[{k}]"), ccw=False) for k, h in enumerate(holes_raw)
+            _oriented(_ring(h, source, f"{item}.holes[{k}]")[0], ccw=False) for k, h in enumerate(holes_raw)
         ]
-        if holes or rings.is_simple(exterior) is None:
+        if holes or not checked_here:
             # A simple exterior alone is a valid polygon; with holes, shapely decides.
             from shapely.geometry import Polygon
             from shapely.validation import explain_validity

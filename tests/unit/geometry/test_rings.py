@@ -6,18 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LinearRing
 
-from localizer.geometry.rings import RING_VERTICES, is_ccw, is_simple
-
-
-def _distinct_consecutive(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
-    out: list[tuple[float, float]] = []
-    for p in points:
-        if not out or p != out[-1]:
-            out.append(p)
-    while len(out) > 1 and out[0] == out[-1]:
-        out.pop()
-    return out
-
+from localizer.geometry.rings import RING_VERTICES, is_ccw, is_simple, without_repeats
 
 # Small grids make touching vertices, edges along one line and folds common.
 GRID = st.lists(st.tuples(st.integers(0, 4), st.integers(0, 4)), min_size=3, max_size=12)
@@ -27,7 +16,7 @@ FLOATS = st.lists(st.tuples(COORD, COORD), min_size=3, max_size=12)
 
 
 def _check(raw: list[tuple[float, float]]) -> bool | None:
-    points = _distinct_consecutive([(float(x), float(y)) for x, y in raw])
+    points = without_repeats([(float(x), float(y)) for x, y in raw])
     if len(points) < 3:
         return None
     simple = is_simple(points)
@@ -43,7 +32,7 @@ def _check(raw: list[tuple[float, float]]) -> bool | None:
 @settings(max_examples=1500, deadline=None)
 @given(raw=GRID)
 def test_whole_coordinates_are_decided_and_agree_with_shapely(raw: list[tuple[int, int]]) -> None:
-    points = _distinct_consecutive([(float(x), float(y)) for x, y in raw])
+    points = without_repeats([(float(x), float(y)) for x, y in raw])
     if len(points) >= 3:
         assert _check(raw) is not None, points  # whole numbers: every test is exact
         if is_simple(points):
