@@ -124,6 +124,7 @@ static PyObject *lex_order(PyObject *self, PyObject *args) {
 #ifdef _OPENMP
     if (threads > 1 && n >= PARALLEL_FROM) parts = 2;
 #endif
+    const item_t *sorted = items;
     if (parts == 1) {
         merge_sort(&R, items, tmp, n);
     } else {
@@ -136,9 +137,9 @@ static PyObject *lex_order(PyObject *self, PyObject *args) {
             merge_sort(&R, items + s0, tmp + s0, e - s0);
         }
         merge(&R, items, h, items + h, n - h, tmp);
-        memcpy(items, tmp, sizeof(item_t) * (size_t)n);
+        sorted = tmp;
     }
-    for (npy_intp i = 0; i < n; i++) v[i] = items[i].row;
+    for (npy_intp i = 0; i < n; i++) v[i] = sorted[i].row;
     Py_END_ALLOW_THREADS
     free(items);
     free(tmp);
