@@ -1,1 +1,9 @@
 """The ``localize`` command line (installed as the ``localize_cli`` package)."""
+
+import os
+
+# numpy's OpenBLAS starts a thread per core at import, and each spins for about 0.1 s before it
+# sleeps: on a small machine that takes a core from the first work of the command (the range
+# kernel's own threads) and adds about 20 ms to numpy's import. No call the command makes is
+# of a size OpenBLAS spreads over threads, so it runs on one unless the user says otherwise.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")

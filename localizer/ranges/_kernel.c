@@ -116,6 +116,47 @@ typedef struct {
     double dist_lo, phi0;
 } witness_t;
 
+/* sincos of the arguments met lately in this thread's chunk (sincos_kept), direct-mapped on the
+ * argument's bits. A box split across x or y leaves its halves the parent's headings, and a
+ * child's triples sit beside its sibling's (bisect): the same beam directions, hence the same
+ * arguments, come twice in a row. A hit returns the numbers sincos gave for those bits: the
+ * results do not change. Only finite arguments are kept, so sincos raises FE_INVALID (the fast
+ * pass's check) on each non-finite one as before. */
+#define KEPT_BITS 9
+typedef struct {
+    uint64_t key; /* the argument's bits + 1; 0: empty */
+    double s, c;
+} kept_t;
+static __thread __attribute__((tls_model("initial-exec"))) kept_t *KEPT;
+static int KEEP_TRIG = 1; /* set_trig_cache */
+#ifdef KEPT_COUNT
+static long long KEPT_HITS, KEPT_CALLS;
+#endif
+
+static inline void sincos_kept(double a, double *s, double *c) {
+    kept_t *table = KEPT;
+    if (!table || !isfinite(a)) {
+        sincos(a, s, c);
+        return;
+    }
+    uint64_t u;
+    memcpy(&u, &a, sizeof u);
+    kept_t *e = table + ((u * 0x9E3779B97F4A7C15ull) >> (64 - KEPT_BITS));
+#ifdef KEPT_COUNT
+    __atomic_add_fetch(&KEPT_CALLS, 1, __ATOMIC_RELAXED);
+    if (e->key == u + 1) __atomic_add_fetch(&KEPT_HITS, 1, __ATOMIC_RELAXED);
+#endif
+    if (e->key == u + 1) {
+        *s = e->s;
+        *c = e->c;
+        return;
+    }
+    sincos(a, s, c);
+    e->key = u + 1;
+    e->s = *s;
+    e->c = *c;
+}
+
 /* The per-triple evaluation, exact (numpy's NaN-propagating minimum and maximum) ... */
 #include "_kernel_eval.h"
 
@@ -247,16 +288,20 @@ static int nan_given(const double *boxes, npy_intp n_boxes, PyArrayObject *beams
  * chunk's stores past fetestexcept, an external call. `exact`: the exact functions alone
  * (a NaN among the inputs). */
 static void eval_checked(const job_t *J, npy_intp t0, npy_intp t1, int exact) {
+    kept_t table[1 << KEPT_BITS], *outer = KEPT;
+    if (KEEP_TRIG) memset(table, 0, sizeof table);
+    KEPT = KEEP_TRIG ? table : NULL;
     if (exact) {
         eval_range(J, t0, t1);
-        return;
+    } else {
+        for (npy_intp c0 = t0; c0 < t1; c0 += CHUNK) {
+            npy_intp c1 = c0 + CHUNK < t1 ? c0 + CHUNK : t1;
+            feclearexcept(FE_INVALID);
+            eval_range_fast(J, c0, c1);
+            if (fetestexcept(FE_INVALID)) eval_range(J, c0, c1);
+        }
     }
-    for (npy_intp c0 = t0; c0 < t1; c0 += CHUNK) {
-        npy_intp c1 = c0 + CHUNK < t1 ? c0 + CHUNK : t1;
-        feclearexcept(FE_INVALID);
-        eval_range_fast(J, c0, c1);
-        if (fetestexcept(FE_INVALID)) eval_range(J, c0, c1);
-    }
+    KEPT = outer;
 }
 
 /* Index along dimension d (x, y, θ) of cell c of a box's G x G x G grid (cellgrid.CELL_INDEX). */
@@ -1785,10 +1830,8 @@ static PyObject *py_split_cells(PyObject *self, PyObject *args) {
     child_of = (int64_t *)malloc(sizeof(int64_t) * (size_t)(2 * N + 1));
     pos = (int64_t *)malloc(sizeof(int64_t) * (size_t)(2 * P + 1));
     uint64_t *cm = (uint64_t *)malloc(sizeof(uint64_t) * (size_t)(2 * P + 1));
-    int *dim_of = (int *)malloc(sizeof(int) * (size_t)(N + 1));
-    if (!child_of || !pos || !cm || !dim_of) {
+    if (!child_of || !pos || !cm) {
         free(cm);
-        free(dim_of);
         PyErr_NoMemory();
         goto done;
     }
@@ -1805,7 +1848,6 @@ static PyObject *py_split_cells(PyObject *self, PyObject *args) {
                 d = e;
             }
         }
-        dim_of[pr[r]] = d;
         for (int upper = 0; upper < 2; upper++) {
             uint64_t part = upper ? RANGE_MASKS[d][2][3] : RANGE_MASKS[d][0][1];
             uint64_t c = pc[pr[r]] & part;
@@ -1821,13 +1863,12 @@ static PyObject *py_split_cells(PyObject *self, PyObject *args) {
     if (!(rch = (PyArrayObject *)PyArray_SimpleNew(2, dims, NPY_DOUBLE)) ||
         !(rsrc = (PyArrayObject *)PyArray_SimpleNew(1, &C, NPY_INT64))) {
         free(cm);
-        free(dim_of);
         goto done;
     }
     double *pch = (double *)PyArray_DATA(rch);
     for (npy_intp c = 0; c < C; c++) hull_of_cells(pb + 6 * pos[c], cm[c], pch + 6 * c);
     memcpy(PyArray_DATA(rsrc), pos, sizeof(int64_t) * (size_t)C);
-    /* Triples: all lower halves (octant 0) in triple order, then every upper half, by octant 1, 2, 4. */
+    /* Triples in triple order, each on its box's lower half (octant 0), then on its upper half. */
     npy_intp K = 0;
     int64_t *ot = (int64_t *)malloc(sizeof(int64_t) * (size_t)(2 * T + 1));
     int64_t *oc = (int64_t *)malloc(sizeof(int64_t) * (size_t)(2 * T + 1));
@@ -1835,29 +1876,21 @@ static PyObject *py_split_cells(PyObject *self, PyObject *args) {
         free(ot);
         free(oc);
         free(cm);
-        free(dim_of);
         PyErr_NoMemory();
         goto done;
     }
-    for (int oct = 0; oct < 8; oct++) {
-        if (oct != 0 && oct != 1 && oct != 2 && oct != 4) continue;
-        for (npy_intp t = 0; t < T; t++) {
-            int64_t x = ptb[t];
-            int64_t c = -1;
-            if (oct == 0)
-                c = child_of[2 * x];
-            else if (child_of[2 * x + 1] >= 0 && (1 << dim_of[x]) == oct)
-                c = child_of[2 * x + 1];
-            if (c < 0) continue;
-            uint64_t m = ptm ? ptm[t] : ~(uint64_t)0;
-            if (!(m & cm[c])) continue;
+    for (npy_intp t = 0; t < T; t++) {
+        int64_t x = ptb[t];
+        uint64_t m = ptm ? ptm[t] : ~(uint64_t)0;
+        for (int upper = 0; upper < 2; upper++) {
+            int64_t c = child_of[2 * x + upper];
+            if (c < 0 || !(m & cm[c])) continue;
             ot[K] = t;
             oc[K] = c;
             K++;
         }
     }
     free(cm);
-    free(dim_of);
     if (!(rt = (PyArrayObject *)PyArray_SimpleNew(1, &K, NPY_INT64)) ||
         !(rc = (PyArrayObject *)PyArray_SimpleNew(1, &K, NPY_INT64))) {
         free(ot);
@@ -2159,6 +2192,20 @@ static PyObject *py_next_steps(PyObject *self, PyObject *args) {
     return Py_BuildValue("NN", lo, hi);
 }
 
+/* set_trig_cache(on) -> the previous setting: sincos_kept's table on or off, for the tests and
+ * benchmarks (the same results either way). */
+static PyObject *py_set_trig_cache(PyObject *self, PyObject *args) {
+    int on;
+    if (!PyArg_ParseTuple(args, "p", &on)) return NULL;
+    int was = KEEP_TRIG;
+    KEEP_TRIG = on;
+#ifdef KEPT_COUNT
+    fprintf(stderr, "kept: %lld hits of %lld\n", KEPT_HITS, KEPT_CALLS);
+    KEPT_HITS = KEPT_CALLS = 0;
+#endif
+    return PyBool_FromLong(was);
+}
+
 static PyObject *py_max_threads(PyObject *self, PyObject *noargs) {
 #ifdef _OPENMP
     return PyLong_FromLong(omp_get_max_threads());
@@ -2200,6 +2247,8 @@ static PyMethodDef methods[] = {
      "               inside_test=True, contract=True, cells=True, jobs=0)\n"
      "One batch's evaluation after the disc pruning (boxes, echo, block updated in place)\n"
      "-> (b, i, j, k, tm or None, cells or None, inside, undecided, tested)."},
+    {"set_trig_cache", py_set_trig_cache, METH_VARARGS,
+     "set_trig_cache(on) -> previous: keep recent sines and cosines (the same results either way)."},
     {"max_threads", py_max_threads, METH_NOARGS, "Threads the kernel may use (1 without OpenMP)."},
     {NULL, NULL, 0, NULL}};
 

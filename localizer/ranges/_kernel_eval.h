@@ -201,13 +201,13 @@ static inline void cos_sin_ends(iv_t a, iv_t *c, iv_t *s, ends_t *keep, const en
             s1 = known->s1;
             c1 = known->c1;
         } else {
-            sincos(a.lo, &s1, &c1);
+            sincos_kept(a.lo, &s1, &c1);
         }
         if (known && known->have && known->hi == a.hi) {
             s2 = known->s2;
             c2 = known->c2;
         } else {
-            sincos(a.hi, &s2, &c2);
+            sincos_kept(a.hi, &s2, &c2);
         }
     }
     if (keep) {
@@ -307,7 +307,7 @@ static inline wit_t witness_base(const double *box, const double *beam, const do
     double dx = tx - fac[F_AX], dy = ty - fac[F_AY];
     wit_t w = {dx * ca + dy * sa, dy * ca - dx * sa, tm, 0.0, 0.0};
     /* witness_point's direction with frac = 0, written the same way: the same number (-0.0 too) */
-    sincos(tm + beam[B_ALPHA] - fac[F_ANGLE] + 0.0 * beam[B_GAMMA], &w.sp0, &w.cp0);
+    sincos_kept(tm + beam[B_ALPHA] - fac[F_ANGLE] + 0.0 * beam[B_GAMMA], &w.sp0, &w.cp0);
     return w;
 }
 
@@ -325,7 +325,7 @@ static inline double witness_point(const wit_t *W, const double *beam, const dou
         double sp = W->sp0, cp = W->cp0;
         if (k != 0) {
             double frac = k == 2 ? -0.5 : 0.5;
-            sincos(W->tm + beam[B_ALPHA] - fac[F_ANGLE] + frac * beam[B_GAMMA], &sp, &cp);
+            sincos_kept(W->tm + beam[B_ALPHA] - fac[F_ANGLE] + frac * beam[B_GAMMA], &sp, &cp);
         }
         double hit = sp < -1e-12 ? -W->v0 / sp : NAN;
         w = (W->u0 + hit * cp) / length;

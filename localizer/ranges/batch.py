@@ -203,22 +203,27 @@ def split_cells(
     child_of = np.full((len(batch.boxes), 8), -1, dtype=np.int64)
     child_of[rows[parent], octant] = np.arange(len(parent))
     tm = batch.tm if batch.tm is not None else np.full(len(batch.triples), cellgrid.ALL, dtype=np.uint64)
-    tb, ti, tj, tk = [], [], [], []
-    for o in np.unique(octant):  # only the halves that occur (two octants per split dimension)
-        c = child_of[batch.triples.box, o]
-        ok = c >= 0
-        ok[ok] = (tm[ok] & cells[c[ok]]) != 0
-        tb.append(c[ok])
-        ti.append(batch.triples.beam[ok])
-        tj.append(batch.triples.facet[ok])
-        tk.append(batch.triples.kind[ok])
+    # Each triple on its box's lower half, then on its upper half (the octant of the split
+    # dimension): a pair of siblings' triples side by side, so that the kernel meets the same
+    # beam directions twice in a row (it keeps their sines and cosines).
+    upper = np.zeros(len(batch.boxes), dtype=np.int64)
+    upper[rows] = 1 << np.argmax(splittable, axis=1)
+    tbox = batch.triples.box
+    c = np.stack([child_of[tbox, 0], child_of[tbox, upper[tbox]]], axis=1)
+    c[upper[tbox] == 0, 1] = -1  # a box not split has no upper half (its octant 0 column is -1 too)
+    ok = c >= 0
+    ok[ok] = (np.repeat(tm, 2).reshape(-1, 2)[ok] & cells[c[ok]]) != 0
+    which = np.flatnonzero(ok.ravel()) // 2
     src = rows[parent]
     return Batch(
         boxes=children,
         echo=batch.echo[src],
         block=batch.block[src],
         triples=Triples(
-            np.concatenate(tb), np.concatenate(ti), np.concatenate(tj), np.concatenate(tk).astype(np.int8)
+            c.ravel()[ok.ravel()],
+            batch.triples.beam[which],
+            batch.triples.facet[which],
+            batch.triples.kind[which].astype(np.int8),
         ),
         depth=batch.depth + 1,
         echo_listed=batch.echo_listed[src],

@@ -156,3 +156,35 @@ def test_direct_conversion_agrees_with_typer(annotation: type, text: str) -> Non
         assert b[1] != b[1]  # both nan
     else:
         assert a == b
+
+
+_THREADS = """
+import os, sys
+import localize_cli  # noqa: F401  (what the installed command imports first)
+import numpy  # noqa: F401
+print(len(os.listdir("/proc/self/task")), os.environ.get("OPENBLAS_NUM_THREADS"))
+"""
+
+
+def _threads_after_numpy(env_value: str | None) -> tuple[int, str]:
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")}
+    if env_value is not None:
+        env["OPENBLAS_NUM_THREADS"] = env_value
+    out = subprocess.run(
+        [sys.executable, "-c", _THREADS], capture_output=True, text=True, cwd=paths.ROOT, env=env, check=True
+    ).stdout.split()
+    return int(out[0]), out[1]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="threads counted in /proc")
+def test_the_command_starts_no_blas_threads_unless_asked() -> None:
+    import os
+
+    if (os.cpu_count() or 1) < 2:
+        pytest.skip("one core: OpenBLAS starts no threads here either way")
+    assert _threads_after_numpy(None) == (1, "1")
+    # A value the user gave is kept (and OpenBLAS then starts its threads).
+    threads, value = _threads_after_numpy("2")
+    assert value == "2" and threads >= 2

@@ -133,3 +133,34 @@ def test_empty_batches_and_bad_arguments() -> None:
                                      tables.facets, n_o)
     with pytest.raises(ValueError):
         engine.KERNEL.evaluate_batch(*args, t.box, t.beam, t.facet, t.kind, tables.beams, tables.facets, n)
+
+
+@pytest.mark.parametrize("cells", [False, True])
+@pytest.mark.parametrize("keep_trig", [True, False])
+def test_children_give_the_numpy_engines_batch(cells: bool, keep_trig: bool) -> None:
+    """Children as the solver makes them: halves across x or y keep their parent's headings, and
+    the kernel meets each beam direction of one twice in a row (it keeps their sines and cosines,
+    ``set_trig_cache``); on or off, every output is the numpy engine's."""
+    was = engine.KERNEL.set_trig_cache(keep_trig)
+    try:
+        for seed in range(6):
+            batch, bt, table, n, n_o = _batch(seed, 200)
+            opt = SiviaOptions(outliers=n_o, cells=cells)
+            evaluate(batch, bt, table, n, n_o, opt, None)
+            split = batch.cells != 0 if cells else np.ones(len(batch.boxes), dtype=bool)
+            scale = np.array([1e-3, 1e-3, 1.0])  # x or y is the widest: siblings share their headings
+            make = compiled.split_cells if cells else compiled.bisect
+            children = make(batch, split, scale)
+            assert len(children.triples) > 0
+            ref, got = _copy(children), _copy(children)
+            in_r, und_r, tested_r = evaluate(ref, bt, table, n, n_o, opt, None)
+            tables = compiled.Tables.pack(bt.table, bt.free_hi, table)
+            in_g, und_g, tested_g = compiled.evaluate_compiled(got, bt, n, n_o, opt, None, tables, jobs=1)
+            assert tested_g == tested_r
+            np.testing.assert_array_equal(in_g, in_r)
+            np.testing.assert_array_equal(und_g, und_r)
+            np.testing.assert_array_equal(got.boxes, ref.boxes)
+            np.testing.assert_array_equal(got.echo, ref.echo)
+            np.testing.assert_array_equal(got.block, ref.block)
+    finally:
+        engine.KERNEL.set_trig_cache(was)
