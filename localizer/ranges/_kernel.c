@@ -107,6 +107,15 @@ typedef struct {
     double t0, t1; /* the part of the facet (0 to 1 from its start) that witnesses may pass on */
 } pending_t;
 
+/* The beam directions of the last triple of a chunk that needed them (eval_first), by beam, facet
+ * and heading bounds: they are a function of these alone, so the next triple with the same three
+ * (the other half of a box split across x or y, beside it in a batch) takes them as they are. */
+typedef struct {
+    const void *from; /* the pending_t holding them, or NULL */
+    int64_t beam, facet;
+    uint64_t theta_lo, theta_hi; /* the bounds' bits */
+} directions_t;
+
 #define CHUNK 256
 
 /* One witness of one triple between the bearing's arctan2 and the offset's arctan. */

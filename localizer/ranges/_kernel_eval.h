@@ -464,7 +464,7 @@ static inline int witnesses_possible(pending_t *p, const double *beam, const dou
 }
 
 /* First pass: frame, never, always; the arguments of the ray directions' arccos and arcsin. */
-static void eval_first(const job_t *J, npy_intp t, pending_t *P, double *args) {
+static void eval_first(const job_t *J, npy_intp t, pending_t *P, double *args, directions_t *D) {
     const double *box = J->boxes + 6 * J->b[t];
     const double *beam = J->beams + B_COLS * J->i[t];
     const double *fac = J->facets + F_COLS * J->j[t];
@@ -485,7 +485,23 @@ static void eval_first(const job_t *J, npy_intp t, pending_t *P, double *args) {
         J->proven[t] = 0;
         return;
     }
-    frame_directions(beam, fac, fr, &P->ends);
+    uint64_t th_lo, th_hi;
+    memcpy(&th_lo, &box[4], sizeof th_lo);
+    memcpy(&th_hi, &box[5], sizeof th_hi);
+    if (D->from && D->beam == J->i[t] && D->facet == J->j[t] && D->theta_lo == th_lo && D->theta_hi == th_hi) {
+        const pending_t *q = (const pending_t *)D->from;
+        fr->f[T_PSI] = q->fr.f[T_PSI];
+        fr->f[T_COS] = q->fr.f[T_COS];
+        fr->f[T_SIN] = q->fr.f[T_SIN];
+        P->ends = q->ends;
+    } else {
+        frame_directions(beam, fac, fr, &P->ends);
+        D->from = P;
+        D->beam = J->i[t];
+        D->facet = J->j[t];
+        D->theta_lo = th_lo;
+        D->theta_hi = th_hi;
+    }
     iv_t rho = two ? mk(0.0, beam[B_FREE_HI]) : mk(beam[B_RHO_LO], beam[B_RHO_HI]);
     iv_t rho_c;
     int out = never_radius(fr, rho, fac[F_LEN], two, &rho_c);
@@ -664,9 +680,10 @@ static void eval_range(const job_t *J, npy_intp t0, npy_intp t1) {
     double y[CHUNK], x[CHUNK], phi[CHUNK], q_in[2 * CHUNK], q_out[2 * CHUNK];
     for (npy_intp c0 = t0; c0 < t1; c0 += CHUNK) {
         npy_intp c1 = c0 + CHUNK < t1 ? c0 + CHUNK : t1, used = 0;
+        directions_t last = {0};
         for (npy_intp t = c0; t < c1; t++) {
             pending_t *p = &P[t - c0];
-            eval_first(J, t, p, &args[3 * (t - c0)]);
+            eval_first(J, t, p, &args[3 * (t - c0)], &last);
             if (p->contract) {
                 slot[t - c0] = used;
                 cin[2 * used] = clip(args[3 * (t - c0)], -1.0, 1.0);
