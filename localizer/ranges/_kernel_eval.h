@@ -20,18 +20,27 @@ static inline double npmax(double a, double b) { return a > b ? a : b; }
 #endif
 static inline double clip(double a, double lo, double hi) { return npmin(npmax(a, lo), hi); }
 
-static inline double dn(double a) {
+/* The outward step |a| 2^-51 + 1e-300 of interval._down and _up. From |a| >= 2^-892 on, 1e-300 is
+ * below half an ulp of |a| 2^-51 (>= 2^-943) and the sum rounds to |a| 2^-51 itself: the same
+ * number without the addition, which every bound would otherwise wait for. */
+#ifndef OUTWARD_STEP /* the same function for both inclusions */
+#define OUTWARD_STEP
+static inline double outward_step(double a) {
     double step = fabs(a);
+    if (__builtin_expect(step >= 0x1p-892, 1)) return step * REL;
     step *= REL;
-    step += TINY;
+    return step + TINY;
+}
+#endif
+
+static inline double dn(double a) {
+    double step = outward_step(a);
     if (a == INFINITY) return DBL_MAX;
     return a - step;
 }
 
 static inline double up(double a) {
-    double step = fabs(a);
-    step *= REL;
-    step += TINY;
+    double step = outward_step(a);
     if (a == -INFINITY) return -DBL_MAX;
     return a + step;
 }

@@ -496,3 +496,17 @@ def test_a_nan_among_the_boxes_decides_as_the_numpy_engine(seed: int) -> None:
     boxes[::4, 0] = np.nan
     boxes[1::4, 5] = np.nan
     _assert_kernel_is_numpy(boxes, bt, table, len(facets))
+
+
+def test_the_outward_step_drops_the_tiny_term_exactly_where_it_cannot_count() -> None:
+    """The kernel's up/dn step skips the ``+ 1e-300`` of interval._up / _down from |a| >= 2^-892 on
+    (_kernel_eval.h, outward_step): there the sum rounds to |a| 2^-51 for every mantissa; one
+    binade lower it does not (so the bound is the right one)."""
+    rel, tiny = 2.0**-51, 1e-300
+    rng = np.random.default_rng(5)
+    exps = np.arange(-892, 1024)
+    a = np.ldexp(rng.uniform(1.0, 2.0, (len(exps), 64)), exps[:, None])
+    a = np.concatenate([a[np.isfinite(a)], np.ldexp(1.0, exps), [np.finfo(float).max]])
+    assert np.array_equal(a * rel + tiny, a * rel)
+    below = np.ldexp(rng.uniform(1.0, 2.0, 64), -893)
+    assert np.any(below * rel + tiny != below * rel)
