@@ -182,8 +182,13 @@ def _threads_after_numpy(env_value: str | None) -> tuple[int, str]:
 def test_the_command_starts_no_blas_threads_unless_asked() -> None:
     import os
 
+    import numpy as np
+
     if (os.cpu_count() or 1) < 2:
         pytest.skip("one core: OpenBLAS starts no threads here either way")
+    blas = np.__config__.CONFIG.get("Build Dependencies", {}).get("blas", {}).get("name", "")
+    if "openblas" not in blas:
+        pytest.skip(f"numpy is built with {blas or 'an unknown BLAS'}, not OpenBLAS")
     assert _threads_after_numpy(None) == (1, "1")
     # A value the user gave is kept (and OpenBLAS then starts its threads).
     threads, value = _threads_after_numpy("2")
