@@ -215,6 +215,7 @@ static inline void sincos_kept(double a, double *s, double *c) {
 #define contract_theta contract_theta_fast
 #define contract_xy contract_xy_fast
 #define witnesses_possible witnesses_possible_fast
+#define witness_in_reach witness_in_reach_fast
 #define eval_first eval_first_fast
 #define eval_second eval_second_fast
 #define apply_loop apply_loop_fast
@@ -267,6 +268,7 @@ static inline void sincos_kept(double a, double *s, double *c) {
 #undef contract_theta
 #undef contract_xy
 #undef witnesses_possible
+#undef witness_in_reach
 #undef eval_first
 #undef eval_second
 #undef apply_loop

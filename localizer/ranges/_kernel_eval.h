@@ -616,6 +616,23 @@ static inline int in_cone_possible(double phi0, const pending_t *p, const double
     return fabs(r) <= reach;
 }
 
+/* 0 when the test below of the distances from the sensor box (tx, ty) to the point (px, py) must
+ * fail: the interval distances hold the exact ones, so they fail when the farthest corner lies past
+ * rho.hi or the nearest point short of rho.lo. Those are decided here on squares, without the
+ * interval operations and square roots, where the margin of 1e-10 (far above the few ulps of these
+ * sums) leaves no doubt; anything else goes to the test (1). The same decisions, sooner. */
+static inline int witness_in_reach(double px, double py, iv_t tx, iv_t ty, iv_t rho) {
+    /* Radii below 1e-100 would square into the subnormals, where a few ulps are no longer tiny. */
+    if (!(rho.hi >= 1e-100)) return 1;
+    double fx = npmax(fabs(px - tx.lo), fabs(px - tx.hi)), fy = npmax(fabs(py - ty.lo), fabs(py - ty.hi));
+    if (fx * fx + fy * fy > rho.hi * rho.hi * (1 + 1e-10)) return 0;
+    if (rho.lo >= 1e-100) {
+        double nx = npmax(npmax(tx.lo - px, px - tx.hi), 0.0), ny = npmax(npmax(ty.lo - py, py - ty.hi), 0.0);
+        if (nx * nx + ny * ny < rho.lo * rho.lo * (1 - 1e-10)) return 0;
+    }
+    return 1;
+}
+
 /* sector.always for the chunk's triples [c0, c1): always() above, witness by witness over the whole
  * chunk so that arctan2 and arctan run over arrays; the same tests, hence the same decisions. */
 static void prove_rounds(const job_t *J, npy_intp c0, npy_intp c1, pending_t *P, witness_t *Wt, double *y,
@@ -632,6 +649,7 @@ static void prove_rounds(const job_t *J, npy_intp c0, npy_intp c1, pending_t *P,
             if (s < p->t0 || s > p->t1) continue; /* outside the wedge: in_cone_possible fails */
             double px = fac[F_AX] + s * (fac[F_BX] - fac[F_AX]), py = fac[F_AY] + s * (fac[F_BY] - fac[F_AY]);
             iv_t tx = p->fr.f[T_TX], ty = p->fr.f[T_TY];
+            if (!witness_in_reach(px, py, tx, ty, rho_in)) continue;
             iv_t dx = sub(pt(px), tx), dy = sub(pt(py), ty);
             iv_t dist = isqrt(add(sqr(dx), sqr(dy)));
             if (!((dist.lo >= rho_in.lo) && (dist.hi <= rho_in.hi))) continue;
