@@ -70,6 +70,24 @@ OPTIONS = [
 ]
 
 
+def _both_engines(
+    batch: Batch, bt, table, n: int, n_o: int, opt: SiviaOptions, jobs: int
+) -> tuple[Batch, Batch]:
+    """``batch`` evaluated by the numpy engine and by the kernel (copies of it, ``ref`` and ``got``):
+    the masks, the count of tests, the boxes and the decisions must be equal; the two returned."""
+    ref, got = _copy(batch), _copy(batch)
+    in_r, und_r, tested_r = evaluate(ref, bt, table, n, n_o, opt, None)
+    tables = compiled.Tables.pack(bt.table, bt.free_hi, table)
+    in_g, und_g, tested_g = compiled.evaluate_compiled(got, bt, n, n_o, opt, None, tables, jobs=jobs)
+    assert tested_g == tested_r
+    np.testing.assert_array_equal(in_g, in_r)
+    np.testing.assert_array_equal(und_g, und_r)
+    np.testing.assert_array_equal(got.boxes, ref.boxes)
+    np.testing.assert_array_equal(got.echo, ref.echo)
+    np.testing.assert_array_equal(got.block, ref.block)
+    return ref, got
+
+
 # Batches of 24 boxes stay below the sizes at which the kernel's loops go parallel; batches of
 # 600 run every loop on threads (over 4096 pairs, over 1024 triples).
 @pytest.mark.parametrize(
@@ -78,17 +96,7 @@ OPTIONS = [
 @pytest.mark.parametrize("kw", OPTIONS)
 def test_one_call_gives_the_numpy_engines_batch(seed: int, n_boxes: int, kw: dict) -> None:
     batch, bt, table, n, n_o = _batch(seed, n_boxes)
-    opt = SiviaOptions(outliers=n_o, **kw)
-    ref, got = _copy(batch), _copy(batch)
-    in_r, und_r, tested_r = evaluate(ref, bt, table, n, n_o, opt, None)
-    tables = compiled.Tables.pack(bt.table, bt.free_hi, table)
-    in_g, und_g, tested_g = compiled.evaluate_compiled(got, bt, n, n_o, opt, None, tables, jobs=2)
-    assert tested_g == tested_r
-    np.testing.assert_array_equal(in_g, in_r)
-    np.testing.assert_array_equal(und_g, und_r)
-    np.testing.assert_array_equal(got.boxes, ref.boxes)
-    np.testing.assert_array_equal(got.echo, ref.echo)
-    np.testing.assert_array_equal(got.block, ref.block)
+    ref, got = _both_engines(batch, bt, table, n, n_o, SiviaOptions(outliers=n_o, **kw), jobs=2)
     for a, r in zip(got.triples.columns(), ref.triples.columns(), strict=True):
         np.testing.assert_array_equal(a, r)
         assert a.dtype == r.dtype
@@ -152,15 +160,6 @@ def test_children_give_the_numpy_engines_batch(cells: bool, keep_trig: bool) -> 
             make = compiled.split_cells if cells else compiled.bisect
             children = make(batch, split, scale)
             assert len(children.triples) > 0
-            ref, got = _copy(children), _copy(children)
-            in_r, und_r, tested_r = evaluate(ref, bt, table, n, n_o, opt, None)
-            tables = compiled.Tables.pack(bt.table, bt.free_hi, table)
-            in_g, und_g, tested_g = compiled.evaluate_compiled(got, bt, n, n_o, opt, None, tables, jobs=1)
-            assert tested_g == tested_r
-            np.testing.assert_array_equal(in_g, in_r)
-            np.testing.assert_array_equal(und_g, und_r)
-            np.testing.assert_array_equal(got.boxes, ref.boxes)
-            np.testing.assert_array_equal(got.echo, ref.echo)
-            np.testing.assert_array_equal(got.block, ref.block)
+            _both_engines(children, bt, table, n, n_o, opt, jobs=1)
     finally:
         engine.KERNEL.set_trig_cache(was)
