@@ -328,6 +328,13 @@ static inline uint64_t triple_cells(const double *box, const double *enc) {
         int ok = w > 0;
         double safe = ok ? w : 1.0;
         double clo = enc[2 * d], chi = enc[2 * d + 1];
+        /* An enclosure the box's own width in d (not contracted there, the common case): the
+         * indices below come out 0 (floor(-1e-6)) and GRID - 1 (w / w is 1 exactly), without the
+         * divisions. */
+        if (ok && clo == lo && chi == box[2 * d + 1]) {
+            mask &= RANGE_MASKS[d][0][GRID - 1];
+            continue;
+        }
         double a0 = floor((clo - lo) / safe * GRID - INDEX_SLACK);
         double a1 = floor((chi - lo) / safe * GRID + INDEX_SLACK);
         int i0 = (ok && isfinite(a0)) ? (int)clip(a0, 0, GRID - 1) : 0;

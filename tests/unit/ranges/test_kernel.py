@@ -510,3 +510,25 @@ def test_the_outward_step_drops_the_tiny_term_exactly_where_it_cannot_count() ->
     assert np.array_equal(a * rel + tiny, a * rel)
     below = np.ldexp(rng.uniform(1.0, 2.0, 64), -893)
     assert np.any(below * rel + tiny != below * rel)
+
+
+def test_cells_of_uncontracted_enclosures_match_numpy() -> None:
+    """Enclosures that are their box's own bounds in some dimensions (the kernel sets those
+    indices without dividing), over widths from subnormal to huge and flat boxes: numpy's masks."""
+    rng = np.random.default_rng(11)
+    k = 4000
+    lo = rng.uniform(-1e3, 1e3, (k, 3)) * rng.choice([0.0, 1e-300, 1.0, 1e300], (k, 1))
+    width = rng.choice([0.0, 5e-324, 1e-300, 1e-9, 0.5, 7.0, 1e300], (k, 3))
+    boxes = np.empty((k, 6))
+    boxes[:, 0::2], boxes[:, 1::2] = lo, lo + width
+    contracted_lo = lo + rng.uniform(0.0, 0.6, (k, 3)) * width
+    contracted_hi = contracted_lo + rng.uniform(0.0, 0.4, (k, 3)) * width
+    whole = rng.uniform(size=(k, 3)) < 0.6  # most dimensions left as the box's own
+    enc = np.empty((k, 6))
+    enc[:, 0::2] = np.where(whole, boxes[:, 0::2], contracted_lo)
+    enc[:, 1::2] = np.where(whole, boxes[:, 1::2], contracted_hi)
+    b = np.arange(k)
+    encl = tuple(Interval(enc[:, 2 * d], enc[:, 2 * d + 1]) for d in range(3))
+    masks = KERNEL.triple_cells(boxes, b, enc)
+    np.testing.assert_array_equal(masks, cellgrid.triple_cells(boxes, b, encl))
+    assert (masks == np.uint64(2**64 - 1)).sum() > 100  # some enclosures are the whole box
