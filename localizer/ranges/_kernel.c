@@ -1479,7 +1479,7 @@ static PyObject *py_disc_prune(PyObject *self, PyObject *args, PyObject *kw) {
     int64_t *pb = NULL, *pi = NULL, *where = NULL, *cand = NULL;
     double *cx = NULL, *cy = NULL, *R = NULL;
     uint8_t *clear = NULL, *keep = NULL;
-    tlist_t out = {0}, fresh = {0};
+    tlist_t fresh = {0};
     npy_intp ccap = 256;
     if (!(boxes = as_array(o_boxes, NPY_DOUBLE, 2, 6, "boxes"))) goto done;
     npy_intp N = PyArray_DIM(boxes, 0);
@@ -1524,6 +1524,7 @@ static PyObject *py_disc_prune(PyObject *self, PyObject *args, PyObject *kw) {
     const int8_t *ik = (const int8_t *)PyArray_DATA(D.k);
     facet_grid_t G = {gx0, gy0, gcell, gnx, gny, (const int64_t *)PyArray_DATA(st),
                       (const int64_t *)PyArray_DATA(it), (const double *)PyArray_DATA(gf)};
+    npy_intp K = 0; /* the triples returned */
     int failed = 0;
     Py_BEGIN_ALLOW_THREADS;
     set_threads(jobs);
@@ -1575,26 +1576,40 @@ static PyObject *py_disc_prune(PyObject *self, PyObject *args, PyObject *kw) {
         for (npy_intp c = 0; c < blocks; c++)
             keep_in_disc(&D, c * DISC_BLOCK, (c + 1) * DISC_BLOCK < T ? (c + 1) * DISC_BLOCK : T, keep);
     }
-    for (npy_intp t = 0; t < T && !failed; t++)
-        if (keep[t] && !tlist_push(&out, ib[t], ii[t], ij[t], ik[t])) failed = 1;
-    for (npy_intp t = 0; t < fresh.n && !failed; t++)
-        if (!tlist_push(&out, fresh.b[t], fresh.i[t], fresh.j[t], fresh.k[t])) failed = 1;
+    for (npy_intp t = 0; t < T && !failed; t++) K += keep[t];
+    K += fresh.n;
     Py_END_ALLOW_THREADS;
     if (failed) {
         PyErr_NoMemory();
         goto done;
     }
-    npy_intp K = out.n;
+    /* The kept triples in their order, then the fresh ones, written straight into the results. */
     if (!(rb = (PyArrayObject *)PyArray_SimpleNew(1, &K, NPY_INT64)) ||
         !(ri = (PyArrayObject *)PyArray_SimpleNew(1, &K, NPY_INT64)) ||
         !(rj = (PyArrayObject *)PyArray_SimpleNew(1, &K, NPY_INT64)) ||
         !(rk = (PyArrayObject *)PyArray_SimpleNew(1, &K, NPY_INT8)))
         goto done;
-    if (K) {
-        memcpy(PyArray_DATA(rb), out.b, sizeof(int64_t) * (size_t)K);
-        memcpy(PyArray_DATA(ri), out.i, sizeof(int64_t) * (size_t)K);
-        memcpy(PyArray_DATA(rj), out.j, sizeof(int64_t) * (size_t)K);
-        memcpy(PyArray_DATA(rk), out.k, (size_t)K);
+    {
+        int64_t *ob = (int64_t *)PyArray_DATA(rb), *oi = (int64_t *)PyArray_DATA(ri),
+                *oj = (int64_t *)PyArray_DATA(rj);
+        int8_t *ok = (int8_t *)PyArray_DATA(rk);
+        Py_BEGIN_ALLOW_THREADS;
+        npy_intp w = 0;
+        for (npy_intp t = 0; t < T; t++) {
+            if (!keep[t]) continue;
+            ob[w] = ib[t];
+            oi[w] = ii[t];
+            oj[w] = ij[t];
+            ok[w] = ik[t];
+            w++;
+        }
+        if (fresh.n) {
+            memcpy(ob + w, fresh.b, sizeof(int64_t) * (size_t)fresh.n);
+            memcpy(oi + w, fresh.i, sizeof(int64_t) * (size_t)fresh.n);
+            memcpy(oj + w, fresh.j, sizeof(int64_t) * (size_t)fresh.n);
+            memcpy(ok + w, fresh.k, (size_t)fresh.n);
+        }
+        Py_END_ALLOW_THREADS;
     }
     result = Py_BuildValue("OOOO", rb, ri, rj, rk);
 done:
@@ -1607,10 +1622,6 @@ done:
     free(clear);
     free(keep);
     free(cand);
-    free(out.b);
-    free(out.i);
-    free(out.j);
-    free(out.k);
     free(fresh.b);
     free(fresh.i);
     free(fresh.j);
