@@ -111,7 +111,7 @@ typedef struct {
  * and heading bounds: they are a function of these alone, so the next triple with the same three
  * (the other half of a box split across x or y, beside it in a batch) takes them as they are. */
 typedef struct {
-    const void *from; /* the pending_t holding them, or NULL */
+    const pending_t *from; /* the triple holding them, or NULL */
     int64_t beam, facet;
     uint64_t theta_lo, theta_hi; /* the bounds' bits */
 } directions_t;
@@ -138,9 +138,6 @@ typedef struct {
 } kept_t;
 static __thread __attribute__((tls_model("initial-exec"))) kept_t *KEPT;
 static int KEEP_TRIG = 1; /* set_trig_cache */
-#ifdef KEPT_COUNT
-static long long KEPT_HITS, KEPT_CALLS;
-#endif
 
 static inline void sincos_kept(double a, double *s, double *c) {
     kept_t *table = KEPT;
@@ -151,10 +148,6 @@ static inline void sincos_kept(double a, double *s, double *c) {
     uint64_t u;
     memcpy(&u, &a, sizeof u);
     kept_t *e = table + ((u * 0x9E3779B97F4A7C15ull) >> (64 - KEPT_BITS));
-#ifdef KEPT_COUNT
-    __atomic_add_fetch(&KEPT_CALLS, 1, __ATOMIC_RELAXED);
-    if (e->key == u + 1) __atomic_add_fetch(&KEPT_HITS, 1, __ATOMIC_RELAXED);
-#endif
     if (e->key == u + 1) {
         *s = e->s;
         *c = e->c;
@@ -2228,10 +2221,6 @@ static PyObject *py_set_trig_cache(PyObject *self, PyObject *args) {
     if (!PyArg_ParseTuple(args, "p", &on)) return NULL;
     int was = KEEP_TRIG;
     KEEP_TRIG = on;
-#ifdef KEPT_COUNT
-    fprintf(stderr, "kept: %lld hits of %lld\n", KEPT_HITS, KEPT_CALLS);
-    KEPT_HITS = KEPT_CALLS = 0;
-#endif
     return PyBool_FromLong(was);
 }
 

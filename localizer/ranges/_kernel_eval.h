@@ -498,7 +498,7 @@ static void eval_first(const job_t *J, npy_intp t, pending_t *P, double *args, d
     memcpy(&th_lo, &box[4], sizeof th_lo);
     memcpy(&th_hi, &box[5], sizeof th_hi);
     if (D->from && D->beam == J->i[t] && D->facet == J->j[t] && D->theta_lo == th_lo && D->theta_hi == th_hi) {
-        const pending_t *q = (const pending_t *)D->from;
+        const pending_t *q = D->from;
         fr->f[T_PSI] = q->fr.f[T_PSI];
         fr->f[T_COS] = q->fr.f[T_COS];
         fr->f[T_SIN] = q->fr.f[T_SIN];
