@@ -209,18 +209,19 @@ def split_cells(
     upper = np.zeros(len(batch.boxes), dtype=np.int64)
     upper[rows] = 1 << np.argmax(splittable, axis=1)
     tbox = batch.triples.box
-    c = np.stack([child_of[tbox, 0], child_of[tbox, upper[tbox]]], axis=1)
-    c[upper[tbox] == 0, 1] = -1  # a box not split has no upper half (its octant 0 column is -1 too)
-    ok = c >= 0
-    ok[ok] = (np.repeat(tm, 2).reshape(-1, 2)[ok] & cells[c[ok]]) != 0
-    which = np.flatnonzero(ok.ravel()) // 2
+    # (a box not split has -1 in every octant, so both of its columns are -1)
+    halves = np.stack([child_of[tbox, 0], child_of[tbox, upper[tbox]]], axis=1)
+    which, half = np.nonzero(halves >= 0)  # row by row: each triple's lower half, then its upper
+    child = halves[which, half]
+    reach = (tm[which] & cells[child]) != 0
+    which, child = which[reach], child[reach]
     src = rows[parent]
     return Batch(
         boxes=children,
         echo=batch.echo[src],
         block=batch.block[src],
         triples=Triples(
-            c.ravel()[ok.ravel()],
+            child,
             batch.triples.beam[which],
             batch.triples.facet[which],
             batch.triples.kind[which].astype(np.int8),
