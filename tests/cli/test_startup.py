@@ -12,6 +12,7 @@ The direct conversion must agree with typer's own on every value.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
@@ -167,8 +168,6 @@ print(len(os.listdir("/proc/self/task")), os.environ.get("OPENBLAS_NUM_THREADS")
 
 
 def _threads_after_numpy(env_value: str | None) -> tuple[int, str]:
-    import os
-
     env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")}
     if env_value is not None:
         env["OPENBLAS_NUM_THREADS"] = env_value
@@ -180,8 +179,6 @@ def _threads_after_numpy(env_value: str | None) -> tuple[int, str]:
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="threads counted in /proc")
 def test_the_command_starts_no_blas_threads_unless_asked() -> None:
-    import os
-
     import numpy as np
 
     if (os.cpu_count() or 1) < 2:
