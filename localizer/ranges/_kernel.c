@@ -27,6 +27,9 @@
 #include <math.h>
 #include <stdint.h>
 #include <string.h>
+#ifdef __SSE2__
+#include <emmintrin.h>
+#endif
 #ifdef _OPENMP
 #include <omp.h>
 #endif
@@ -313,7 +316,36 @@ static inline int cell_index(int c, int d) {
     return d == 0 ? c % GRID : d == 1 ? (c / GRID) % GRID : c / (GRID * GRID);
 }
 
-/* cellgrid.triple_cells for one triple. */
+/* cellgrid.triple_cells for one triple. An index is clip(floor(q), 0, GRID - 1) of a finite q (else
+ * 0 or GRID - 1): on [0, GRID - 1] floor is the truncation, and below 0 or past GRID - 1 both give
+ * the clipped end, so q is clipped, then truncated. The same numbers, and with SSE2 (every x86-64)
+ * both ends of a dimension in one division: one instruction computes both quotients, each
+ * correctly rounded as alone, and no branch depends on the data (a branch per dimension and end
+ * cost four times as much). */
+#ifdef __SSE2__
+static inline uint64_t triple_cells(const double *box, const double *enc) {
+    const __m128d grid = _mm_set1_pd((double)GRID), slack = _mm_set_pd(INDEX_SLACK, -INDEX_SLACK);
+    const __m128d zero = _mm_setzero_pd(), top = _mm_set1_pd((double)(GRID - 1));
+    const __m128d largest = _mm_set1_pd(DBL_MAX), magnitude = _mm_castsi128_pd(_mm_set1_epi64x(INT64_MAX));
+    uint64_t mask = ~(uint64_t)0;
+    int empty = 0;
+    for (int d = 0; d < 3; d++) {
+        double lo = box[2 * d], w = box[2 * d + 1] - lo;
+        int ok = w > 0;
+        __m128d e = _mm_loadu_pd(enc + 2 * d); /* the enclosure's ends, lo in the low lane */
+        __m128d q = _mm_div_pd(_mm_sub_pd(e, _mm_set1_pd(lo)), _mm_set1_pd(ok ? w : 1.0));
+        q = _mm_add_pd(_mm_mul_pd(q, grid), slack); /* adding -INDEX_SLACK subtracts it exactly */
+        int finite = _mm_movemask_pd(_mm_cmple_pd(_mm_and_pd(q, magnitude), largest)); /* NaN: not */
+        __m128i idx = _mm_cvttpd_epi32(_mm_min_pd(_mm_max_pd(q, zero), top));
+        int i0 = _mm_cvtsi128_si32(idx), i1 = _mm_cvtsi128_si32(_mm_shuffle_epi32(idx, 1));
+        i0 = ok && (finite & 1) ? i0 : 0;
+        i1 = ok && (finite & 2) ? i1 : GRID - 1;
+        empty |= !(enc[2 * d] <= enc[2 * d + 1]);
+        mask &= RANGE_MASKS[d][i0][i1 > i0 ? i1 : i0];
+    }
+    return empty ? 0 : mask;
+}
+#else
 static inline uint64_t triple_cells(const double *box, const double *enc) {
     uint64_t mask = ~(uint64_t)0;
     for (int d = 0; d < 3; d++) {
@@ -321,15 +353,8 @@ static inline uint64_t triple_cells(const double *box, const double *enc) {
         int ok = w > 0;
         double safe = ok ? w : 1.0;
         double clo = enc[2 * d], chi = enc[2 * d + 1];
-        /* An enclosure the box's own width in d (not contracted there, the common case): the
-         * indices below come out 0 (floor(-1e-6)) and GRID - 1 (w / w is 1 exactly), without the
-         * divisions. */
-        if (ok && clo == lo && chi == box[2 * d + 1]) {
-            mask &= RANGE_MASKS[d][0][GRID - 1];
-            continue;
-        }
-        double a0 = floor((clo - lo) / safe * GRID - INDEX_SLACK);
-        double a1 = floor((chi - lo) / safe * GRID + INDEX_SLACK);
+        double a0 = (clo - lo) / safe * GRID - INDEX_SLACK;
+        double a1 = (chi - lo) / safe * GRID + INDEX_SLACK;
         int i0 = (ok && isfinite(a0)) ? (int)clip(a0, 0, GRID - 1) : 0;
         int i1 = (ok && isfinite(a1)) ? (int)clip(a1, 0, GRID - 1) : GRID - 1;
         if (!(clo <= chi)) return 0;
@@ -337,6 +362,7 @@ static inline uint64_t triple_cells(const double *box, const double *enc) {
     }
     return mask;
 }
+#endif
 
 /* distfield.point_segment_distance for one point and facet (ax, ay, bx, by). */
 static inline void seg_offset(double px, double py, const double *f, double *ex, double *ey) {

@@ -532,3 +532,29 @@ def test_cells_of_uncontracted_enclosures_match_numpy() -> None:
     masks = KERNEL.triple_cells(boxes, b, enc)
     np.testing.assert_array_equal(masks, cellgrid.triple_cells(boxes, b, encl))
     assert (masks == np.uint64(2**64 - 1)).sum() > 100  # some enclosures are the whole box
+
+
+def test_cells_of_extreme_enclosures_match_numpy() -> None:
+    """Enclosure ends far outside their box (quotients huge but finite, or overflowing), infinite,
+    NaN, empty or reversed, on boxes from subnormal to huge widths: numpy's masks."""
+    rng = np.random.default_rng(12)
+    k = 6000
+    lo = rng.uniform(-1.0, 1.0, (k, 3)) * rng.choice([0.0, 1.0, 1e5], (k, 1))
+    width = rng.choice([0.0, 5e-324, 1e-300, 1e-290, 1e-9, 0.5, 1e300], (k, 3))
+    boxes = np.empty((k, 6))
+    boxes[:, 0::2], boxes[:, 1::2] = lo, lo + width
+    ends = np.sort(rng.uniform(-0.5, 1.5, (k, 3, 2)), axis=2) * width[..., None] + lo[..., None]
+    far = rng.choice([0.0, 1e10, -1e10, 1e15, -1e15], (k, 3, 2))  # quotients up to 4e305, or inf
+    ends = ends + far
+    special = rng.choice([np.nan, np.inf, -np.inf], (k, 3, 2))
+    ends = np.where(rng.uniform(size=(k, 3, 2)) < 0.05, special, ends)
+    enc = ends.reshape(k, 6)
+    b = np.arange(k)
+    encl = tuple(Interval(enc[:, 2 * d], enc[:, 2 * d + 1]) for d in range(3))
+    with np.errstate(all="ignore"):
+        reference = cellgrid.triple_cells(boxes, b, encl)
+    masks = KERNEL.triple_cells(boxes, b, enc)
+    np.testing.assert_array_equal(masks, reference)
+    # Every kind shows up: no cell, some cells, every cell.
+    assert (masks == 0).sum() > 100 and (masks == np.uint64(2**64 - 1)).sum() > 100
+    assert ((masks != 0) & (masks != np.uint64(2**64 - 1))).sum() > 100
