@@ -1108,6 +1108,36 @@ static int q_relaxed_core(double *pbox, npy_intp nb, npy_intp nn, const uint8_t 
     return !failed;
 }
 
+/* The cells (bits) that at least `need` (>= 1) of the masks m[0 .. n) hold. The 64 cells' counts
+ * are kept bit-sliced (plane k holds bit k of every count) and added a mask at a time, then
+ * compared with `need` from the top bit down: a few word operations per mask, where a count per
+ * set bit cost one step per bit. Counts stay below 2^PLANES: n is at most the beams of a scan. */
+#define PLANES 40
+static inline uint64_t cells_reached(const uint64_t *m, npy_intp n, npy_intp need) {
+    if (need > n) return 0;
+    int planes = 1;
+    while (planes < PLANES && ((npy_intp)1 << planes) <= n) planes++;
+    uint64_t count[PLANES] = {0};
+    for (npy_intp s = 0; s < n; s++) {
+        uint64_t carry = m[s];
+        for (int k = 0; carry && k < planes; k++) {
+            uint64_t both = count[k] & carry;
+            count[k] ^= carry;
+            carry = both;
+        }
+    }
+    uint64_t above = 0, equal = ~(uint64_t)0; /* counts above need / equal to it in the bits so far */
+    for (int k = planes - 1; k >= 0; k--) {
+        if ((need >> k) & 1) {
+            equal &= count[k];
+        } else {
+            above |= equal & count[k];
+            equal &= ~count[k];
+        }
+    }
+    return above | equal;
+}
+
 /* cellgrid.surviving_cells on raw arrays, box by box (G: the triples by box). A beam that holds
  * anywhere reaches every cell, one without triples none: a box with q beams of the first kind keeps
  * all 64 cells without a count, and only the beams its triples touch are counted. */
@@ -1140,19 +1170,8 @@ static int surviving_core(npy_intp nbox, npy_intp nn, const by_box_t *G, const i
                 if (fresh) pair[sl] = 0;
                 pair[sl] |= pm[t];
             }
-            int counts[64] = {0};
-            for (npy_intp sl = 0; sl < S.used; sl++) {
-                uint64_t v = pair[sl];
-                while (v) {
-                    counts[__builtin_ctzll(v)]++;
-                    v &= v - 1;
-                }
-            }
+            po[x] = cells_reached(pair, S.used, (npy_intp)(q - f));
             touched_reset(&S);
-            uint64_t alive = 0;
-            for (int c = 0; c < 64; c++)
-                if (counts[c] + f >= q) alive |= (uint64_t)1 << c;
-            po[x] = alive;
         }
         touched_free(&S);
     }

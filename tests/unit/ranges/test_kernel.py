@@ -558,3 +558,20 @@ def test_cells_of_extreme_enclosures_match_numpy() -> None:
     # Every kind shows up: no cell, some cells, every cell.
     assert (masks == 0).sum() > 100 and (masks == np.uint64(2**64 - 1)).sum() > 100
     assert ((masks != 0) & (masks != np.uint64(2**64 - 1))).sum() > 100
+
+
+def test_surviving_cells_of_many_beams_match_numpy() -> None:
+    """Cell counts past 64 and 256 (a 720-beam scan): a count per cell of every box and rank."""
+    rng = np.random.default_rng(13)
+    n_boxes, n = 12, 720
+    b = np.repeat(np.arange(n_boxes), 900)
+    i = rng.integers(0, n, len(b))
+    # Masks from sparse to nearly full, so that counts fall on both sides of every rank.
+    density = rng.choice([0.1, 0.5, 0.9, 0.99], (len(b), 1))
+    bits = rng.uniform(size=(len(b), 64)) < density
+    masks = (bits * (np.uint64(1) << np.arange(64, dtype=np.uint64))).sum(axis=1, dtype=np.uint64)
+    for share in (0.0, 0.3):
+        full = rng.uniform(size=(n_boxes, n)) < share
+        for q in (1, 2, 63, 64, 65, 255, 256, 257, 400, 519, 600, n):
+            kept = KERNEL.surviving_cells(n_boxes, n, b, i, masks, full, q)
+            np.testing.assert_array_equal(kept, cellgrid.surviving_cells(n_boxes, n, b, i, masks, full, q))
