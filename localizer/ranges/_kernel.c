@@ -393,6 +393,19 @@ static inline int in_disc(double px, double py, double r, const double *f) {
     return hypot_le(ex, ey, r * (1 + 1e-12) + 1e-9);
 }
 
+/* 1 when facet f's bounding box lies farther from (px, py) than in_disc's limit for r, by a margin of
+ * 1e-12 of the coordinates' magnitudes (in_disc's roundings are below 1e-15 of them): in_disc then
+ * fails, and a search over a grid's cells, where most facets are far, skips its division and
+ * square root. Where most facets are near (the triples' own facets), the test would only add work. */
+static inline int beyond_disc(double px, double py, double r, const double *f) {
+    double limit = r * (1 + 1e-12) + 1e-9;
+    double gx = npmax(npmax(npmin(f[0], f[2]) - px, px - npmax(f[0], f[2])), 0.0);
+    double gy = npmax(npmax(npmin(f[1], f[3]) - py, py - npmax(f[1], f[3])), 0.0);
+    double size = fabs(px) + fabs(py) + fabs(f[0]) + fabs(f[1]) + fabs(f[2]) + fabs(f[3]) + limit;
+    double far = limit + 1e-12 * size;
+    return gx * gx + gy * gy > far * far;
+}
+
 static int cmp_i64(const void *a, const void *b) {
     int64_t x = *(const int64_t *)a, y = *(const int64_t *)b;
     return (x > y) - (x < y);
@@ -658,7 +671,8 @@ static int near_one(const facet_grid_t *G, double px, double py, double r, int64
     for (int c = 0; c < n_cells; c++)
         for (int64_t e = G->start[cells[c]]; e < G->start[cells[c] + 1]; e++) {
             int64_t fid = G->items[e];
-            if (!in_disc(px, py, r, G->facets + 4 * fid)) continue;
+            const double *f = G->facets + 4 * fid;
+            if (beyond_disc(px, py, r, f) || !in_disc(px, py, r, f)) continue;
             if (nc == *ccap) {
                 int64_t *grown = (int64_t *)realloc(*cand, 2 * (size_t)*ccap * sizeof(int64_t));
                 if (!grown) return 0;
@@ -837,6 +851,273 @@ done:
     Py_XDECREF(f);
     Py_XDECREF(oq);
     Py_XDECREF(of);
+    return result;
+}
+
+/* ---- pointcheck.explain at many poses (pointbatch.explain_poses) ---- */
+
+/* pointcheck's constants: the reaching prefilter's slack, the sector disc's, and GAP_TIE. */
+#define REACH_REL 1e-9
+#define REACH_ABS 1e-12
+#define DISC_REL 1e-9
+#define DISC_ABS 1e-9
+
+/* What every pose of one call shares: the facets, the readings (lo_r, hi_r as sector_pairs makes
+ * them), the facet grid (NULL: every facet, behind the reaching prefilter) and the tie of gaps. */
+typedef struct {
+    npy_intp n, m;
+    const double *facets; /* (m, 4) */
+    const double *mounts, *angles, *gam, *d, *lo_r, *hi_r, *disc_sin; /* per reading */
+    const facet_grid_t *G;
+    double tie;
+} explain_t;
+
+/* pointcheck._quadratic_le: the s with a s^2 + b s + c <= 0 for a > 0 (empty: lo > hi). */
+static inline void quadratic_le(double a, double b, double c, double *lo, double *hi) {
+    double disc = b * b - 4 * a * c;
+    double r = sqrt(npmax(disc, 0.0));
+    *lo = disc < 0 ? 1.0 : (-b - r) / (2 * a);
+    *hi = disc < 0 ? 0.0 : (-b + r) / (2 * a);
+}
+
+/* pointcheck._linear_ge: [lo, hi] restricted to c0 + c1 s >= 0. */
+static inline void linear_ge(double c0, double c1, double *lo, double *hi) {
+    double root = -c0 / c1;
+    if (c1 > 0) *lo = npmax(*lo, root);
+    if (c1 < 0) *hi = npmin(*hi, root);
+    if (c1 == 0 && c0 < 0) {
+        *lo = 1.0;
+        *hi = 0.0;
+    }
+}
+
+/* The sector test of sector_pairs for reading i and facet j from sensor (t0, t1): 1 on a hit, its
+ * gap in *gap. e: the cosines and sines of the cone's two edges. The numpy code's operations, in
+ * its order. */
+static inline int sector_pair(const explain_t *E, npy_intp i, npy_intp j, double t0, double t1, const double *e,
+                              double *gap) {
+    const double *f = E->facets + 4 * j;
+    double a0 = f[0] - t0, a1 = f[1] - t1, d0 = f[2] - f[0], d1 = f[3] - f[1];
+    if (!(a0 * d1 - a1 * d0 >= 0)) return 0; /* seen from behind */
+    double qa = d0 * d0 + d1 * d1, ad = a0 * d0 + a1 * d1, qb = 2 * ad, qc = a0 * a0 + a1 * a1;
+    double s_lo = 0.0, s_hi = 1.0;
+    linear_ge(e[0] * a1 - e[1] * a0, e[0] * d1 - e[1] * d0, &s_lo, &s_hi);
+    linear_ge(-(e[2] * a1 - e[3] * a0), -(e[2] * d1 - e[3] * d0), &s_lo, &s_hi);
+    double lo_r = E->lo_r[i], hi_r = E->hi_r[i], out_lo, out_hi, in_lo, in_hi;
+    quadratic_le(qa, qb, qc - hi_r * hi_r, &out_lo, &out_hi);
+    s_lo = npmax(s_lo, out_lo);
+    s_hi = npmin(s_hi, out_hi);
+    quadratic_le(qa, qb, qc - lo_r * lo_r, &in_lo, &in_hi);
+    double p1_lo = s_lo, p1_hi = npmin(s_hi, in_lo), p2_lo = npmax(s_lo, in_hi), p2_hi = s_hi;
+    int no_inner = in_lo > in_hi;
+    int ok = (no_inner && s_lo <= s_hi) || p1_lo <= p1_hi || (!no_inner && p2_lo <= p2_hi);
+    if (!ok) return 0;
+    /* The sector point nearest the beam's axis, then its range error. */
+    double s_mid = clip(-ad / npmax(qa, 1e-300), 0.0, 1.0);
+    double lo_all = no_inner ? s_lo : (p1_lo <= p1_hi ? p1_lo : p2_lo);
+    double hi_all = no_inner ? s_hi : (p2_lo <= p2_hi ? p2_hi : p1_hi);
+    double s_star = clip(s_mid, lo_all, hi_all);
+    double p0 = a0 + s_star * d0, p1 = a1 + s_star * d1;
+    *gap = fabs(sqrt(p0 * p0 + p1 * p1) - E->d[i]);
+    return 1;
+}
+
+/* pointcheck._reaching_pairs for one pair: the facet comes within [lo_r, hi_r] of the sensor. */
+static inline int reaches(const explain_t *E, npy_intp i, npy_intp j, double t0, double t1) {
+    const double *f = E->facets + 4 * j;
+    double a0 = f[0] - t0, a1 = f[1] - t1, d0 = f[2] - f[0], d1 = f[3] - f[1];
+    double qa = d0 * d0 + d1 * d1, qb = 2 * (a0 * d0 + a1 * d1), qc = a0 * a0 + a1 * a1;
+    double s = clip(-0.5 * qb / npmax(qa, 1e-300), 0.0, 1.0);
+    double near2 = qa * (s * s) + qb * s + qc, far2 = npmax(qc, qa + qb + qc);
+    double lo_r = E->lo_r[i], hi_r = E->hi_r[i];
+    return near2 <= hi_r * hi_r * (1 + REACH_REL) + REACH_ABS && far2 >= lo_r * lo_r * (1 - REACH_REL) - REACH_ABS;
+}
+
+/* Per thread: the trigonometry of one pose's readings (8 n), the grid's candidates, the hits. */
+typedef struct {
+    double *trig;
+    int64_t *cand;
+    npy_intp ccap;
+    double *gap;
+    int64_t *hit;
+} explain_scratch_t;
+
+/* pointcheck.explain at one pose: facet[i] (-1: none) and ok[i] per reading. -> 0 out of memory. */
+static int explain_one(const explain_t *E, const double *pose, explain_scratch_t *S, int64_t *facet, uint8_t *ok) {
+    npy_intp n = E->n, m = E->m;
+    double *phi = S->trig, *edge1 = phi + n, *edge2 = phi + 2 * n, *c1 = phi + 3 * n, *s1 = phi + 4 * n,
+           *c2 = phi + 5 * n, *s2 = phi + 6 * n, *cp = phi + 7 * n, *sp = cp + n, th = pose[2], ct, st;
+    apply_loop(L_COS, D_COS, cos, &th, &ct, 1);
+    apply_loop(L_SIN, D_SIN, sin, &th, &st, 1);
+    for (npy_intp i = 0; i < n; i++) {
+        phi[i] = th + E->angles[i];
+        edge1[i] = phi[i] - E->gam[i];
+        edge2[i] = phi[i] + E->gam[i];
+    }
+    apply_loop(L_COS, D_COS, cos, edge1, c1, n);
+    apply_loop(L_SIN, D_SIN, sin, edge1, s1, n);
+    apply_loop(L_COS, D_COS, cos, edge2, c2, n);
+    apply_loop(L_SIN, D_SIN, sin, edge2, s2, n);
+    if (E->G) {
+        apply_loop(L_COS, D_COS, cos, phi, cp, n);
+        apply_loop(L_SIN, D_SIN, sin, phi, sp, n);
+    }
+    for (npy_intp i = 0; i < n; i++) {
+        facet[i] = -1;
+        ok[i] = 0;
+        if (!isfinite(E->d[i])) continue;
+        double mx = E->mounts[2 * i], my = E->mounts[2 * i + 1];
+        double t0 = pose[0] + ct * mx - st * my, t1 = pose[1] + st * mx + ct * my;
+        double e[4] = {c1[i], s1[i], c2[i], s2[i]};
+        const int64_t *cand = NULL; /* NULL: every facet */
+        npy_intp nc = m;
+        if (E->G) {
+            double lo = E->lo_r[i], hi = E->hi_r[i];
+            if (!(isfinite(lo) && isfinite(hi))) continue; /* no pair (pointcheck._pairs_near) */
+            double mid = 0.5 * (lo + hi);
+            double radius = (0.5 * (hi - lo) + 2 * mid * E->disc_sin[i]) * (1 + DISC_REL) + DISC_ABS;
+            if (radius <= E->G->cell) {
+                if (!near_one(E->G, t0 + mid * cp[i], t1 + mid * sp[i], radius, &S->cand, &S->ccap, &nc)) return 0;
+                cand = S->cand;
+            } else if (!(radius > E->G->cell)) {
+                continue; /* NaN */
+            }
+        }
+        npy_intp hits = 0;
+        double least = INFINITY;
+        for (npy_intp c = 0; c < nc; c++) {
+            npy_intp j = cand ? cand[c] : c;
+            if (!E->G && !reaches(E, i, j, t0, t1)) continue;
+            double g;
+            if (!sector_pair(E, i, j, t0, t1, e, &g)) continue;
+            S->gap[hits] = g;
+            S->hit[hits++] = j;
+            least = npmin(least, g); /* np.minimum.at: a NaN stays */
+        }
+        /* The lowest facet index among the gaps within the tie of the least. */
+        int64_t best = -1;
+        for (npy_intp h = 0; h < hits; h++)
+            if (S->gap[h] <= least + E->tie && (best < 0 || S->hit[h] < best)) best = S->hit[h];
+        facet[i] = best;
+        ok[i] = best >= 0;
+    }
+    return 1;
+}
+
+/* explain_poses(facets (m, 4), mounts (n, 2), angles, half_widths, ranges, range_errors (n,),
+ *               poses (p, 3), tie, grid (x0, y0, cell, nx, ny, start, items, facets) or None, jobs=0)
+ * -> (facet (p, n) int64, consistent (p, n) bool): pointbatch.explain_poses, each pose on its own
+ * (threads share the poses; the answers do not depend on how many). */
+static PyObject *py_explain_poses(PyObject *self, PyObject *args) {
+    PyObject *o_f, *o_mounts, *o_ang, *o_gam, *o_d, *o_err, *o_poses, *o_grid;
+    double tie;
+    int jobs = 0;
+    if (!PyArg_ParseTuple(args, "OOOOOOOdO|i", &o_f, &o_mounts, &o_ang, &o_gam, &o_d, &o_err, &o_poses, &tie, &o_grid,
+                          &jobs))
+        return NULL;
+    PyArrayObject *f = NULL, *mounts = NULL, *ang = NULL, *gam = NULL, *d = NULL, *err = NULL, *poses = NULL;
+    PyArrayObject *st = NULL, *it = NULL, *gf = NULL, *of = NULL, *ook = NULL;
+    PyObject *result = NULL;
+    double *per = NULL;
+    facet_grid_t G;
+    int use_grid = o_grid != Py_None;
+    if (!(f = as_array(o_f, NPY_DOUBLE, 2, 4, "facets")) || !(mounts = as_array(o_mounts, NPY_DOUBLE, 2, 2, "mounts")) ||
+        !(ang = as_array(o_ang, NPY_DOUBLE, 1, 0, "angles")) || !(gam = as_array(o_gam, NPY_DOUBLE, 1, 0, "half_widths")) ||
+        !(d = as_array(o_d, NPY_DOUBLE, 1, 0, "ranges")) || !(err = as_array(o_err, NPY_DOUBLE, 1, 0, "range_errors")) ||
+        !(poses = as_array(o_poses, NPY_DOUBLE, 2, 3, "poses")))
+        goto done;
+    npy_intp n = PyArray_DIM(d, 0), m = PyArray_DIM(f, 0), p = PyArray_DIM(poses, 0);
+    if (PyArray_DIM(mounts, 0) != n || PyArray_DIM(ang, 0) != n || PyArray_DIM(gam, 0) != n ||
+        PyArray_DIM(err, 0) != n) {
+        PyErr_SetString(PyExc_ValueError, "one mount, angle, half width and range error per reading");
+        goto done;
+    }
+    if (use_grid) {
+        long long nx, ny;
+        PyObject *o_st, *o_it, *o_gf;
+        if (!PyArg_ParseTuple(o_grid, "dddLLOOO", &G.x0, &G.y0, &G.cell, &nx, &ny, &o_st, &o_it, &o_gf)) goto done;
+        G.nx = nx;
+        G.ny = ny;
+        if (!(st = as_array(o_st, NPY_INT64, 1, 0, "start")) || !(it = as_array(o_it, NPY_INT64, 1, 0, "items")) ||
+            !(gf = as_array(o_gf, NPY_DOUBLE, 2, 4, "grid facets")))
+            goto done;
+        if (nx < 1 || ny < 1 || PyArray_DIM(st, 0) != nx * ny + 1 || PyArray_DIM(gf, 0) != m) {
+            PyErr_SetString(PyExc_ValueError, "inconsistent grid arrays");
+            goto done;
+        }
+        G.start = (const int64_t *)PyArray_DATA(st);
+        G.items = (const int64_t *)PyArray_DATA(it);
+        G.facets = (const double *)PyArray_DATA(gf);
+        if (!check_grid(G.start, nx * ny, G.items, PyArray_DIM(it, 0), m)) goto done;
+    }
+    npy_intp dims[2] = {p, n};
+    if (!(of = (PyArrayObject *)PyArray_SimpleNew(2, dims, NPY_INT64)) ||
+        !(ook = (PyArrayObject *)PyArray_SimpleNew(2, dims, NPY_BOOL)))
+        goto done;
+    /* Per reading, as sector_pairs makes them: the radii and the sector disc's sine. */
+    if (!(per = (double *)malloc(sizeof(double) * (size_t)(4 * n + 1)))) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    double *lo_r = per, *hi_r = per + n, *disc_sin = per + 2 * n, *half = per + 3 * n;
+    const double *pd = (const double *)PyArray_DATA(d), *pe = (const double *)PyArray_DATA(err),
+                 *pg = (const double *)PyArray_DATA(gam);
+    for (npy_intp i = 0; i < n; i++) {
+        double delta = isnan(pe[i]) ? 0.0 : pe[i]; /* np.nan_to_num: an infinite error stays, as there */
+        if (isinf(delta)) delta = delta > 0 ? DBL_MAX : -DBL_MAX;
+        lo_r[i] = npmax(pd[i] - delta, 0.0);
+        hi_r[i] = pd[i] + delta;
+        half[i] = 0.5 * npmin(pg[i], PI);
+    }
+    apply_loop(L_SIN, D_SIN, sin, half, disc_sin, n);
+    explain_t E = {n, m, (const double *)PyArray_DATA(f), (const double *)PyArray_DATA(mounts),
+                   (const double *)PyArray_DATA(ang), pg, pd, lo_r, hi_r, disc_sin, use_grid ? &G : NULL, tie};
+    const double *pp = (const double *)PyArray_DATA(poses);
+    int64_t *out_f = (int64_t *)PyArray_DATA(of);
+    uint8_t *out_ok = (uint8_t *)PyArray_DATA(ook);
+    int failed = 0;
+    Py_BEGIN_ALLOW_THREADS;
+    set_threads(jobs);
+#pragma omp parallel if (p > 1)
+    {
+        explain_scratch_t S = {NULL, NULL, 256, NULL, NULL};
+        S.trig = (double *)malloc(sizeof(double) * (size_t)(9 * n + 1));
+        S.cand = (int64_t *)malloc(sizeof(int64_t) * (size_t)S.ccap);
+        S.gap = (double *)malloc(sizeof(double) * (size_t)(m + 1));
+        S.hit = (int64_t *)malloc(sizeof(int64_t) * (size_t)(m + 1));
+        int ok = S.trig && S.cand && S.gap && S.hit;
+#pragma omp for schedule(dynamic, 16)
+        for (npy_intp q = 0; q < p; q++)
+            if (ok && !explain_one(&E, pp + 3 * q, &S, out_f + q * n, out_ok + q * n)) ok = 0;
+        if (!ok) {
+#pragma omp atomic write
+            failed = 1;
+        }
+        free(S.trig);
+        free(S.cand);
+        free(S.gap);
+        free(S.hit);
+    }
+    Py_END_ALLOW_THREADS;
+    if (failed) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    result = Py_BuildValue("OO", of, ook);
+done:
+    free(per);
+    Py_XDECREF(f);
+    Py_XDECREF(mounts);
+    Py_XDECREF(ang);
+    Py_XDECREF(gam);
+    Py_XDECREF(d);
+    Py_XDECREF(err);
+    Py_XDECREF(poses);
+    Py_XDECREF(st);
+    Py_XDECREF(it);
+    Py_XDECREF(gf);
+    Py_XDECREF(of);
+    Py_XDECREF(ook);
     return result;
 }
 
@@ -2286,6 +2567,9 @@ static PyMethodDef methods[] = {
     {"cos_sin", py_cos_sin, METH_VARARGS, "cos_sin(lo, hi) -> (K, 4): cos lo, hi, sin lo, hi."},
     {"disc_keep", (PyCFunction)(void (*)(void))py_disc_keep, METH_VARARGS | METH_KEYWORDS,
      "disc_keep(pos, cx, cy, r, segments, j, jobs=0)\nWhether facet j[t] reaches disc pos[t] (-1: no disc)."},
+    {"explain_poses", py_explain_poses, METH_VARARGS,
+     "explain_poses(facets, mounts, angles, half_widths, ranges, range_errors, poses, tie, grid, jobs=0)\n"
+     "-> (facet (p, n), consistent (p, n)): pointbatch.explain_poses."},
     {"grid_near", py_grid_near, METH_VARARGS,
      "grid_near(cx, cy, r, x0, y0, cell, nx, ny, start, items, facets) -> (query, facet)."},
     {"pair_hulls", py_pair_hulls, METH_VARARGS, "pair_hulls(N, n, b, i, enc) -> lo, hi (3, N, n)."},

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from localizer.core.scan import Scan
 from localizer.geometry.distfield import DistanceField, FacetGrid
 from localizer.ranges.batch import Batch, Beams, Triples, root_batch
 from localizer.ranges.batch import bisect as batch_bisect
@@ -203,6 +204,25 @@ def grid_near(
         np.ascontiguousarray(cy, dtype=float),
         np.ascontiguousarray(radius, dtype=float),
         *_grid_args(grid),
+    )
+
+
+def explain_poses(
+    facets: np.ndarray, scan: Scan, poses: np.ndarray, grid: FacetGrid | None, tie: float, jobs: int = 1
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`~localizer.ranges.pointbatch.explain_poses` in the kernel, every pose at once on ``jobs``
+    threads: the same facets and verdicts (``tie``: :data:`~localizer.ranges.pointcheck.GAP_TIE`)."""
+    return KERNEL.explain_poses(
+        np.ascontiguousarray(facets, dtype=float),
+        np.ascontiguousarray(scan.mounts, dtype=float),
+        np.ascontiguousarray(scan.angles, dtype=float),
+        np.ascontiguousarray(scan.half_widths, dtype=float),
+        np.ascontiguousarray(scan.ranges, dtype=float),
+        np.ascontiguousarray(scan.range_errors, dtype=float),
+        np.ascontiguousarray(poses, dtype=float).reshape(-1, 3),
+        tie,
+        None if grid is None else _grid_args(grid),
+        jobs,
     )
 
 

@@ -150,6 +150,7 @@ def _representatives(
     need: int,
     grid: FacetGrid | None,
     per_call: int,
+    jobs: int = 1,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """A feasible pose per component: its weighted centre, else the first of its candidates that is.
 
@@ -164,7 +165,7 @@ def _representatives(
         ``(k, 3)``, ``(k, n)``, ``(k, n)``, ``(k,)``; a component with no
         feasible pose keeps its weighted centre and the matching there.
     """
-    facet, ok = explain_poses(facets, scan, means, grid, per_call)
+    facet, ok = explain_poses(facets, scan, means, grid, per_call, jobs)
     poses = means.copy()
     feasible = ok.sum(axis=1) >= need
     todo = np.flatnonzero(~feasible)
@@ -175,7 +176,7 @@ def _representatives(
         sizes = np.array([len(t) for t in trial])
         if not sizes.sum():
             break
-        f, o = explain_poses(facets, scan, np.concatenate(trial), grid, per_call)
+        f, o = explain_poses(facets, scan, np.concatenate(trial), grid, per_call, jobs)
         good = o.sum(axis=1) >= need
         ends = np.cumsum(sizes)
         left = []
@@ -220,7 +221,8 @@ def find_hypotheses(
     started
         The :func:`time.perf_counter` value progress times count from (default: now).
     jobs
-        Threads for the connected components (the hypotheses do not depend on it).
+        Threads for the connected components and the point checks (the hypotheses do not
+        depend on it).
 
     Returns
     -------
@@ -276,7 +278,7 @@ def find_hypotheses(
             for c in comps
         ]
         poses, f_used, ok_used, feasible = _representatives(
-            facets, used_scan, means[c0 : comps.stop], cands, need, grid, per_call
+            facets, used_scan, means[c0 : comps.stop], cands, need, grid, per_call, jobs
         )
         for k, c in enumerate(comps):
             facet = np.full(len(scan), -1)

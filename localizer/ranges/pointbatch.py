@@ -14,7 +14,8 @@ import numpy as np
 
 from localizer.core.scan import Scan
 from localizer.geometry.distfield import FacetGrid
-from localizer.ranges.pointcheck import explain, pairs_per_pose
+from localizer.ranges import compiled, engine
+from localizer.ranges.pointcheck import GAP_TIE, explain, pairs_per_pose
 
 #: Most (reading, facet) pairs one call checks together.
 TABLE_ELEMENTS = 2_000_000
@@ -39,9 +40,11 @@ def explain_poses(
     poses: np.ndarray,
     grid: FacetGrid | None = None,
     per_call: int | None = None,
+    jobs: int = 1,
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`~localizer.ranges.pointcheck.explain` at each of ``poses`` ``(p, 3)``, ``per_call``
-    poses to a call (default: :func:`poses_per_call` of this scan and map).
+    poses to a call (default: :func:`poses_per_call` of this scan and map); with the compiled
+    core, every pose in one call on ``jobs`` threads (the same answers).
 
     Returns
     -------
@@ -61,6 +64,8 @@ def explain_poses(
     consistent = np.zeros((p, n), dtype=bool)
     if n == 0 or p == 0:
         return facet, consistent
+    if engine.resolve_engine("auto") == "compiled":
+        return compiled.explain_poses(facets, scan, poses, grid, GAP_TIE, jobs)
     step = per_call if per_call is not None else poses_per_call(pairs_per_pose(facets, scan, grid))
     for start in range(0, p, step):
         chunk = poses[start : start + step]

@@ -575,3 +575,36 @@ def test_surviving_cells_of_many_beams_match_numpy() -> None:
         for q in (1, 2, 63, 64, 65, 255, 256, 257, 400, 519, 600, n):
             kept = KERNEL.surviving_cells(n_boxes, n, b, i, masks, full, q)
             np.testing.assert_array_equal(kept, cellgrid.surviving_cells(n_boxes, n, b, i, masks, full, q))
+
+
+@pytest.mark.parametrize("offset", [0.0, 1e5, 3e7])
+def test_disc_tests_at_the_limit_match_numpy(offset: float) -> None:
+    """Points whose distance from a facet is the disc's limit to a few ulps (beside the facet, past
+    an end, on its line), on maps far from the origin: the kernel's disc tests (alone, and in the
+    grid's search behind a bounding-box shortcut) keep exactly the pairs numpy keeps."""
+    rng = np.random.default_rng(14)
+    k = 3000
+    a = rng.uniform(-5, 5, (k, 2)) + offset
+    b = a + rng.uniform(-3, 3, (k, 2)) * rng.choice([0.0, 1e-9, 1.0], (k, 1))
+    facets = np.hstack([a, b])
+    s = rng.choice([0.0, 1.0, -0.3, 1.4, 0.5], k)  # where along the facet's line the foot lies
+    foot = a + s[:, None] * (b - a)
+    angle = rng.uniform(0, 2 * np.pi, k)
+    dist = rng.uniform(0.0, 2.0, k) * rng.choice([0.0, 1.0], k, p=[0.05, 0.95])
+    cx, cy = foot[:, 0] + dist * np.cos(angle), foot[:, 1] + dist * np.sin(angle)
+    d = point_segment_distance(cx, cy, facets)
+    # The radius whose limit r (1 + 1e-12) + 1e-9 is the distance, then a few ulps either way.
+    r = np.maximum((d - 1e-9) / (1 + 1e-12), 0.0)
+    r = r + rng.integers(-4, 5, k) * np.spacing(np.maximum(r, 1e-300))
+    pos = np.arange(k)
+    keep = KERNEL.disc_keep(pos, cx, cy, r, facets, pos)
+    np.testing.assert_array_equal(keep, d <= r * (1 + 1e-12) + 1e-9)
+    assert 0.2 < keep.mean() < 0.8  # both sides of the limit
+    grid = FacetGrid.build(facets, 4.0)  # a cell above every radius, as the search requires
+    assert r.max() <= grid.cell
+    got = compiled.grid_near(grid, cx, cy, r)
+    want = grid.near(cx, cy, r)
+    np.testing.assert_array_equal(got[0], want[0])
+    np.testing.assert_array_equal(got[1], want[1])
+    own = set(zip(got[0].tolist(), got[1].tolist(), strict=True))
+    assert [(q, q) in own for q in range(k)] == keep.tolist()  # each point's own facet, at the limit
