@@ -1666,13 +1666,50 @@ static int tlist_push(tlist_t *L, int64_t b, int64_t i, int64_t j, int8_t k) {
 
 /* One kind's discs: sector.pair_discs then DistanceField.lower_bound, over the open pairs pb, pi
  * [0, P) of one block; through numpy's cos, sin and hypot loops, as the numpy engine computes them. */
+/* A numpy loop of two arguments (arctan2, hypot) and its libm fallback. */
+typedef struct {
+    loop_t f;
+    void *data;
+    double (*fallback)(double, double);
+} binary_t;
+
+/* out[q] = f(x[q]) (or g(x[q], y[q]) with g) as apply_loop / apply_binary give it, evaluated once per
+ * run of consecutive arguments with the same bits (the loop's value depends on its argument's bits
+ * alone): `scratch` holds 3 n. */
+static void runs_loop(loop_t f, void *data, double (*fallback)(double), const binary_t *g, const double *x,
+                      const double *y, double *out, npy_intp n, double *scratch) {
+    if (n == 0) return;
+    double *ux = scratch, *uy = scratch + n, *uo = scratch + 2 * n;
+    npy_intp k = 0;
+    for (npy_intp q = 0; q < n; q++) {
+        int same = q > 0 && !memcmp(&x[q], &x[q - 1], sizeof(double)) &&
+                   (!g || !memcmp(&y[q], &y[q - 1], sizeof(double)));
+        if (same) continue;
+        ux[k] = x[q];
+        if (g) uy[k] = y[q];
+        k++;
+    }
+    if (g)
+        apply_binary(g->f, g->data, g->fallback, ux, uy, uo, k);
+    else
+        apply_loop(f, data, fallback, ux, uo, k);
+    k = -1;
+    for (npy_intp q = 0; q < n; q++) {
+        int same = q > 0 && !memcmp(&x[q], &x[q - 1], sizeof(double)) &&
+                   (!g || !memcmp(&y[q], &y[q - 1], sizeof(double)));
+        if (!same) k++;
+        out[q] = uo[k];
+    }
+}
+
 static int kind_discs_block(int any_mount, const double *boxes, const double *beams, const int64_t *pb, const int64_t *pi, npy_intp P,
                       int block_kind, double fx0, double fy0, double fstep, npy_intp fnx, npy_intp fny,
                       const double *dist, double *cx, double *cy, double *R, uint8_t *clear) {
-    double *buf = (double *)malloc(sizeof(double) * (size_t)(10 * P + 1));
+    double *buf = (double *)malloc(sizeof(double) * (size_t)(13 * P + 1));
     if (!buf) return 0;
     double *phim = buf, *sarg = buf + P, *cs = buf + 2 * P, *sn = buf + 3 * P, *sh = buf + 4 * P;
     double *wx = buf + 5 * P, *wy = buf + 6 * P, *hyp = buf + 7 * P, *mx = buf + 8 * P, *my = buf + 9 * P;
+    double *runs = buf + 10 * P; /* 3 P: the distinct arguments of runs_loop */
     for (npy_intp p = 0; p < P; p++) {
         const double *bx = boxes + 6 * pb[p], *beam = beams + B_COLS * pi[p];
         iv_t theta = mk(bx[4], bx[5]), tx = mk(bx[0], bx[1]), ty = mk(bx[2], bx[3]);
@@ -1693,8 +1730,10 @@ static int kind_discs_block(int any_mount, const double *boxes, const double *be
     }
     apply_loop(L_COS, D_COS, cos, phim, cs, P);
     apply_loop(L_SIN, D_SIN, sin, phim, sn, P);
-    apply_loop(L_SIN, D_SIN, sin, sarg, sh, P);
-    apply_binary(L_HYPOT, D_HYPOT, hypot, wx, wy, hyp, P);
+    /* The sector's half angle and the box's diagonal are the box's own (and the beams'
+     * apertures, mostly all equal): one call for each run of pairs with the same arguments. */
+    runs_loop(L_SIN, D_SIN, sin, NULL, sarg, NULL, sh, P, runs);
+    runs_loop(NULL, NULL, NULL, &(binary_t){L_HYPOT, D_HYPOT, hypot}, wx, wy, hyp, P, runs);
     for (npy_intp p = 0; p < P; p++) {
         const double *beam = beams + B_COLS * pi[p];
         double lo = block_kind ? 0.0 : beam[B_RHO_LO], hi = block_kind ? beam[B_FREE_HI] : beam[B_RHO_HI];
