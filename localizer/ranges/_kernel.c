@@ -1757,9 +1757,31 @@ static int kind_discs_block(int any_mount, const double *boxes, const double *be
         wx[p] = cx[p] - (fx0 + (double)ix[p] * fstep);
         wy[p] = cy[p] - (fy0 + (double)iy[p] * fstep);
     }
-    apply_binary(L_HYPOT, D_HYPOT, hypot, wx, wy, hyp, P);
+    /* clear: (d - off) > R, off = hypot(wx, wy) (1 + 1e-12) + 1e-9. sqrt(wx^2 + wy^2) is within 3 ulps
+     * of the exact distance and numpy's hypot within 1 (libm's), so where the difference d - off - R
+     * is farther from 0 than 1e-13 of the magnitudes (far above those ulps and its own roundings)
+     * the square root decides as hypot would; the others, numpy's hypot decides, in one call. */
+    npy_intp undecided = 0;
+    double *ux = sarg, *uy = cs, *uh = sn; /* free again: the discs are made */
+    int64_t *at = (int64_t *)runs;       /* 3 P doubles of scratch, as indices */
     for (npy_intp p = 0; p < P; p++) {
-        double off = hyp[p] * (1 + 1e-12) + 1e-9;
+        double d = dist[iy[p] * fnx + ix[p]], h2 = wx[p] * wx[p] + wy[p] * wy[p];
+        if (h2 > 1e-280 && h2 < 1e280 && isfinite(d) && isfinite(R[p])) {
+            double h = sqrt(h2), margin = (d - (h * (1 + 1e-12) + 1e-9)) - R[p];
+            double size = 1e-13 * (fabs(d) + h + fabs(R[p]) + 1e-9);
+            if (margin > size || margin < -size) {
+                clear[p] = margin > 0;
+                continue;
+            }
+        }
+        ux[undecided] = wx[p];
+        uy[undecided] = wy[p];
+        at[undecided++] = p;
+    }
+    apply_binary(L_HYPOT, D_HYPOT, hypot, ux, uy, uh, undecided);
+    for (npy_intp u = 0; u < undecided; u++) {
+        npy_intp p = at[u];
+        double off = uh[u] * (1 + 1e-12) + 1e-9;
         clear[p] = (dist[iy[p] * fnx + ix[p]] - off) > R[p];
     }
     free(ix);

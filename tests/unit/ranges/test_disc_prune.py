@@ -14,8 +14,10 @@ import numpy as np
 import pytest
 
 from localizer.ranges import compiled, engine
+from localizer.ranges.batch import NO, OPEN
 from localizer.ranges.evaluate import build_field, disc_prune
 from localizer.ranges.options import SiviaOptions
+from localizer.ranges.sector import pair_discs
 from tests.unit.ranges.test_kernel_batch import _batch, _copy
 
 pytestmark = pytest.mark.skipif(not engine.available(), reason="localizer.ranges._kernel is not built")
@@ -59,3 +61,32 @@ def test_rejects_a_grid_that_does_not_fit() -> None:
     bad = replace(grid, items=grid.items + 10**6)
     with pytest.raises(IndexError):
         compiled.disc_prune(_copy(batch), bt, (dist_field, bad))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_discs_at_the_field_bound_prune_as_the_numpy_engine(seed: int) -> None:
+    """A distance field whose bound at each disc's grid point is the disc's radius to a few ulps:
+    the kernel's clear-of-facets test (a square root, and numpy's hypot near the limit) decides
+    every pair as numpy does."""
+    batch, bt, table, _, _ = _batch(seed, 200)
+    facets = np.column_stack([table.a, table.b])
+    dist_field, grid = build_field(facets, 2.0)
+    pb, pi = np.nonzero(batch.echo == OPEN)
+    cx, cy, r = pair_discs(batch.boxes, bt.table, pb, pi, bt.table.rho_lo[pi], bt.table.rho_hi[pi])
+    ny, nx = dist_field.dist.shape
+    ix = np.clip(np.rint((cx - dist_field.x0) / dist_field.step), 0, nx - 1).astype(np.int64)
+    iy = np.clip(np.rint((cy - dist_field.y0) / dist_field.step), 0, ny - 1).astype(np.int64)
+    off = np.hypot(cx - (dist_field.x0 + ix * dist_field.step), cy - (dist_field.y0 + iy * dist_field.step))
+    rng = np.random.default_rng(seed)
+    at_limit = r + (off * (1 + 1e-12) + 1e-9)
+    at_limit = at_limit + rng.integers(-3, 4, len(r)) * np.spacing(at_limit)
+    dist = dist_field.dist.copy()
+    dist[iy, ix] = at_limit  # pairs sharing a grid point: the last one written
+    field = (replace(dist_field, dist=dist), grid)
+    ref, got = _copy(batch), _copy(batch)
+    disc_prune(ref, bt, field)
+    compiled.disc_prune(got, bt, field, jobs=2)
+    np.testing.assert_array_equal(got.echo, ref.echo)
+    np.testing.assert_array_equal(got.block, ref.block)
+    cleared = (ref.echo == NO) & (batch.echo == OPEN)
+    assert 0 < cleared.sum() < (batch.echo == OPEN).sum()  # both sides of the limit
