@@ -151,6 +151,7 @@ def _representatives(
     grid: FacetGrid | None,
     per_call: int,
     jobs: int = 1,
+    engine_name: str = "auto",
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """A feasible pose per component: its weighted centre, else the first of its candidates that is.
 
@@ -165,7 +166,7 @@ def _representatives(
         ``(k, 3)``, ``(k, n)``, ``(k, n)``, ``(k,)``; a component with no
         feasible pose keeps its weighted centre and the matching there.
     """
-    facet, ok = explain_poses(facets, scan, means, grid, per_call, jobs)
+    facet, ok = explain_poses(facets, scan, means, grid, per_call, jobs, engine_name)
     poses = means.copy()
     feasible = ok.sum(axis=1) >= need
     todo = np.flatnonzero(~feasible)
@@ -176,7 +177,7 @@ def _representatives(
         sizes = np.array([len(t) for t in trial])
         if not sizes.sum():
             break
-        f, o = explain_poses(facets, scan, np.concatenate(trial), grid, per_call, jobs)
+        f, o = explain_poses(facets, scan, np.concatenate(trial), grid, per_call, jobs, engine_name)
         good = o.sum(axis=1) >= need
         ends = np.cumsum(sizes)
         left = []
@@ -202,6 +203,7 @@ def find_hypotheses(
     progress: Callable[[HypothesisProgress], None] | None = None,
     started: float | None = None,
     jobs: int = 1,
+    engine_name: str = "auto",
 ) -> tuple[list[Hypothesis], np.ndarray]:
     """Split the paving into hypotheses and explain the readings at each.
 
@@ -223,6 +225,9 @@ def find_hypotheses(
     jobs
         Threads for the connected components and the point checks (the hypotheses do not
         depend on it).
+    engine_name
+        The point checks' engine (:attr:`~localizer.ranges.options.SiviaOptions.engine`): the
+        compiled core's or numpy's, the same hypotheses.
 
     Returns
     -------
@@ -278,7 +283,7 @@ def find_hypotheses(
             for c in comps
         ]
         poses, f_used, ok_used, feasible = _representatives(
-            facets, used_scan, means[c0 : comps.stop], cands, need, grid, per_call, jobs
+            facets, used_scan, means[c0 : comps.stop], cands, need, grid, per_call, jobs, engine_name
         )
         for k, c in enumerate(comps):
             facet = np.full(len(scan), -1)

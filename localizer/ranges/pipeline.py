@@ -112,6 +112,7 @@ def localize_ranges(
         progress=progress,
         started=started,
         jobs=jobs,
+        engine_name=opts.engine,
     )
     cut = sum(h.cut for h in hyps)
     return RangeLocalization(paving, hyps, labels, opts, time.perf_counter() - t0, cut)

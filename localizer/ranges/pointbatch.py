@@ -41,10 +41,12 @@ def explain_poses(
     grid: FacetGrid | None = None,
     per_call: int | None = None,
     jobs: int = 1,
+    engine_name: str = "auto",
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`~localizer.ranges.pointcheck.explain` at each of ``poses`` ``(p, 3)``, ``per_call``
     poses to a call (default: :func:`poses_per_call` of this scan and map); with the compiled
-    core, every pose in one call on ``jobs`` threads (the same answers).
+    core (``engine_name`` as :func:`~localizer.ranges.engine.resolve_engine` takes it), every pose
+    in one call on ``jobs`` threads (the same answers).
 
     Returns
     -------
@@ -64,7 +66,7 @@ def explain_poses(
     consistent = np.zeros((p, n), dtype=bool)
     if n == 0 or p == 0:
         return facet, consistent
-    if engine.resolve_engine("auto") == "compiled":
+    if engine.resolve_engine(engine_name) == "compiled":
         return compiled.explain_poses(facets, scan, poses, grid, GAP_TIE, jobs)
     step = per_call if per_call is not None else poses_per_call(pairs_per_pose(facets, scan, grid))
     for start in range(0, p, step):
@@ -79,7 +81,7 @@ def explain_poses(
             range_errors=np.tile(scan.range_errors, k),
             sensors=scan.sensors * k,
         )
-        f, ok = explain(facets, tiled, np.repeat(chunk, n, axis=0), grid)
+        f, ok = explain(facets, tiled, np.repeat(chunk, n, axis=0), grid, engine_name)
         facet[start : start + k] = f.reshape(k, n)
         consistent[start : start + k] = ok.reshape(k, n)
     return facet, consistent

@@ -80,9 +80,12 @@ class SectorPairs:
 
 
 def sector_pairs(
-    facets: np.ndarray, scan: Scan, pose: np.ndarray, grid: FacetGrid | None = None
+    facets: np.ndarray, scan: Scan, pose: np.ndarray, grid: FacetGrid | None = None, engine_name: str = "auto"
 ) -> SectorPairs:
-    """:func:`sector_hits` as the pairs tested: memory follows the pairs, not readings × facets."""
+    """:func:`sector_hits` as the pairs tested: memory follows the pairs, not readings × facets.
+
+    ``engine_name`` (:func:`~localizer.ranges.engine.resolve_engine`'s) picks the grid's search: the
+    kernel's or numpy's, the same pairs."""
     pose = np.asarray(pose, dtype=float)
     if pose.ndim == 1:
         x, y, th = (float(v) for v in pose)
@@ -97,7 +100,9 @@ def sector_pairs(
     if grid is None:
         rows, cols = _reaching_pairs(facets, T, lo_r, hi_r)
     else:
-        rows, cols = _pairs_near(grid, T[:, 0, :], th + scan.angles, scan.half_widths, lo_r[:, 0], hi_r[:, 0])
+        rows, cols = _pairs_near(
+            grid, T[:, 0, :], th + scan.angles, scan.half_widths, lo_r[:, 0], hi_r[:, 0], engine_name
+        )
     finite = np.isfinite(d[rows, 0])
     rows, cols = rows[finite], cols[finite]
     A = facets[cols, :2] - T[rows, 0, :]
@@ -193,7 +198,13 @@ def pairs_per_pose(facets: np.ndarray, scan: Scan, grid: FacetGrid | None = None
 
 
 def _pairs_near(
-    grid: FacetGrid, T: np.ndarray, phi: np.ndarray, gam: np.ndarray, lo_r: np.ndarray, hi_r: np.ndarray
+    grid: FacetGrid,
+    T: np.ndarray,
+    phi: np.ndarray,
+    gam: np.ndarray,
+    lo_r: np.ndarray,
+    hi_r: np.ndarray,
+    engine_name: str = "auto",
 ) -> tuple[np.ndarray, np.ndarray]:
     """(reading, facet) pairs whose facet meets the disc holding the reading's sector (all facets if wide)."""
     finite = np.isfinite(lo_r) & np.isfinite(hi_r)
@@ -204,7 +215,7 @@ def _pairs_near(
     small = np.flatnonzero(radius <= grid.cell)
     wide = np.flatnonzero(finite & (radius > grid.cell))
     # The kernel's search gives the same pairs in the same order (tests/unit/ranges/test_kernel.py).
-    near = compiled.grid_near if engine.resolve_engine("auto") == "compiled" else FacetGrid.near
+    near = compiled.grid_near if engine.resolve_engine(engine_name) == "compiled" else FacetGrid.near
     q, f = near(grid, cx[small], cy[small], radius[small])
     m = len(grid.facets)
     rows = np.concatenate([small[q], np.repeat(wide, m)])
@@ -224,7 +235,7 @@ def _quadratic_le(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarr
 
 
 def explain(
-    facets: np.ndarray, scan: Scan, pose: np.ndarray, grid: FacetGrid | None = None
+    facets: np.ndarray, scan: Scan, pose: np.ndarray, grid: FacetGrid | None = None, engine_name: str = "auto"
 ) -> tuple[np.ndarray, np.ndarray]:
     """For each reading, the facet that best explains it at ``pose`` (``-1``: none): the least gap
     (:func:`sector_hits`), the lowest index among gaps within :data:`GAP_TIE` of it.
@@ -236,7 +247,7 @@ def explain(
     facet, consistent
         ``(n,)`` facet index per reading and ``(n,)`` bool.
     """
-    pairs = sector_pairs(facets, scan, pose, grid)
+    pairs = sector_pairs(facets, scan, pose, grid, engine_name)
     r, f, g = pairs.reading[pairs.hit], pairs.facet[pairs.hit], pairs.gap[pairs.hit]
     # Per reading the lowest facet index among the hits within GAP_TIE of the least gap.
     least = np.full(len(scan), np.inf)

@@ -30,6 +30,7 @@ from localizer.core.scan import Scan
 from localizer.errors import InputError
 from localizer.ranges.batch import used_mask
 from localizer.ranges.budget import plan
+from localizer.ranges.engine import resolve_jobs
 from localizer.ranges.hypotheses import Hypothesis, find_hypotheses
 from localizer.ranges.options import SiviaOptions
 from localizer.ranges.paving import Paving, SolveStats, sorted_paving
@@ -117,7 +118,15 @@ class RangeCorrector:
         solve = plan(self.map.facets, scan, self.domain, sopt)
         pav = sivia(self.map.facets[solve.facet_index], scan, self.domain, solve.options, start_boxes=start)
         pav = sorted_paving(pav)
-        hyps, labels = find_hypotheses(pav, self.map.facets, scan, n_o, self.join(pav.boxes))
+        hyps, labels = find_hypotheses(
+            pav,
+            self.map.facets,
+            scan,
+            n_o,
+            self.join(pav.boxes),
+            jobs=resolve_jobs(opt.jobs),
+            engine_name=opt.engine,
+        )
         finite = np.isfinite(scan.ranges)
         unexplained = tuple(tuple(int(i) for i in index[~h.consistent & finite]) for h in hyps)
         return Correction(pav, list(hyps), labels, n_o, unexplained)

@@ -20,6 +20,9 @@ from localizer.core.scan import Scan
 from localizer.geometry.distfield import FacetGrid
 from localizer.geometry.raycast import cast_rays
 from localizer.ranges import compiled, engine, pointbatch
+from localizer.ranges.hypotheses import find_hypotheses
+from localizer.ranges.options import POINTCHECK_GRID_FROM_FACETS
+from localizer.ranges.paving import Paving, SolveStats
 from tests.support.randmaps import random_pose, random_room
 
 pytestmark = pytest.mark.skipif(not engine.available(), reason="localizer.ranges._kernel is not built")
@@ -114,3 +117,43 @@ def test_no_reading_and_no_pose(monkeypatch) -> None:
     assert f.shape == (0, 1) and ok.shape == (0, 1)
     f, ok = compiled.explain_poses(facets, scan, np.array([[0.0, 0.0, 0.0], [0.0, 0.0, math.pi]]), None, 1e-9)
     assert f.tolist() == [[0], [-1]] and ok.tolist() == [[True], [False]]
+
+
+def test_the_engine_option_picks_the_point_checks(monkeypatch) -> None:
+    """``engine="numpy"`` checks every hypothesis' pose with numpy alone (the kernel's point checks
+    and grid search refused), ``"compiled"`` with the kernel: the same hypotheses."""
+    rng = np.random.default_rng(5)
+    room, free = random_room(rng)
+    pieces = _split_walls(rng, room.facets, repeat=False)
+    facets = np.concatenate([pieces] * (POINTCHECK_GRID_FROM_FACETS // len(pieces) + 1))  # the grid's size
+    pose = random_pose(rng, free) or (0.0, 0.0, 0.0)
+    scan = _scan(rng, facets, pose, 24)
+    n_used = int(np.isfinite(scan.ranges).sum())
+    boxes = np.array(pose)[None, :].repeat(40, axis=0) + rng.normal(0, [0.3, 0.3, 0.2], (40, 3))
+    lo = boxes - rng.uniform(0.01, 0.05, (40, 3))
+    paving = Paving(
+        boxes=np.stack([lo[:, 0], boxes[:, 0], lo[:, 1], boxes[:, 1], lo[:, 2], boxes[:, 2]], axis=1),
+        inside=rng.uniform(size=40) < 0.3,
+        domain=np.array([-10.0, 10.0, -10.0, 10.0, 0.0, 2 * math.pi]),
+        periodic=True,
+        stats=SolveStats(40, 1, 0.0, "complete", 0),
+    )
+    outliers = n_used // 2
+    with monkeypatch.context() as m:
+
+        def refuse(*args, **kwargs):
+            raise AssertionError("the numpy point checks called the kernel")
+
+        m.setattr(compiled, "explain_poses", refuse)
+        m.setattr(compiled, "grid_near", refuse)
+        by_numpy, _ = find_hypotheses(paving, facets, scan, outliers, engine_name="numpy")
+    calls = []
+    real = compiled.explain_poses
+    monkeypatch.setattr(compiled, "explain_poses", lambda *a, **k: calls.append(1) or real(*a, **k))
+    by_kernel, _ = find_hypotheses(paving, facets, scan, outliers, engine_name="compiled")
+    assert calls
+    assert len(by_numpy) == len(by_kernel) > 1
+    for a, b in zip(by_numpy, by_kernel, strict=True):
+        np.testing.assert_array_equal(a.pose, b.pose)
+        np.testing.assert_array_equal(a.facet, b.facet)
+        np.testing.assert_array_equal(a.consistent, b.consistent)
