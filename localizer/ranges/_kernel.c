@@ -386,11 +386,14 @@ static inline int hypot_le(double x, double y, double limit) {
     return hypot(x, y) <= limit;
 }
 
+/* distfield's outward slack on a distance: x (1 + _REL) + _ABS. */
+static inline double field_slack(double x) { return x * (1 + 1e-12) + 1e-9; }
+
 /* Whether facet f may meet the disc (px, py, r): distfield's float test with its slack. */
 static inline int in_disc(double px, double py, double r, const double *f) {
     double ex, ey;
     seg_offset(px, py, f, &ex, &ey);
-    return hypot_le(ex, ey, r * (1 + 1e-12) + 1e-9);
+    return hypot_le(ex, ey, field_slack(r));
 }
 
 /* 1 when facet f's bounding box lies farther from (px, py) than in_disc's limit for r, by a margin of
@@ -398,7 +401,7 @@ static inline int in_disc(double px, double py, double r, const double *f) {
  * fails, and a search over a grid's cells, where most facets are far, skips its division and
  * square root. Where most facets are near (the triples' own facets), the test would only add work. */
 static inline int beyond_disc(double px, double py, double r, const double *f) {
-    double limit = r * (1 + 1e-12) + 1e-9;
+    double limit = field_slack(r);
     double gx = npmax(npmax(npmin(f[0], f[2]) - px, px - npmax(f[0], f[2])), 0.0);
     double gy = npmax(npmax(npmin(f[1], f[3]) - py, py - npmax(f[1], f[3])), 0.0);
     double size = fabs(px) + fabs(py) + fabs(f[0]) + fabs(f[1]) + fabs(f[2]) + fabs(f[3]) + limit;
@@ -856,7 +859,8 @@ done:
 
 /* ---- pointcheck.explain at many poses (pointbatch.explain_poses) ---- */
 
-/* pointcheck's constants: the reaching prefilter's slack, the sector disc's, and GAP_TIE. */
+/* pointcheck's constants: the reaching prefilter's slack and the sector disc's (GAP_TIE comes as
+ * an argument). */
 #define REACH_REL 1e-9
 #define REACH_ABS 1e-12
 #define DISC_REL 1e-9
@@ -891,15 +895,30 @@ static inline void linear_ge(double c0, double c1, double *lo, double *hi) {
     }
 }
 
-/* The sector test of sector_pairs for reading i and facet j from sensor (t0, t1): 1 on a hit, its
- * gap in *gap. e: the cosines and sines of the cone's two edges. The numpy code's operations, in
- * its order. */
-static inline int sector_pair(const explain_t *E, npy_intp i, npy_intp j, double t0, double t1, const double *e,
-                              double *gap) {
-    const double *f = E->facets + 4 * j;
-    double a0 = f[0] - t0, a1 = f[1] - t1, d0 = f[2] - f[0], d1 = f[3] - f[1];
+/* A facet A + s D seen from the sensor T: A - T, D, and |A + s D - T|^2 = qa s^2 + qb s + qc
+ * (ad = (A - T) . D), as sector_pairs and _reaching_pairs compute them. */
+typedef struct {
+    double a0, a1, d0, d1, qa, ad, qb, qc;
+} pair_t;
+
+static inline pair_t facet_from(const double *f, double t0, double t1) {
+    pair_t g;
+    g.a0 = f[0] - t0;
+    g.a1 = f[1] - t1;
+    g.d0 = f[2] - f[0];
+    g.d1 = f[3] - f[1];
+    g.qa = g.d0 * g.d0 + g.d1 * g.d1;
+    g.ad = g.a0 * g.d0 + g.a1 * g.d1;
+    g.qb = 2 * g.ad;
+    g.qc = g.a0 * g.a0 + g.a1 * g.a1;
+    return g;
+}
+
+/* The sector test of sector_pairs for reading i and the facet of g: 1 on a hit, its gap in *gap.
+ * e: the cosines and sines of the cone's two edges. The numpy code's operations, in its order. */
+static inline int sector_pair(const explain_t *E, npy_intp i, const pair_t *g, const double *e, double *gap) {
+    double a0 = g->a0, a1 = g->a1, d0 = g->d0, d1 = g->d1, qa = g->qa, ad = g->ad, qb = g->qb, qc = g->qc;
     if (!(a0 * d1 - a1 * d0 >= 0)) return 0; /* seen from behind */
-    double qa = d0 * d0 + d1 * d1, ad = a0 * d0 + a1 * d1, qb = 2 * ad, qc = a0 * a0 + a1 * a1;
     double s_lo = 0.0, s_hi = 1.0;
     linear_ge(e[0] * a1 - e[1] * a0, e[0] * d1 - e[1] * d0, &s_lo, &s_hi);
     linear_ge(-(e[2] * a1 - e[3] * a0), -(e[2] * d1 - e[3] * d0), &s_lo, &s_hi);
@@ -922,11 +941,9 @@ static inline int sector_pair(const explain_t *E, npy_intp i, npy_intp j, double
     return 1;
 }
 
-/* pointcheck._reaching_pairs for one pair: the facet comes within [lo_r, hi_r] of the sensor. */
-static inline int reaches(const explain_t *E, npy_intp i, npy_intp j, double t0, double t1) {
-    const double *f = E->facets + 4 * j;
-    double a0 = f[0] - t0, a1 = f[1] - t1, d0 = f[2] - f[0], d1 = f[3] - f[1];
-    double qa = d0 * d0 + d1 * d1, qb = 2 * (a0 * d0 + a1 * d1), qc = a0 * a0 + a1 * a1;
+/* pointcheck._reaching_pairs for one pair: the facet of g comes within [lo_r, hi_r] of the sensor. */
+static inline int reaches(const explain_t *E, npy_intp i, const pair_t *g) {
+    double qa = g->qa, qb = g->qb, qc = g->qc;
     double s = clip(-0.5 * qb / npmax(qa, 1e-300), 0.0, 1.0);
     double near2 = qa * (s * s) + qb * s + qc, far2 = npmax(qc, qa + qb + qc);
     double lo_r = E->lo_r[i], hi_r = E->hi_r[i];
@@ -987,12 +1004,12 @@ static int explain_one(const explain_t *E, const double *pose, explain_scratch_t
         double least = INFINITY;
         for (npy_intp c = 0; c < nc; c++) {
             npy_intp j = cand ? cand[c] : c;
-            if (!E->G && !reaches(E, i, j, t0, t1)) continue;
-            double g;
-            if (!sector_pair(E, i, j, t0, t1, e, &g)) continue;
-            S->gap[hits] = g;
+            pair_t g = facet_from(E->facets + 4 * j, t0, t1);
+            double gap;
+            if ((!E->G && !reaches(E, i, &g)) || !sector_pair(E, i, &g, e, &gap)) continue;
+            S->gap[hits] = gap;
             S->hit[hits++] = j;
-            least = npmin(least, g); /* np.minimum.at: a NaN stays */
+            least = npmin(least, gap); /* np.minimum.at: a NaN stays */
         }
         /* The lowest facet index among the gaps within the tie of the least. */
         int64_t best = -1;
@@ -1063,7 +1080,7 @@ static PyObject *py_explain_poses(PyObject *self, PyObject *args) {
     const double *pd = (const double *)PyArray_DATA(d), *pe = (const double *)PyArray_DATA(err),
                  *pg = (const double *)PyArray_DATA(gam);
     for (npy_intp i = 0; i < n; i++) {
-        double delta = isnan(pe[i]) ? 0.0 : pe[i]; /* np.nan_to_num: an infinite error stays, as there */
+        double delta = isnan(pe[i]) ? 0.0 : pe[i]; /* np.nan_to_num: NaN 0, an infinity the largest float */
         if (isinf(delta)) delta = delta > 0 ? DBL_MAX : -DBL_MAX;
         lo_r[i] = npmax(pd[i] - delta, 0.0);
         hi_r[i] = pd[i] + delta;
@@ -1664,44 +1681,35 @@ static int tlist_push(tlist_t *L, int64_t b, int64_t i, int64_t j, int8_t k) {
     return 1;
 }
 
-/* One kind's discs: sector.pair_discs then DistanceField.lower_bound, over the open pairs pb, pi
- * [0, P) of one block; through numpy's cos, sin and hypot loops, as the numpy engine computes them. */
-/* A numpy loop of two arguments (arctan2, hypot) and its libm fallback. */
-typedef struct {
-    loop_t f;
-    void *data;
-    double (*fallback)(double, double);
-} binary_t;
+/* Whether argument q repeats argument q - 1 bit for bit (y: a second argument, or NULL): a numpy
+ * loop's value depends on its arguments' bits alone. */
+static inline int repeats(const double *x, const double *y, npy_intp q) {
+    return q > 0 && !memcmp(&x[q], &x[q - 1], sizeof(double)) && (!y || !memcmp(&y[q], &y[q - 1], sizeof(double)));
+}
 
-/* out[q] = f(x[q]) (or g(x[q], y[q]) with g) as apply_loop / apply_binary give it, evaluated once per
- * run of consecutive arguments with the same bits (the loop's value depends on its argument's bits
- * alone): `scratch` holds 3 n. */
-static void runs_loop(loop_t f, void *data, double (*fallback)(double), const binary_t *g, const double *x,
-                      const double *y, double *out, npy_intp n, double *scratch) {
-    if (n == 0) return;
-    double *ux = scratch, *uy = scratch + n, *uo = scratch + 2 * n;
+/* The first argument of each run of repeats of x[0 .. n) (and y) into ux (uy): -> how many. */
+static npy_intp run_heads(const double *x, const double *y, npy_intp n, double *ux, double *uy) {
     npy_intp k = 0;
     for (npy_intp q = 0; q < n; q++) {
-        int same = q > 0 && !memcmp(&x[q], &x[q - 1], sizeof(double)) &&
-                   (!g || !memcmp(&y[q], &y[q - 1], sizeof(double)));
-        if (same) continue;
+        if (repeats(x, y, q)) continue;
         ux[k] = x[q];
-        if (g) uy[k] = y[q];
+        if (y) uy[k] = y[q];
         k++;
     }
-    if (g)
-        apply_binary(g->f, g->data, g->fallback, ux, uy, uo, k);
-    else
-        apply_loop(f, data, fallback, ux, uo, k);
-    k = -1;
+    return k;
+}
+
+/* out[q] = v[k] for the k-th run of run_heads (x and y as given to it). */
+static void spread_runs(const double *x, const double *y, npy_intp n, const double *v, double *out) {
+    npy_intp k = -1;
     for (npy_intp q = 0; q < n; q++) {
-        int same = q > 0 && !memcmp(&x[q], &x[q - 1], sizeof(double)) &&
-                   (!g || !memcmp(&y[q], &y[q - 1], sizeof(double)));
-        if (!same) k++;
-        out[q] = uo[k];
+        if (!repeats(x, y, q)) k++;
+        out[q] = v[k];
     }
 }
 
+/* One kind's discs: sector.pair_discs then DistanceField.lower_bound, over the open pairs pb, pi
+ * [0, P) of one block; through numpy's cos, sin and hypot loops, as the numpy engine computes them. */
 static int kind_discs_block(int any_mount, const double *boxes, const double *beams, const int64_t *pb, const int64_t *pi, npy_intp P,
                       int block_kind, double fx0, double fy0, double fstep, npy_intp fnx, npy_intp fny,
                       const double *dist, double *cx, double *cy, double *R, uint8_t *clear) {
@@ -1709,7 +1717,7 @@ static int kind_discs_block(int any_mount, const double *boxes, const double *be
     if (!buf) return 0;
     double *phim = buf, *sarg = buf + P, *cs = buf + 2 * P, *sn = buf + 3 * P, *sh = buf + 4 * P;
     double *wx = buf + 5 * P, *wy = buf + 6 * P, *hyp = buf + 7 * P, *mx = buf + 8 * P, *my = buf + 9 * P;
-    double *runs = buf + 10 * P; /* 3 P: the distinct arguments of runs_loop */
+    double *runs = buf + 10 * P; /* 3 P: the runs' first arguments and their values */
     for (npy_intp p = 0; p < P; p++) {
         const double *bx = boxes + 6 * pb[p], *beam = beams + B_COLS * pi[p];
         iv_t theta = mk(bx[4], bx[5]), tx = mk(bx[0], bx[1]), ty = mk(bx[2], bx[3]);
@@ -1731,9 +1739,14 @@ static int kind_discs_block(int any_mount, const double *boxes, const double *be
     apply_loop(L_COS, D_COS, cos, phim, cs, P);
     apply_loop(L_SIN, D_SIN, sin, phim, sn, P);
     /* The sector's half angle and the box's diagonal are the box's own (and the beams'
-     * apertures, mostly all equal): one call for each run of pairs with the same arguments. */
-    runs_loop(L_SIN, D_SIN, sin, NULL, sarg, NULL, sh, P, runs);
-    runs_loop(NULL, NULL, NULL, &(binary_t){L_HYPOT, D_HYPOT, hypot}, wx, wy, hyp, P, runs);
+     * apertures, mostly all equal): one value for each run of pairs with the same arguments. */
+    double *ux = runs, *uy = runs + P, *uv = runs + 2 * P;
+    npy_intp k = run_heads(sarg, NULL, P, ux, NULL);
+    apply_loop(L_SIN, D_SIN, sin, ux, uv, k);
+    spread_runs(sarg, NULL, P, uv, sh);
+    k = run_heads(wx, wy, P, ux, uy);
+    apply_binary(L_HYPOT, D_HYPOT, hypot, ux, uy, uv, k);
+    spread_runs(wx, wy, P, uv, hyp);
     for (npy_intp p = 0; p < P; p++) {
         const double *beam = beams + B_COLS * pi[p];
         double lo = block_kind ? 0.0 : beam[B_RHO_LO], hi = block_kind ? beam[B_FREE_HI] : beam[B_RHO_HI];
@@ -1757,17 +1770,17 @@ static int kind_discs_block(int any_mount, const double *boxes, const double *be
         wx[p] = cx[p] - (fx0 + (double)ix[p] * fstep);
         wy[p] = cy[p] - (fy0 + (double)iy[p] * fstep);
     }
-    /* clear: (d - off) > R, off = hypot(wx, wy) (1 + 1e-12) + 1e-9. sqrt(wx^2 + wy^2) is within 3 ulps
+    /* clear: (d - off) > R, off = field_slack(hypot(wx, wy)). sqrt(wx^2 + wy^2) is within 3 ulps
      * of the exact distance and numpy's hypot within 1 (libm's), so where the difference d - off - R
      * is farther from 0 than 1e-13 of the magnitudes (far above those ulps and its own roundings)
      * the square root decides as hypot would; the others, numpy's hypot decides, in one call. */
     npy_intp undecided = 0;
-    double *ux = sarg, *uy = cs, *uh = sn; /* free again: the discs are made */
-    int64_t *at = (int64_t *)runs;       /* 3 P doubles of scratch, as indices */
+    double *uh = uv;
+    int64_t *at = (int64_t *)sarg; /* free again, the discs made: P doubles as indices */
     for (npy_intp p = 0; p < P; p++) {
         double d = dist[iy[p] * fnx + ix[p]], h2 = wx[p] * wx[p] + wy[p] * wy[p];
         if (h2 > 1e-280 && h2 < 1e280 && isfinite(d) && isfinite(R[p])) {
-            double h = sqrt(h2), margin = (d - (h * (1 + 1e-12) + 1e-9)) - R[p];
+            double h = sqrt(h2), margin = (d - field_slack(h)) - R[p];
             double size = 1e-13 * (fabs(d) + h + fabs(R[p]) + 1e-9);
             if (margin > size || margin < -size) {
                 clear[p] = margin > 0;
@@ -1781,8 +1794,7 @@ static int kind_discs_block(int any_mount, const double *boxes, const double *be
     apply_binary(L_HYPOT, D_HYPOT, hypot, ux, uy, uh, undecided);
     for (npy_intp u = 0; u < undecided; u++) {
         npy_intp p = at[u];
-        double off = uh[u] * (1 + 1e-12) + 1e-9;
-        clear[p] = (dist[iy[p] * fnx + ix[p]] - off) > R[p];
+        clear[p] = (dist[iy[p] * fnx + ix[p]] - field_slack(uh[u])) > R[p];
     }
     free(ix);
     free(buf);
